@@ -1,0 +1,2 @@
+//! The `leverarm` command line.
+fn main() {}

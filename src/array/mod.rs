@@ -1,0 +1,448 @@
+//! Accelerometers, validated layouts and the [`AccelArray`] trait.
+//!
+//! A single-axis accelerometer is a position `l` (m, from the body reference point `o_b`) and
+//! a unit sensing axis `u`; it reads `A = uᵀ f_P`, the specific force at its position projected
+//! on its axis (DESIGN.md §1, model (*)). A triad is three such sensors at one point.
+//!
+//! [`Accelerometer::new`] checks one sensor; [`Layout::new`] checks the collection (not empty,
+//! no two sensors with the same position and sensing axis). Everything downstream (regressors,
+//! identifiability, estimators, budgets) takes any [`AccelArray`], so a user-defined geometry
+//! gets it all by handing out its sensors.
+
+mod presets;
+#[cfg(feature = "serde")]
+mod serde_impl;
+
+pub use presets::{Preset, config1, config2, tetrahedron, triad};
+
+use crate::error::{LayoutError, SensorError};
+use nalgebra::{Rotation3, Unit, Vector3};
+
+/// Sensing axes shorter than this (before normalisation) are rejected as zero.
+pub const MIN_AXIS_NORM: f64 = 1e-9;
+
+/// Two positions closer than this (m) count as the same point when looking for duplicates.
+pub const SAME_POSITION_TOL: f64 = 1e-9;
+
+/// Two unit axes whose difference (up to sign) is shorter than this count as the same axis.
+pub const SAME_AXIS_TOL: f64 = 1e-9;
+
+/// One single-axis accelerometer: position, unit sensing axis, optional white-noise std.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accelerometer {
+    position: Vector3<f64>,
+    axis: Unit<Vector3<f64>>,
+    noise_std: Option<f64>,
+}
+
+impl Accelerometer {
+    /// A sensor at `position` (m, body frame, from the reference point) sensing along `axis`
+    /// (any non-zero length; it is normalised).
+    ///
+    /// # Errors
+    /// [`SensorError::NonFinitePosition`], [`SensorError::NonFiniteAxis`] or
+    /// [`SensorError::ZeroAxis`] (norm below [`MIN_AXIS_NORM`]).
+    pub fn new(position: Vector3<f64>, axis: Vector3<f64>) -> Result<Self, SensorError> {
+        if !position.iter().all(|v| v.is_finite()) {
+            return Err(SensorError::NonFinitePosition);
+        }
+        if !axis.iter().all(|v| v.is_finite()) {
+            return Err(SensorError::NonFiniteAxis);
+        }
+        let norm = axis.norm();
+        if norm < MIN_AXIS_NORM {
+            return Err(SensorError::ZeroAxis { norm });
+        }
+        // an axis that is already unit (to rounding) is kept bit for bit, so that layouts
+        // round-trip through files exactly
+        let axis = if (norm - 1.0).abs() <= 4.0 * f64::EPSILON {
+            axis
+        } else {
+            axis / norm
+        };
+        Ok(Self {
+            position,
+            axis: Unit::new_unchecked(axis),
+            noise_std: None,
+        })
+    }
+
+    /// The same sensor with its own white-noise standard deviation `std` (m/s²); it takes
+    /// precedence over the default of a noise model.
+    ///
+    /// # Errors
+    /// [`SensorError::InvalidNoise`] when `std` is negative, NaN or infinite.
+    pub fn with_noise_std(mut self, std: f64) -> Result<Self, SensorError> {
+        if !(std.is_finite() && std >= 0.0) {
+            return Err(SensorError::InvalidNoise { value: std });
+        }
+        self.noise_std = Some(std);
+        Ok(self)
+    }
+
+    /// Position `l` (m) in the body frame, from the reference point.
+    pub fn position(&self) -> &Vector3<f64> {
+        &self.position
+    }
+
+    /// Unit sensing axis `u`.
+    pub fn axis(&self) -> &Unit<Vector3<f64>> {
+        &self.axis
+    }
+
+    /// The sensor's own white-noise standard deviation (m/s²), if it has one.
+    pub fn noise_std(&self) -> Option<f64> {
+        self.noise_std
+    }
+
+    /// The moment arm `l × u` (m): the sensor's tangential regressor row, since
+    /// `uᵀ (ω̇ × l) = (l × u)ᵀ ω̇` (DESIGN.md §1, row `T_i`).
+    pub fn moment_arm(&self) -> Vector3<f64> {
+        self.position.cross(&self.axis)
+    }
+
+    /// This sensor after rotating the body by `rotation` (position and axis both rotated).
+    pub fn rotated(&self, rotation: &Rotation3<f64>) -> Self {
+        Self {
+            position: rotation * self.position,
+            axis: Unit::new_normalize(rotation * self.axis.into_inner()),
+            noise_std: self.noise_std,
+        }
+    }
+
+    /// This sensor moved by `offset` (m), e.g. to express a layout about another reference
+    /// point.
+    pub fn translated(&self, offset: &Vector3<f64>) -> Self {
+        Self {
+            position: self.position + offset,
+            ..self.clone()
+        }
+    }
+
+    fn same_line_as(&self, other: &Self) -> bool {
+        (self.position - other.position).norm() <= SAME_POSITION_TOL
+            && ((self.axis.as_ref() - other.axis.as_ref()).norm() <= SAME_AXIS_TOL
+                || (self.axis.as_ref() + other.axis.as_ref()).norm() <= SAME_AXIS_TOL)
+    }
+}
+
+/// A geometry of single-axis accelerometers.
+///
+/// The only required method hands out the sensors, in reading order (sensor `i` produces
+/// reading `A_{i+1}`, column `a{i+1}`). Regressors ([`crate::model`]), estimators
+/// ([`crate::solve`]) and budgets ([`crate::budget`]) are built on top, and call
+/// [`AccelArray::validate`] first, so a user geometry that skips [`Layout`] is still checked.
+///
+/// ```
+/// use leverarm::array::{AccelArray, Accelerometer};
+/// use nalgebra::Vector3;
+///
+/// /// Two triads on a bar of half-length `h` along x.
+/// struct Bar { sensors: Vec<Accelerometer> }
+///
+/// impl AccelArray for Bar {
+///     fn accelerometers(&self) -> &[Accelerometer] { &self.sensors }
+/// }
+///
+/// let mut sensors = Vec::new();
+/// for x in [-0.1, 0.1] {
+///     for axis in [Vector3::x(), Vector3::y(), Vector3::z()] {
+///         sensors.push(Accelerometer::new(Vector3::new(x, 0.0, 0.0), axis).unwrap());
+///     }
+/// }
+/// let bar = Bar { sensors };
+/// assert_eq!(bar.len(), 6);
+/// assert!(bar.validate().is_ok());
+/// ```
+pub trait AccelArray {
+    /// The sensors, in reading order.
+    fn accelerometers(&self) -> &[Accelerometer];
+
+    /// Number of sensors `N`.
+    fn len(&self) -> usize {
+        self.accelerometers().len()
+    }
+
+    /// `true` when there are no sensors (never for a [`Layout`]).
+    fn is_empty(&self) -> bool {
+        self.accelerometers().is_empty()
+    }
+
+    /// Check the collection-level rules of [`Layout::new`]: at least one sensor, no two with
+    /// the same position and sensing axis (up to sign).
+    ///
+    /// # Errors
+    /// [`LayoutError::Empty`] or [`LayoutError::Duplicate`].
+    fn validate(&self) -> Result<(), LayoutError> {
+        check_collection(self.accelerometers())
+    }
+}
+
+fn check_collection(sensors: &[Accelerometer]) -> Result<(), LayoutError> {
+    if sensors.is_empty() {
+        return Err(LayoutError::Empty);
+    }
+    for (j, b) in sensors.iter().enumerate() {
+        for (i, a) in sensors[..j].iter().enumerate() {
+            if a.same_line_as(b) {
+                return Err(LayoutError::Duplicate {
+                    first: i,
+                    second: j,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A validated layout of single-axis accelerometers.
+///
+/// Built with [`Layout::new`], from position/axis arrays with [`Layout::from_arrays`], from a
+/// preset ([`config1`], [`config2`], [`tetrahedron`]) or, with the `serde` feature, from JSON
+/// or TOML (validated on deserialisation; axes are normalised):
+///
+/// ```json
+/// {"accelerometers":[{"position":[0,0,-0.05],"axis":[1,1,0],"noise_std":0.001}, ...]}
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    sensors: Vec<Accelerometer>,
+}
+
+impl Layout {
+    /// A layout of the given sensors, in reading order.
+    ///
+    /// # Errors
+    /// [`LayoutError::Empty`] for no sensors, [`LayoutError::Duplicate`] for two sensors at
+    /// the same position with the same sensing axis (up to sign).
+    pub fn new(sensors: Vec<Accelerometer>) -> Result<Self, LayoutError> {
+        check_collection(&sensors)?;
+        Ok(Self { sensors })
+    }
+
+    /// A layout from positions (m) and sensing axes (any non-zero length), sensor `i` being
+    /// `positions[i]`, `axes[i]`.
+    ///
+    /// # Errors
+    /// Any per-sensor error of [`Accelerometer::new`] (as [`LayoutError::Sensor`] naming the
+    /// sensor), a length mismatch (reported as [`LayoutError::InvalidParameter`] named
+    /// `"axes"`), or the collection errors of [`Layout::new`].
+    pub fn from_arrays(positions: &[[f64; 3]], axes: &[[f64; 3]]) -> Result<Self, LayoutError> {
+        if positions.len() != axes.len() {
+            return Err(LayoutError::InvalidParameter {
+                name: "axes (one per position)",
+                value: axes.len() as f64,
+            });
+        }
+        let sensors = positions
+            .iter()
+            .zip(axes)
+            .enumerate()
+            .map(|(index, (p, u))| {
+                Accelerometer::new(Vector3::from(*p), Vector3::from(*u))
+                    .map_err(|error| LayoutError::Sensor { index, error })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::new(sensors)
+    }
+
+    /// The sensors, in reading order.
+    pub fn sensors(&self) -> &[Accelerometer] {
+        &self.sensors
+    }
+
+    /// Sensor `index` (0-based), if there is one.
+    pub fn get(&self, index: usize) -> Option<&Accelerometer> {
+        self.sensors.get(index)
+    }
+
+    /// This layout with every sensor rotated by `rotation` (a body rotation: positions and
+    /// axes both turn).
+    pub fn rotated(&self, rotation: &Rotation3<f64>) -> Self {
+        Self {
+            sensors: self.sensors.iter().map(|s| s.rotated(rotation)).collect(),
+        }
+    }
+
+    /// This layout with every sensor given the same noise std (m/s²), replacing their own.
+    ///
+    /// # Errors
+    /// [`LayoutError::Sensor`] with [`SensorError::InvalidNoise`] for a negative or
+    /// non-finite `std` (named after sensor `a1`).
+    pub fn with_noise_std(&self, std: f64) -> Result<Self, LayoutError> {
+        let sensors = self
+            .sensors
+            .iter()
+            .enumerate()
+            .map(|(index, s)| {
+                s.clone()
+                    .with_noise_std(std)
+                    .map_err(|error| LayoutError::Sensor { index, error })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { sensors })
+    }
+
+    /// Append the sensors of `other` after this layout's (e.g. to combine triads).
+    ///
+    /// # Errors
+    /// [`LayoutError::Duplicate`] when a sensor of `other` repeats one of this layout.
+    pub fn concat(&self, other: &Layout) -> Result<Self, LayoutError> {
+        let mut sensors = self.sensors.clone();
+        sensors.extend(other.sensors.iter().cloned());
+        Self::new(sensors)
+    }
+
+    /// The largest distance of a sensor from the reference point (m), the layout's size.
+    pub fn radius(&self) -> f64 {
+        self.sensors
+            .iter()
+            .map(|s| s.position().norm())
+            .fold(0.0, f64::max)
+    }
+}
+
+impl AccelArray for Layout {
+    fn accelerometers(&self) -> &[Accelerometer] {
+        &self.sensors
+    }
+}
+
+impl AccelArray for [Accelerometer] {
+    fn accelerometers(&self) -> &[Accelerometer] {
+        self
+    }
+}
+
+impl AccelArray for Vec<Accelerometer> {
+    fn accelerometers(&self) -> &[Accelerometer] {
+        self
+    }
+}
+
+impl<A: AccelArray + ?Sized> AccelArray for &A {
+    fn accelerometers(&self) -> &[Accelerometer] {
+        (**self).accelerometers()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
+        Vector3::new(x, y, z)
+    }
+
+    #[test]
+    fn axis_is_normalised() {
+        let a = Accelerometer::new(v(0.0, 0.0, 0.0), v(0.0, 3.0, 4.0)).unwrap();
+        assert!((a.axis().norm() - 1.0).abs() < 1e-15);
+        assert_eq!(a.axis().y, 0.6);
+    }
+
+    #[test]
+    fn rejects_non_finite_position() {
+        let e = Accelerometer::new(v(f64::NAN, 0.0, 0.0), v(1.0, 0.0, 0.0)).unwrap_err();
+        assert_eq!(e, SensorError::NonFinitePosition);
+        let e = Accelerometer::new(v(0.0, f64::INFINITY, 0.0), v(1.0, 0.0, 0.0)).unwrap_err();
+        assert_eq!(e, SensorError::NonFinitePosition);
+    }
+
+    #[test]
+    fn rejects_non_finite_axis() {
+        let e = Accelerometer::new(v(0.0, 0.0, 0.0), v(1.0, f64::NAN, 0.0)).unwrap_err();
+        assert_eq!(e, SensorError::NonFiniteAxis);
+    }
+
+    #[test]
+    fn rejects_zero_and_near_zero_axis() {
+        let e = Accelerometer::new(v(0.0, 0.0, 0.0), v(0.0, 0.0, 0.0)).unwrap_err();
+        assert!(matches!(e, SensorError::ZeroAxis { .. }));
+        let e = Accelerometer::new(v(0.0, 0.0, 0.0), v(1e-12, 0.0, 0.0)).unwrap_err();
+        assert!(matches!(e, SensorError::ZeroAxis { .. }));
+    }
+
+    #[test]
+    fn rejects_bad_noise() {
+        let a = Accelerometer::new(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0)).unwrap();
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let e = a.clone().with_noise_std(bad).unwrap_err();
+            assert!(matches!(e, SensorError::InvalidNoise { .. }), "{bad}");
+        }
+        assert_eq!(a.with_noise_std(0.0).unwrap().noise_std(), Some(0.0));
+    }
+
+    #[test]
+    fn rejects_empty_layout() {
+        assert_eq!(Layout::new(vec![]).unwrap_err(), LayoutError::Empty);
+    }
+
+    #[test]
+    fn rejects_duplicates_up_to_sign() {
+        let a = Accelerometer::new(v(0.1, 0.0, 0.0), v(0.0, 1.0, 0.0)).unwrap();
+        let b = Accelerometer::new(v(0.0, 0.1, 0.0), v(0.0, 1.0, 0.0)).unwrap();
+        let c = Accelerometer::new(v(0.1, 0.0, 0.0), v(0.0, -2.0, 0.0)).unwrap();
+        let e = Layout::new(vec![a.clone(), b.clone(), c]).unwrap_err();
+        assert_eq!(
+            e,
+            LayoutError::Duplicate {
+                first: 0,
+                second: 2
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "sensors a1 and a3 have the same position and sensing axis"
+        );
+        // same position, different axis is fine; so is same axis elsewhere
+        let d = Accelerometer::new(v(0.1, 0.0, 0.0), v(1.0, 0.0, 0.0)).unwrap();
+        assert!(Layout::new(vec![a, b, d]).is_ok());
+    }
+
+    #[test]
+    fn from_arrays_names_the_sensor() {
+        let e = Layout::from_arrays(
+            &[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            &[
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, 0.0, 1.0],
+                [0.0, 0.0, 0.0],
+            ],
+        )
+        .unwrap_err();
+        assert!(matches!(
+            e,
+            LayoutError::Sensor {
+                index: 3,
+                error: SensorError::ZeroAxis { .. }
+            }
+        ));
+        assert!(
+            e.to_string()
+                .starts_with("sensor a4: sensing axis has zero length")
+        );
+        assert!(Layout::from_arrays(&[[0.0; 3]], &[]).is_err());
+    }
+
+    #[test]
+    fn user_arrays_are_validated_by_the_trait() {
+        let a = Accelerometer::new(v(0.1, 0.0, 0.0), v(0.0, 1.0, 0.0)).unwrap();
+        let sensors = vec![a.clone(), a];
+        assert!(matches!(
+            sensors.validate(),
+            Err(LayoutError::Duplicate { .. })
+        ));
+        let none: Vec<Accelerometer> = vec![];
+        assert_eq!(none.validate(), Err(LayoutError::Empty));
+    }
+
+    #[test]
+    fn rotation_keeps_moment_arm_consistent() {
+        let a = Accelerometer::new(v(0.1, -0.2, 0.3), v(1.0, 2.0, -0.5)).unwrap();
+        let r = Rotation3::from_euler_angles(0.3, -1.1, 2.0);
+        let b = a.rotated(&r);
+        assert!((b.moment_arm() - r * a.moment_arm()).norm() < 1e-14);
+    }
+}

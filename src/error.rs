@@ -1,0 +1,166 @@
+//! Error types: one `#[non_exhaustive]` enum per concern.
+//!
+//! Sensors are named in messages by their reading's column name, `a1` … `aN` (1-based, the
+//! paper's numbering and the CLI's CSV columns); the `index` fields are 0-based.
+
+use core::fmt;
+
+/// Display helper: the 1-based column name `a{index+1}` of a 0-based sensor index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SensorName(pub usize);
+
+impl fmt::Display for SensorName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "a{}", self.0 + 1)
+    }
+}
+
+/// What is wrong with one accelerometer's description.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SensorError {
+    /// A position component is NaN or infinite.
+    #[error("position has a non-finite component")]
+    NonFinitePosition,
+    /// A sensing-axis component is NaN or infinite.
+    #[error("sensing axis has a non-finite component")]
+    NonFiniteAxis,
+    /// The sensing axis is too short to normalise.
+    #[error("sensing axis has zero length (norm {norm:e})")]
+    ZeroAxis {
+        /// The norm that was found.
+        norm: f64,
+    },
+    /// The noise standard deviation is negative, NaN or infinite.
+    #[error("noise_std must be finite and non-negative, got {value}")]
+    InvalidNoise {
+        /// The value that was given, m/s².
+        value: f64,
+    },
+}
+
+/// A layout of accelerometers could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LayoutError {
+    /// The layout has no accelerometers.
+    #[error("layout has no accelerometers")]
+    Empty,
+    /// One accelerometer is invalid.
+    #[error("sensor {}: {error}", SensorName(*index))]
+    Sensor {
+        /// 0-based index of the sensor at fault.
+        index: usize,
+        /// What is wrong with it.
+        #[source]
+        error: SensorError,
+    },
+    /// Two accelerometers share a position and a sensing axis, so they measure the same thing.
+    #[error(
+        "sensors {} and {} have the same position and sensing axis",
+        SensorName(*first),
+        SensorName(*second)
+    )]
+    Duplicate {
+        /// 0-based index of the first of the pair.
+        first: usize,
+        /// 0-based index of the second of the pair.
+        second: usize,
+    },
+    /// A preset's size parameter (the inner lever arm `l`, m) is not finite and positive.
+    #[error("{name} must be finite and positive, got {value}")]
+    InvalidParameter {
+        /// Name of the parameter.
+        name: &'static str,
+        /// The value that was given.
+        value: f64,
+    },
+}
+
+/// Which solution an estimator computes (DESIGN.md §1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum Mode {
+    /// Accelerometers only: the specific force and the centripetal terms are nuisance
+    /// parameters projected out; only ω̇ is estimated.
+    GyroFree,
+    /// The gyro's ω removes the centripetal terms; `[f; ω̇]` is estimated by weighted least
+    /// squares.
+    GyroAided,
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Mode::GyroFree => "gyro-free",
+            Mode::GyroAided => "gyro-aided",
+        })
+    }
+}
+
+/// An angular-acceleration estimator could not be designed, or a sample does not fit it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SolveError {
+    /// The layout itself is invalid.
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
+    /// A sensor's noise standard deviation (m/s²) cannot be used as a weight.
+    #[error("sensor {}: noise std must be finite and positive for weighting, got {value}", SensorName(*index))]
+    InvalidNoise {
+        /// 0-based index of the sensor at fault.
+        index: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// The noise model has a different number of entries than the layout has sensors.
+    #[error("noise model has {got} entries but the layout has {expected} sensors")]
+    NoiseCount {
+        /// Sensors in the layout.
+        expected: usize,
+        /// Entries in the noise model.
+        got: usize,
+    },
+    /// The rank tolerance is not a finite number in (0, 1).
+    #[error("rank tolerance must be finite and in (0, 1), got {value}")]
+    InvalidTolerance {
+        /// The value given.
+        value: f64,
+    },
+    /// ω̇ is not (fully) identifiable from this layout in this mode.
+    #[error(
+        "angular acceleration is not identifiable {mode}: only {observable_rank} of 3 directions are observable{hint}",
+        hint = if *mode == Mode::GyroFree { " (try gyro-aided mode)" } else { "" }
+    )]
+    NotIdentifiable {
+        /// The mode that was asked for.
+        mode: Mode,
+        /// Number of observable directions of ω̇ (0–2).
+        observable_rank: usize,
+        /// Orthonormal basis of the observable directions of ω̇, best determined first.
+        observable_directions: Vec<[f64; 3]>,
+        /// Whether the specific force is identifiable (gyro-aided only; `false` gyro-free).
+        force_identifiable: bool,
+    },
+    /// Gyro-aided mode needs the specific force too: rank `[F T]` < 6 although ω̇ alone is
+    /// observable.
+    #[error(
+        "specific force is not identifiable gyro-aided: the sensing axes span only {axes_rank} of 3 directions"
+    )]
+    ForceNotIdentifiable {
+        /// Rank of the stacked sensing axes after projecting out ω̇.
+        axes_rank: usize,
+    },
+    /// The numerical factorisation failed (faer's SVD did not converge).
+    #[error("singular value decomposition did not converge")]
+    Factorization,
+    /// A sample has the wrong number of accelerometer readings.
+    #[error("sample has {got} accelerometer readings but the estimator expects {expected}")]
+    ReadingCount {
+        /// Readings the estimator expects (sensors in its layout).
+        expected: usize,
+        /// Readings given.
+        got: usize,
+    },
+}

@@ -1,0 +1,9 @@
+//! leverarm (crate docs are written in lib.rs; placeholder during scaffolding)
+#![forbid(unsafe_code)]
+
+pub mod array;
+pub mod error;
+pub mod kinematics;
+pub mod model;
+
+pub use error::{LayoutError, Mode, SensorError, SolveError};
