@@ -5,5 +5,6 @@ pub mod array;
 pub mod error;
 pub mod kinematics;
 pub mod model;
+pub mod motion;
 
 pub use error::{LayoutError, Mode, SensorError, SolveError};
