@@ -155,6 +155,24 @@ pub enum SolveError {
     /// The numerical factorisation failed (faer's SVD did not converge).
     #[error("singular value decomposition did not converge")]
     Factorization,
+    /// A parameter is out of its domain (e.g. a sample interval that is not positive).
+    #[error("{name} is invalid: {value}")]
+    InvalidParameter {
+        /// Name of the parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A batch slice has the wrong length.
+    #[error("batch {field}: expected length {expected}, got {got}")]
+    BatchShape {
+        /// The slice at fault.
+        field: &'static str,
+        /// The length that would fit.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
     /// A sample has the wrong number of accelerometer readings.
     #[error("sample has {got} accelerometer readings but the estimator expects {expected}")]
     ReadingCount {

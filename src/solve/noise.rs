@@ -1,0 +1,109 @@
+//! The accelerometer noise model that weights the least-squares design.
+
+use crate::array::AccelArray;
+use crate::error::SolveError;
+use crate::kinematics::STANDARD_GRAVITY;
+
+/// White-noise standard deviations of the accelerometers (m/s²), the weights of the least
+/// squares (`R = diag(σ_i²)`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum AccelNoise {
+    /// One std for every sensor that has no `noise_std` of its own; a sensor's own value wins.
+    Default(f64),
+    /// One std per sensor, in reading order, overriding the sensors' own values.
+    PerSensor(Vec<f64>),
+}
+
+impl AccelNoise {
+    /// The CLI's default, 1e-4 g = 9.806 65e-4 m/s² (the paper's accelerometer class, 4.2).
+    pub const PAPER_DEFAULT_STD: f64 = 1e-4 * STANDARD_GRAVITY;
+
+    /// [`AccelNoise::Default`] from a std in g (1 g = [`STANDARD_GRAVITY`]).
+    pub fn default_from_g(std_g: f64) -> Self {
+        AccelNoise::Default(std_g * STANDARD_GRAVITY)
+    }
+
+    /// The std of every sensor of `array` (m/s²), each checked to be finite and positive.
+    ///
+    /// # Errors
+    /// [`SolveError::NoiseCount`] for a per-sensor list of the wrong length,
+    /// [`SolveError::InvalidNoise`] naming the first sensor whose std is zero, negative or not
+    /// finite (a zero std cannot be a least-squares weight).
+    pub fn stds<A: AccelArray + ?Sized>(&self, array: &A) -> Result<Vec<f64>, SolveError> {
+        let sensors = array.accelerometers();
+        let stds: Vec<f64> = match self {
+            AccelNoise::Default(d) => sensors
+                .iter()
+                .map(|s| s.noise_std().unwrap_or(*d))
+                .collect(),
+            AccelNoise::PerSensor(v) => {
+                if v.len() != sensors.len() {
+                    return Err(SolveError::NoiseCount {
+                        expected: sensors.len(),
+                        got: v.len(),
+                    });
+                }
+                v.clone()
+            }
+        };
+        for (index, &value) in stds.iter().enumerate() {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(SolveError::InvalidNoise { index, value });
+            }
+        }
+        Ok(stds)
+    }
+}
+
+impl Default for AccelNoise {
+    fn default() -> Self {
+        AccelNoise::Default(Self::PAPER_DEFAULT_STD)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::array::{Layout, config1};
+
+    #[test]
+    fn own_noise_wins_over_default() {
+        let l = config1(0.05).unwrap();
+        let mut sensors = l.sensors().to_vec();
+        sensors[2] = sensors[2].clone().with_noise_std(5e-3).unwrap();
+        let l = Layout::new(sensors).unwrap();
+        let s = AccelNoise::Default(1e-3).stds(&l).unwrap();
+        assert_eq!(s[2], 5e-3);
+        assert_eq!(s[0], 1e-3);
+    }
+
+    #[test]
+    fn rejects_unusable_weights() {
+        let l = config1(0.05).unwrap();
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                AccelNoise::Default(bad).stds(&l),
+                Err(SolveError::InvalidNoise { index: 0, .. })
+            ));
+        }
+        let zero_own = l.with_noise_std(0.0).unwrap();
+        let e = AccelNoise::Default(1e-3).stds(&zero_own).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("sensor a1: noise std must be finite and positive")
+        );
+        assert!(matches!(
+            AccelNoise::PerSensor(vec![1e-3; 5]).stds(&l),
+            Err(SolveError::NoiseCount {
+                expected: 6,
+                got: 5
+            })
+        ));
+        let mut v = vec![1e-3; 6];
+        v[4] = f64::NAN;
+        assert!(matches!(
+            AccelNoise::PerSensor(v).stds(&l),
+            Err(SolveError::InvalidNoise { index: 4, .. })
+        ));
+    }
+}
