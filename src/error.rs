@@ -92,7 +92,7 @@ pub enum Mode {
 
 impl fmt::Display for Mode {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
+        f.pad(match self {
             Mode::GyroFree => "gyro-free",
             Mode::GyroAided => "gyro-aided",
         })

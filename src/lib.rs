@@ -1,4 +1,105 @@
-//! leverarm (crate docs are written in lib.rs; placeholder during scaffolding)
+//! # leverarm — lever-arm effect compensation for AHRS and INS
+//!
+//! An accelerometer that is not at the body's reference point `o_b` feels more than the
+//! specific force there: at lever arm `r` it reads (Tan et al. 2020, eq. 1–2)
+//!
+//! ```text
+//! f_P = f + ω × (ω × r) + ω̇ × r
+//!           └ centripetal  └ tangential
+//! ```
+//!
+//! The centripetal term needs the rate ω, the tangential term the angular acceleration ω̇,
+//! which a gyro does not measure and which differentiating the gyro amplifies the noise of
+//! (eq. 9–11). This crate gets ω̇ from accelerometers instead, for **any** layout of single-axis
+//! accelerometers, predicts the errors analytically, and compensates a triad streaming.
+//!
+//! ## The measurement model
+//!
+//! A single-axis accelerometer `i` at position `l_i` with unit sensing axis `u_i` reads
+//! (DESIGN.md, model (*); the paper's missing eq. 23)
+//!
+//! ```text
+//! A_i = u_iᵀ f + (l_i × u_i)ᵀ ω̇ + u_iᵀ W(ω) l_i + b_i + n_i,     W(ω) = ω ωᵀ − |ω|² I
+//! ```
+//!
+//! Stacked over N sensors this is linear: `A = F f + T ω̇ + C w(ω) + b + n`
+//! ([`model::Regressor`], [`model::centripetal_vector`]). Two ways to solve it
+//! ([`solve::Design`]):
+//!
+//! * **gyro-free**: `f` and the six centripetal products `w` are nuisance parameters,
+//!   projected out; ω̇ is identifiable iff `rank [F C T] = rank [F C] + 3`. Generic layouts need
+//!   N ≥ 12; the paper's configuration 1 manages with 6 (eq. 24).
+//! * **gyro-aided**: the gyro's ω gives `C w`; `[f; ω̇]` follows by weighted least squares
+//!   (needs `rank [F T] = 6`, N ≥ 6; the paper's configuration 2, eq. 26).
+//!
+//! Design happens once (faer SVDs, identifiability, conditioning); the result is a plain
+//! matrix, the [`solve::Estimator`], applied per sample without allocation or failure.
+//! [`budget`] propagates accelerometer noise and bias, gyro error and lever arm through it.
+//!
+//! ## A preset: the paper's configuration 1
+//!
+//! ```
+//! use leverarm::array::config1;
+//! use leverarm::budget;
+//! use leverarm::solve::{AccelNoise, Config1ClosedForm, Design};
+//! use nalgebra::Vector3;
+//!
+//! let l = 0.05; // inner lever arm, m
+//! let layout = config1(l)?;
+//! let design = Design::gyro_free(&layout, &AccelNoise::Default(1e-3))?;
+//!
+//! // truth: gravity at the reference point, spinning and accelerating
+//! let (f, w, wd) = (Vector3::new(0.0, 0.0, 9.8), Vector3::new(0.5, -1.0, 2.0), Vector3::new(3.0, 0.0, -1.0));
+//! let readings = leverarm::model::readings(&layout, &f, &w, &wd);
+//!
+//! let est = design.estimator().angular_acceleration(&readings, &Vector3::zeros());
+//! assert!((est - wd).norm() < 1e-9);
+//! // the closed form of eq. 24 agrees
+//! let closed = Config1ClosedForm::<f64>::new(l)?.angular_acceleration(&readings.clone().try_into().unwrap());
+//! assert!((closed - wd).norm() < 1e-9);
+//! // eq. 25: each axis has std σ/(√2 l)
+//! let std = budget::wdot_covariance(&design)[(0, 0)].sqrt();
+//! assert!((std - 1e-3 / (2f64.sqrt() * l)).abs() < 1e-12);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! ## A custom layout
+//!
+//! ```
+//! use leverarm::array::{Accelerometer, Layout};
+//! use leverarm::solve::{AccelNoise, Design, DesignOptions};
+//! use leverarm::Mode;
+//! use nalgebra::Vector3;
+//!
+//! // eight z-axis sensors on a ring cannot see ω̇z, whatever the gyro says
+//! let sensors = (0..8)
+//!     .map(|k| {
+//!         let a = k as f64 * std::f64::consts::FRAC_PI_4;
+//!         Accelerometer::new(Vector3::new(0.1 * a.cos(), 0.1 * a.sin(), 0.0), Vector3::z())
+//!     })
+//!     .collect::<Result<Vec<_>, _>>()?;
+//! let ring = Layout::new(sensors)?;
+//! let obs = Design::analyse(&ring, &AccelNoise::Default(1e-3), Mode::GyroAided, &DesignOptions::default())?;
+//! assert!(!obs.is_identifiable());
+//! assert_eq!(obs.observable_rank, 2); // ω̇x and ω̇y only
+//! assert!(obs.unobservable_directions[0].z.abs() > 0.999_999);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! ## Modules
+//!
+//! | module | what | paper |
+//! |---|---|---|
+//! | [`kinematics`] | lever-arm terms, specific-force transfer, levelling | eq. 1–4 |
+//! | [`array`] | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
+//! | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
+//! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation | eq. 9, 24, 26 |
+//! | [`budget`] | error propagation and budgets, Cramér–Rao bound | eq. 11, 25, 27 |
+//! | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
+//!
+//! Units are SI throughout: m, s, m/s², rad/s, rad/s². Degrees and g appear only in
+//! constructors whose names say so. `docs/` in the repository holds the derivations and the
+//! list of discrepancies with the paper.
 #![forbid(unsafe_code)]
 
 pub mod array;
@@ -9,4 +110,12 @@ pub mod model;
 pub mod motion;
 
 pub use error::{LayoutError, Mode, SensorError, SolveError};
+pub mod filter;
+#[cfg(feature = "sim")]
+pub mod sim;
 pub mod solve;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
