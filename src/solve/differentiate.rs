@@ -17,10 +17,23 @@ pub struct GyroDifferentiator<T> {
     dt: T,
 }
 
-/// The previous gyro rate of a [`GyroDifferentiator`].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// The previous gyro rate of a [`GyroDifferentiator`], and how many samples were skipped
+/// since it arrived.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DifferentiatorState<T> {
     previous: Option<Vector3<T>>,
+    gap: u32,
+    last: Vector3<T>,
+}
+
+impl<T: RealField + Copy> Default for DifferentiatorState<T> {
+    fn default() -> Self {
+        Self {
+            previous: None,
+            gap: 0,
+            last: Vector3::zeros(),
+        }
+    }
 }
 
 impl<T: RealField + Copy> GyroDifferentiator<T> {
@@ -48,21 +61,41 @@ impl<T: RealField + Copy> GyroDifferentiator<T> {
 
     /// A fresh state (no previous sample).
     pub fn init(&self) -> DifferentiatorState<T> {
-        DifferentiatorState { previous: None }
+        DifferentiatorState::default()
     }
 
-    /// ω̇ (rad/s²) from the new gyro rate `omega` (rad/s). A non-finite rate does not replace
-    /// the stored one, so one bad sample cannot poison the next; its own output is not finite.
+    /// ω̇ (rad/s²) from the new gyro rate `omega` (rad/s), sampled ΔT after the previous one.
+    ///
+    /// A rate with a non-finite component is skipped: the state keeps the last good rate,
+    /// counts the gap, and the previous output is returned again; the next good rate is
+    /// differenced over the whole gap (`(ω_k − ω_j)/((k − j)ΔT)`), so one bad sample neither
+    /// poisons the state nor doubles the next estimate.
     #[inline]
     pub fn step(&self, state: &mut DifferentiatorState<T>, omega: &Vector3<T>) -> Vector3<T> {
+        if !omega.iter().all(|v| v.is_finite()) {
+            state.gap = state.gap.saturating_add(1);
+            return state.last;
+        }
         let out = match state.previous {
-            Some(p) => (omega - p) * self.inv_dt,
+            Some(p) => {
+                let span: T = nalgebra::convert(f64::from(state.gap) + 1.0);
+                (omega - p) * (self.inv_dt / span)
+            }
             None => Vector3::zeros(),
         };
-        if omega.iter().all(|v| v.is_finite()) {
-            state.previous = Some(*omega);
-        }
+        state.previous = Some(*omega);
+        state.gap = 0;
+        state.last = out;
         out
+    }
+
+    /// Tell the differentiator that a sample was dropped (e.g. because another input of the
+    /// same sample was not finite): the next difference spans one more interval.
+    #[inline]
+    pub fn skip(&self, state: &mut DifferentiatorState<T>) {
+        if state.previous.is_some() {
+            state.gap = state.gap.saturating_add(1);
+        }
     }
 }
 
@@ -90,12 +123,16 @@ mod tests {
         let d = GyroDifferentiator::<f64>::new(0.1).unwrap();
         let mut s = d.init();
         d.step(&mut s, &Vector3::new(1.0, 1.0, 1.0));
-        assert!(
-            !d.step(&mut s, &Vector3::new(f64::NAN, 0.0, 0.0))
-                .x
-                .is_finite()
-        );
-        let next = d.step(&mut s, &Vector3::new(1.1, 1.0, 1.0));
+        let first = d.step(&mut s, &Vector3::new(1.1, 1.0, 1.0));
+        assert!((first.x - 1.0).abs() < 1e-9);
+        // a NaN sample returns the previous output and is bridged
+        let held = d.step(&mut s, &Vector3::new(f64::NAN, 0.0, 0.0));
+        assert_eq!(held, first);
+        let next = d.step(&mut s, &Vector3::new(1.3, 1.0, 1.0));
+        assert!((next.x - 1.0).abs() < 1e-9, "differenced over two intervals: {next:?}");
+        // an explicit skip bridges too
+        d.skip(&mut s);
+        let next = d.step(&mut s, &Vector3::new(1.5, 1.0, 1.0));
         assert!((next.x - 1.0).abs() < 1e-9);
     }
 }
