@@ -207,7 +207,7 @@ impl<T: RealField + Copy> Estimator<T> {
         out: &mut [Estimate<T>],
     ) -> Result<(), SolveError> {
         let n = self.sensors();
-        if readings.len() % n != 0 {
+        if !readings.len().is_multiple_of(n) {
             return Err(SolveError::BatchShape {
                 field: "readings (a multiple of the sensor count)",
                 expected: (readings.len() / n + 1) * n,

@@ -1,0 +1,258 @@
+//! Seeded trials and the parallel Monte Carlo runner.
+//!
+//! # Seeding
+//!
+//! Every random draw of trial `i` under base seed `s` comes from ChaCha8 keyed by
+//! `ChaCha8Rng::seed_from_u64(s)` on the cipher's stream `i` (ChaCha's 64-bit stream id, so
+//! trials never share a keystream). Inside a trial each purpose has its own sub-stream, a
+//! disjoint block of 2⁶⁴ words of that keystream: gyro constants, triad constants,
+//! accelerometer biases, accelerometer scale factors, gyro noise, array noise, triad noise and
+//! one for the caller ([`Trial::user_rng`]). A trial's draws therefore depend only on
+//! `(s, i)` — not on the number of trials, the thread count or the order in which trials run
+//! — and switching one error source off (or adding a triad) leaves the draws of the others
+//! unchanged, so sweeps see common random numbers.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The purpose of a random sub-stream within a trial.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Substream {
+    GyroConstants = 0,
+    TriadConstants = 1,
+    ArrayBias = 2,
+    ArrayScaleFactor = 3,
+    GyroNoise = 4,
+    ArrayNoise = 5,
+    TriadNoise = 6,
+    User = 7,
+}
+
+/// One Monte Carlo trial: the base seed and the trial index, from which all its random draws
+/// derive (module docs, *Seeding*). A single simulation run is trial 0 of its seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Trial {
+    base_seed: u64,
+    index: u64,
+}
+
+impl Trial {
+    /// Trial `index` under `base_seed`.
+    pub const fn new(base_seed: u64, index: u64) -> Self {
+        Self { base_seed, index }
+    }
+
+    /// The base seed.
+    pub const fn base_seed(&self) -> u64 {
+        self.base_seed
+    }
+
+    /// The trial index.
+    pub const fn index(&self) -> u64 {
+        self.index
+    }
+
+    /// The generator of one of the trial's sub-streams.
+    pub(crate) fn rng(&self, substream: Substream) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.base_seed);
+        rng.set_stream(self.index);
+        rng.set_word_pos((substream as u128) << 64);
+        rng
+    }
+
+    /// A generator for the caller's own draws in this trial (e.g. a random lever arm),
+    /// independent of every draw the simulator makes. Derive further generators from it
+    /// (`ChaCha8Rng::from_rng(&mut rng)`) when one is not enough.
+    pub fn user_rng(&self) -> ChaCha8Rng {
+        self.rng(Substream::User)
+    }
+}
+
+/// A seeded, parallel Monte Carlo over `trials` trials `Trial::new(base_seed, i)`,
+/// `i = 0 … trials − 1`.
+///
+/// Trials run on the current rayon thread pool (install a pool to choose the thread count).
+/// Results are bit-identical whatever the thread count: each trial's draws depend only on
+/// `(base_seed, i)`, [`MonteCarlo::map`] returns results in trial order, and
+/// [`MonteCarlo::map_reduce`] combines them in a fixed order.
+///
+/// ```
+/// use leverarm::sim::MonteCarlo;
+/// use rand::Rng;
+///
+/// let mc = MonteCarlo::new(7, 100);
+/// // the mean of one uniform draw per trial
+/// let sum = mc.map_reduce(|trial| trial.user_rng().random::<f64>(), || 0.0, |a, b| a + b);
+/// assert!((sum / 100.0 - 0.5).abs() < 0.15);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MonteCarlo {
+    base_seed: u64,
+    trials: usize,
+}
+
+/// Trials per block of [`MonteCarlo::map_reduce`]: each block is reduced in trial order, then
+/// the blocks in block order, so the grouping never depends on the thread count.
+const REDUCE_BLOCK: usize = 16;
+
+impl MonteCarlo {
+    /// `trials` trials under `base_seed`.
+    pub const fn new(base_seed: u64, trials: usize) -> Self {
+        Self { base_seed, trials }
+    }
+
+    /// The base seed.
+    pub const fn base_seed(&self) -> u64 {
+        self.base_seed
+    }
+
+    /// The number of trials.
+    pub const fn trials(&self) -> usize {
+        self.trials
+    }
+
+    /// Trial `index`.
+    pub const fn trial(&self, index: usize) -> Trial {
+        Trial::new(self.base_seed, index as u64)
+    }
+
+    /// Run `f` on every trial in parallel; the results in trial order.
+    pub fn map<T, F>(&self, f: F) -> Vec<T>
+    where
+        T: Send,
+        F: Fn(Trial) -> T + Sync,
+    {
+        self.map_with_progress(f, |_, _| {})
+    }
+
+    /// As [`MonteCarlo::map`], calling `progress(done, total)` after each trial completes
+    /// (from whichever thread ran it; `done` counts up to `total` = the number of trials).
+    /// A command line drives a progress bar from it.
+    pub fn map_with_progress<T, F, P>(&self, f: F, progress: P) -> Vec<T>
+    where
+        T: Send,
+        F: Fn(Trial) -> T + Sync,
+        P: Fn(usize, usize) + Sync,
+    {
+        let done = AtomicUsize::new(0);
+        let total = self.trials;
+        (0..total)
+            .into_par_iter()
+            .map(|i| {
+                let r = f(self.trial(i));
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                r
+            })
+            .collect()
+    }
+
+    /// Map every trial with `f` and combine the results with `reduce`, starting from
+    /// `identity()`; 0 trials give `identity()`.
+    ///
+    /// `reduce` should be associative with `identity()` as its neutral element (a sum, a
+    /// running-moments merge); the grouping is fixed (blocks of 16 consecutive trials, each
+    /// folded in order, then the blocks folded in order), so even a floating-point sum is
+    /// bit-identical for any thread count.
+    pub fn map_reduce<T, F, I, R>(&self, f: F, identity: I, reduce: R) -> T
+    where
+        T: Send,
+        F: Fn(Trial) -> T + Sync,
+        I: Fn() -> T + Sync,
+        R: Fn(T, T) -> T + Sync,
+    {
+        self.map_reduce_with_progress(f, identity, reduce, |_, _| {})
+    }
+
+    /// As [`MonteCarlo::map_reduce`], with the progress callback of
+    /// [`MonteCarlo::map_with_progress`].
+    pub fn map_reduce_with_progress<T, F, I, R, P>(
+        &self,
+        f: F,
+        identity: I,
+        reduce: R,
+        progress: P,
+    ) -> T
+    where
+        T: Send,
+        F: Fn(Trial) -> T + Sync,
+        I: Fn() -> T + Sync,
+        R: Fn(T, T) -> T + Sync,
+        P: Fn(usize, usize) + Sync,
+    {
+        let done = AtomicUsize::new(0);
+        let total = self.trials;
+        let blocks = total.div_ceil(REDUCE_BLOCK);
+        let partial: Vec<T> = (0..blocks)
+            .into_par_iter()
+            .map(|b| {
+                let end = ((b + 1) * REDUCE_BLOCK).min(total);
+                let mut acc = identity();
+                for i in b * REDUCE_BLOCK..end {
+                    acc = reduce(acc, f(self.trial(i)));
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                }
+                acc
+            })
+            .collect();
+        partial.into_iter().fold(identity(), &reduce)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn substreams_are_distinct_and_reproducible() {
+        let t = Trial::new(1, 2);
+        let draw = |s: Substream| t.rng(s).random::<u64>();
+        let all = [
+            Substream::GyroConstants,
+            Substream::TriadConstants,
+            Substream::ArrayBias,
+            Substream::ArrayScaleFactor,
+            Substream::GyroNoise,
+            Substream::ArrayNoise,
+            Substream::TriadNoise,
+            Substream::User,
+        ];
+        let v: Vec<u64> = all.iter().map(|&s| draw(s)).collect();
+        for i in 0..v.len() {
+            for j in 0..i {
+                assert_ne!(v[i], v[j]);
+            }
+        }
+        assert_eq!(draw(Substream::ArrayBias), v[2]);
+        assert_ne!(
+            Trial::new(1, 3).rng(Substream::ArrayBias).random::<u64>(),
+            v[2]
+        );
+        assert_ne!(
+            Trial::new(2, 2).rng(Substream::ArrayBias).random::<u64>(),
+            v[2]
+        );
+    }
+
+    #[test]
+    fn map_keeps_trial_order_and_progress_counts() {
+        let mc = MonteCarlo::new(3, 37);
+        let calls = AtomicUsize::new(0);
+        let out = mc.map_with_progress(
+            |t| t.index(),
+            |done, total| {
+                assert!(done >= 1 && done <= total && total == 37);
+                calls.fetch_add(1, Ordering::Relaxed);
+            },
+        );
+        assert_eq!(out, (0..37).collect::<Vec<u64>>());
+        assert_eq!(calls.load(Ordering::Relaxed), 37);
+        assert_eq!(mc.map_reduce(|t| t.index(), || 0, |a, b| a + b), 666);
+        assert_eq!(
+            MonteCarlo::new(3, 0).map_reduce(|_| 1, || 5, |a, b| a + b),
+            5
+        );
+    }
+}
