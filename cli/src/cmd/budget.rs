@@ -1,0 +1,200 @@
+//! `leverarm budget`: the error budget of a layout in one mode, as one JSON object.
+//!
+//! Keys, in this order (units SI; a 3×3 matrix is an array of three rows):
+//!
+//! | key | value |
+//! |---|---|
+//! | `mode` | `"gyro-free"` or `"gyro-aided"` |
+//! | `sensors` | number of accelerometers N |
+//! | `identifiable` | whether ω̇ (and, gyro-aided, f) is identifiable |
+//! | `observable_rank` | observable directions of ω̇, 0–3 |
+//! | `condition_number` | of the reduced design; `null` when infinite |
+//! | `wdot_covariance` | `K R Kᵀ`, rad²/s⁴ |
+//! | `wdot_std` | its diagonal's square roots, rad/s² |
+//! | `force_covariance` | specific-force covariance, m²/s⁴ (gyro-aided, else `null`) |
+//! | `gyro_sensitivity` | `∂ω̂̇/∂ω` at `--omega`, s⁻¹ (zeros gyro-free) |
+//! | `gyro_induced_wdot_error` | exact ω̇ error of `--gyro-error` at `--omega`, rad/s² (zeros without it) |
+//! | `tangential_error_std` | std of `δω̇ × r` at `--lever-arm r`, m/s² (`null` without it) |
+//! | `differentiation_wdot_std` | `√2·σ/ΔT` of `--dt`, `--gyro-noise`, rad/s² (`null` without them) |
+//! | `crb_wdot_std` | square roots of the Cramér–Rao bound's diagonal, rad/s² |
+//! | `attains_crb` | whether `K R Kᵀ` equals the bound (1e-6 relative) |
+//! | `observable_directions` | unit 3-vectors, best determined first, when not identifiable (else `null`) |
+//!
+//! When the layout is not identifiable in the mode, the command still succeeds (exit 0): it
+//! prints `identifiable: false`, the rank, the observable directions and the condition number,
+//! and `null` for every key derived from an estimator (`wdot_covariance`, `wdot_std`,
+//! `force_covariance`, `gyro_sensitivity`, `gyro_induced_wdot_error`, `tangential_error_std`,
+//! `crb_wdot_std`, `attains_crb`); `differentiation_wdot_std` does not depend on the layout
+//! and is still given.
+
+use crate::CliError;
+use crate::io::{
+    DesignArgs, LayoutArgs, Output, arr3, finite, parse_non_negative, parse_positive, parse_vec3,
+    rows, to_json,
+};
+use leverarm::budget::{BudgetInputs, ErrorBudget, differentiation_variance};
+use leverarm::{Mode, SolveError};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Options of `leverarm budget`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Which layout.
+    #[command(flatten)]
+    pub layout: LayoutArgs,
+    /// How to design the estimator.
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// True body rate ω at which to evaluate the gyro terms, rad/s (default 0,0,0).
+    /// Negative values: --omega=-1,2,3 (or --omega -1,2,3).
+    #[arg(long, value_name = "WX,WY,WZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub omega: Option<Vector3<f64>>,
+    /// Gyro error Δω whose ω̇ effect to report, rad/s.
+    #[arg(long, value_name = "DX,DY,DZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub gyro_error: Option<Vector3<f64>>,
+    /// Lever arm r at which to report the tangential-acceleration error, m.
+    #[arg(long, value_name = "RX,RY,RZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub lever_arm: Option<Vector3<f64>>,
+    /// Sample interval of the gyro-differentiation baseline, s (with --gyro-noise).
+    #[arg(
+        long,
+        value_name = "DT",
+        value_parser = parse_positive,
+        allow_hyphen_values = true,
+        requires = "gyro_noise"
+    )]
+    pub dt: Option<f64>,
+    /// Gyro white-noise std per sample of the baseline, rad/s (with --dt).
+    #[arg(
+        long,
+        value_name = "SIGMA",
+        value_parser = parse_non_negative,
+        allow_hyphen_values = true,
+        requires = "dt"
+    )]
+    pub gyro_noise: Option<f64>,
+}
+
+/// The JSON object printed by `leverarm budget` (field order is the key order).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BudgetReport {
+    /// Mode analysed.
+    pub mode: Mode,
+    /// Number of sensors.
+    pub sensors: usize,
+    /// Whether an estimator exists.
+    pub identifiable: bool,
+    /// Observable directions of ω̇.
+    pub observable_rank: usize,
+    /// Condition number, `None` when infinite.
+    pub condition_number: Option<f64>,
+    /// ω̇ covariance, rows.
+    pub wdot_covariance: Option<[[f64; 3]; 3]>,
+    /// ω̇ std.
+    pub wdot_std: Option<[f64; 3]>,
+    /// Force covariance (gyro-aided), rows.
+    pub force_covariance: Option<[[f64; 3]; 3]>,
+    /// Gyro sensitivity, rows.
+    pub gyro_sensitivity: Option<[[f64; 3]; 3]>,
+    /// ω̇ error of the gyro error.
+    pub gyro_induced_wdot_error: Option<[f64; 3]>,
+    /// Tangential error std at the lever arm.
+    pub tangential_error_std: Option<[f64; 3]>,
+    /// Differentiation baseline std.
+    pub differentiation_wdot_std: Option<f64>,
+    /// Cramér–Rao bound std.
+    pub crb_wdot_std: Option<[f64; 3]>,
+    /// Whether the estimator attains the bound.
+    pub attains_crb: Option<bool>,
+    /// Observable directions when not identifiable.
+    pub observable_directions: Option<Vec<[f64; 3]>>,
+}
+
+impl Args {
+    fn inputs(&self) -> BudgetInputs {
+        BudgetInputs {
+            omega: self.omega.unwrap_or_else(Vector3::zeros),
+            gyro_error: self.gyro_error,
+            lever_arm: self.lever_arm,
+            differentiation: self.dt.zip(self.gyro_noise),
+            accel_bias_std: None,
+        }
+    }
+}
+
+/// Compute the report for `args` (no printing), for reuse and tests.
+///
+/// # Errors
+/// Layout errors, an unusable noise model, a failed factorisation.
+pub fn report(args: &Args) -> Result<BudgetReport, CliError> {
+    let layout = args.layout.load()?;
+    let obs = args.design.analyse(&layout)?;
+    let design = if obs.is_identifiable() {
+        match args.design.design(&layout) {
+            Ok(d) => Some(d),
+            // the design's own rank test can be stricter than the analysis (rank [F T] < 6
+            // although ω̇ and f are each observable): report as not identifiable
+            Err(CliError::Solve(
+                SolveError::NotIdentifiable { .. } | SolveError::ForceNotIdentifiable { .. },
+            )) => None,
+            Err(e) => return Err(e),
+        }
+    } else {
+        None
+    };
+    let inputs = args.inputs();
+    let Some(design) = design else {
+        let differentiation_wdot_std = inputs
+            .differentiation
+            .map(|(dt, s)| differentiation_variance(s, dt).map(f64::sqrt))
+            .transpose()?;
+        return Ok(BudgetReport {
+            mode: obs.mode,
+            sensors: layout.sensors().len(),
+            identifiable: false,
+            observable_rank: obs.observable_rank,
+            condition_number: finite(obs.condition_number),
+            wdot_covariance: None,
+            wdot_std: None,
+            force_covariance: None,
+            gyro_sensitivity: None,
+            gyro_induced_wdot_error: None,
+            tangential_error_std: None,
+            differentiation_wdot_std,
+            crb_wdot_std: None,
+            attains_crb: None,
+            observable_directions: Some(obs.observable_directions.iter().map(arr3).collect()),
+        });
+    };
+    let b = ErrorBudget::new(&design, &inputs)?;
+    Ok(BudgetReport {
+        mode: b.mode,
+        sensors: b.sensors,
+        identifiable: true,
+        observable_rank: design.observability().observable_rank,
+        condition_number: finite(design.observability().condition_number),
+        wdot_covariance: Some(rows(&b.wdot_covariance)),
+        wdot_std: Some(arr3(&b.wdot_std)),
+        force_covariance: b.force_covariance.as_ref().map(rows),
+        gyro_sensitivity: Some(rows(&b.gyro_sensitivity)),
+        gyro_induced_wdot_error: Some(arr3(&b.gyro_induced_wdot_error)),
+        tangential_error_std: b.tangential_error_std.as_ref().map(arr3),
+        differentiation_wdot_std: b.differentiation_wdot_std,
+        crb_wdot_std: Some(arr3(&b.crb_wdot_std)),
+        attains_crb: Some(b.attains_crb),
+        observable_directions: None,
+    })
+}
+
+/// Print the budget JSON on stdout.
+///
+/// # Errors
+/// See [`report`]; a failed write.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let r = report(args)?;
+    let json = to_json(&r)?;
+    let mut out = Output::create(None)?;
+    out.emit(format_args!("{json}\n"))?;
+    out.finish()
+}
