@@ -114,8 +114,12 @@ pub mod filter;
 #[cfg(feature = "sim")]
 pub mod sim;
 pub mod solve;
+pub mod tangential;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
+pub mod centripetal;
+pub use centripetal::{CentripetalMode, CentripetalStrategy, StrategyError};
+pub use filter::{ButterworthLowPass, FilterError};

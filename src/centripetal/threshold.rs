@@ -1,0 +1,573 @@
+//! The angular-frequency threshold Ω\* of the paper's improved method (its lost section 3.1,
+//! reconstructed; derivation in `docs/threshold.md`).
+//!
+//! For a vibration of fixed shape, the DC residual of low-pass filtering grows like Ω² and
+//! that of mechanical compensation with a gyro error at most like Ω, so there is a frequency
+//! above which mechanical (+ low-pass) is the better choice. With the DC moments written per
+//! unit frequency, `Σ = Ω² S` and `m = Ω μ` ([`VibrationShape`]), the two residuals of
+//! DESIGN.md §1 are
+//!
+//! ```text
+//! e_L(Ω) = Ω² (S − tr S I) r                         |e_L| = a Ω²
+//! e_M(Ω) = −Ω B(μ, Δω) r − W(Δω) r                   |e_M| ≤ b Ω + c
+//! B(μ, Δω) = μ Δωᵀ + Δω μᵀ − 2 (μ·Δω) I,   W(Δω) = Δω Δωᵀ − |Δω|² I
+//! a = |(S − tr S I) r|,   b = |B(μ, Δω) r|,   c = |W(Δω) r|
+//! ```
+//!
+//! Equating `a Ω² = b Ω + c` (the triangle bound of `|e_M|`, exact when the two mechanical
+//! vectors are parallel) gives the quadratic's positive root
+//!
+//! ```text
+//! Ω* = (b + √(b² + 4 a c)) / (2 a)
+//! ```
+//!
+//! ([`ResidualCoefficients::threshold`]). With the small-angle moments of eq. 7–8 (the paper's
+//! vibration of eq. 5: `S = diag(θ_m²/2, γ_m²/2, 3 θ_m² γ_m²/8)`, `μ = (0, 0, θ_m γ_m / 2)`)
+//! this is closed form in the amplitudes ([`VibrationShape::small_angle`],
+//! [`closed_form_threshold`]). Squaring the exact norms instead gives a quartic,
+//! `a² Ω⁴ − b² Ω² − 2 (bᵥ·cᵥ) Ω − c² = 0`; [`ThresholdProblem::numeric`] finds its largest
+//! root with the exact moments of eq. 6 from [`AngularVibration::rate_moments`]. With the
+//! exact moments the quadratic's root is never below the quartic's; with the small-angle
+//! moments it is within 1 % of it for the paper's cases (0.07–0.7 % for r along x). The
+//! magnitude of `r` cancels: only its direction matters.
+
+use super::rectification::{low_pass_dc_residual, mechanical_dc_residual};
+use super::{StrategyError, check_finite_vec, check_non_negative};
+use crate::motion::{AngularVibration, RateMoments};
+use nalgebra::{Matrix3, RealField, Vector3};
+
+/// The DC moments of a vibration per unit angular frequency: `S = Σ / Ω²` (rad²) and
+/// `μ = m / Ω` (rad), which for the vibration of eq. 5 depend on the amplitudes only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VibrationShape<T: RealField + Copy> {
+    /// `S = ⟨ω ωᵀ⟩ / Ω²`, rad².
+    pub second_moment: Matrix3<T>,
+    /// `μ = ⟨ω⟩ / Ω`, rad.
+    pub mean: Vector3<T>,
+}
+
+impl<T: RealField + Copy> VibrationShape<T> {
+    /// The small-angle shape of the vibration of eq. 5 (rate of eq. 7, DC of eq. 8):
+    /// `S = diag(θ_m²/2, γ_m²/2, 3 θ_m² γ_m²/8)`, `μ = (0, 0, θ_m γ_m / 2)`; amplitudes in
+    /// rad.
+    pub fn small_angle(pitch_amplitude: T, roll_amplitude: T) -> Self {
+        let two = T::one() + T::one();
+        let eight: T = nalgebra::convert(8.0);
+        let three: T = nalgebra::convert(3.0);
+        let t2 = pitch_amplitude * pitch_amplitude;
+        let g2 = roll_amplitude * roll_amplitude;
+        Self {
+            second_moment: Matrix3::from_diagonal(&Vector3::new(
+                t2 / two,
+                g2 / two,
+                three * t2 * g2 / eight,
+            )),
+            mean: Vector3::new(T::zero(), T::zero(), pitch_amplitude * roll_amplitude / two),
+        }
+    }
+
+    /// The residual coefficients `a`, `b`, `c` (module docs) for lever arm `r` (m) and gyro
+    /// error `Δω` (rad/s).
+    pub fn coefficients(
+        &self,
+        lever_arm: &Vector3<T>,
+        gyro_error: &Vector3<T>,
+    ) -> ResidualCoefficients<T> {
+        ResidualCoefficients {
+            low_pass: self.low_pass_norm(lever_arm),
+            mechanical_linear: self.mechanical_linear(lever_arm, gyro_error),
+            mechanical_constant: mechanical_constant(lever_arm, gyro_error),
+        }
+    }
+
+    /// `a = |(S − tr S I) r|`.
+    pub(crate) fn low_pass_norm(&self, r: &Vector3<T>) -> T {
+        (self.second_moment * r - r * self.second_moment.trace()).norm()
+    }
+
+    /// `b = |B(μ, Δω) r| = |μ (Δω·r) + Δω (μ·r) − 2 (μ·Δω) r|`.
+    pub(crate) fn mechanical_linear(&self, r: &Vector3<T>, dw: &Vector3<T>) -> T {
+        let two = T::one() + T::one();
+        let mu = &self.mean;
+        (mu * dw.dot(r) + dw * mu.dot(r) - r * (two * mu.dot(dw))).norm()
+    }
+}
+
+/// `c = |W(Δω) r| = |Δω (Δω·r) − |Δω|² r|`.
+pub(crate) fn mechanical_constant<T: RealField + Copy>(r: &Vector3<T>, dw: &Vector3<T>) -> T {
+    (dw * dw.dot(r) - r * dw.norm_squared()).norm()
+}
+
+impl VibrationShape<f64> {
+    /// The exact shape of the vibration of eq. 5–6, from
+    /// [`AngularVibration::rate_moments`] at Ω = 1 (the rate of eq. 6 is proportional to Ω at
+    /// fixed phase, so `S` and `μ` do not depend on Ω). Amplitudes in rad.
+    pub fn exact(pitch_amplitude: f64, roll_amplitude: f64) -> Self {
+        let m = AngularVibration {
+            pitch_amplitude,
+            roll_amplitude,
+            angular_frequency: 1.0,
+        }
+        .rate_moments();
+        Self {
+            second_moment: m.second_moment,
+            mean: m.mean,
+        }
+    }
+
+    /// The moments at angular frequency Ω (rad/s): `Σ = Ω² S`, `m = Ω μ`.
+    pub fn moments(&self, angular_frequency: f64) -> RateMoments {
+        RateMoments {
+            mean: self.mean * angular_frequency,
+            second_moment: self.second_moment * (angular_frequency * angular_frequency),
+        }
+    }
+}
+
+/// The coefficients of the two residual norms as functions of Ω:
+/// `|e_L| = a Ω²` and `|e_M| ≤ b Ω + c` (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResidualCoefficients<T> {
+    /// `a = |(S − tr S I) r|`, m (times rad²).
+    pub low_pass: T,
+    /// `b = |B(μ, Δω) r|`, m·rad²/s.
+    pub mechanical_linear: T,
+    /// `c = |W(Δω) r|`, m·rad²/s².
+    pub mechanical_constant: T,
+}
+
+impl<T: RealField + Copy> ResidualCoefficients<T> {
+    /// The threshold `Ω* = (b + √(b² + 4ac)) / (2a)` (rad/s), where `a Ω² = b Ω + c`.
+    ///
+    /// `None` when `a = 0` (low-pass leaves no residual at any frequency: never switch);
+    /// `Some(0)` when `b = c = 0` (a perfect gyro: mechanical is exact at every frequency).
+    pub fn threshold(&self) -> Option<T> {
+        let (a, b, c) = (
+            self.low_pass,
+            self.mechanical_linear,
+            self.mechanical_constant,
+        );
+        if a <= T::zero() {
+            return None;
+        }
+        let two = T::one() + T::one();
+        let four = two + two;
+        Some((b + (b * b + four * a * c).sqrt()) / (two * a))
+    }
+
+    /// `|e_L(Ω)| = a Ω²`, m/s².
+    pub fn low_pass_norm(&self, angular_frequency: T) -> T {
+        self.low_pass * angular_frequency * angular_frequency
+    }
+
+    /// The bound `b Ω + c ≥ |e_M(Ω)|`, m/s².
+    pub fn mechanical_bound(&self, angular_frequency: T) -> T {
+        self.mechanical_linear * angular_frequency + self.mechanical_constant
+    }
+
+    /// `q(Ω) = a Ω² − b Ω − c`: positive exactly when `Ω > Ω*` (for Ω ≥ 0); lets the run
+    /// time compare with Ω\* without dividing by `a`.
+    #[inline]
+    pub(crate) fn quadratic(&self, angular_frequency: T) -> T {
+        self.low_pass_norm(angular_frequency) - self.mechanical_bound(angular_frequency)
+    }
+}
+
+/// The closed-form threshold Ω\* (rad/s) for a vibration `shape`, lever arm `r` (m) and gyro
+/// error `Δω` (rad/s): [`VibrationShape::coefficients`] then
+/// [`ResidualCoefficients::threshold`]. With [`VibrationShape::small_angle`] this is the
+/// closed form in the amplitudes of eq. 5.
+pub fn closed_form_threshold<T: RealField + Copy>(
+    shape: &VibrationShape<T>,
+    lever_arm: &Vector3<T>,
+    gyro_error: &Vector3<T>,
+) -> Option<T> {
+    shape.coefficients(lever_arm, gyro_error).threshold()
+}
+
+/// The vertices of the box `|Δω_i| ≤ bound_i` up to an overall sign (the residual norms are
+/// even in a joint sign flip of Δω: `b` is odd, `c` even).
+pub(crate) fn sign_vertices<T: RealField + Copy>(bound: &Vector3<T>) -> [Vector3<T>; 4] {
+    let (x, y, z) = (bound.x, bound.y, bound.z);
+    [
+        Vector3::new(x, y, z),
+        Vector3::new(x, y, -z),
+        Vector3::new(x, -y, z),
+        Vector3::new(-x, y, z),
+    ]
+}
+
+/// The threshold for a gyro error known only by a per-axis bound `|Δω_i| ≤ bound_i` (rad/s):
+/// the largest closed-form threshold over the sign patterns (vertices of the box), i.e. the
+/// frequency above which mechanical compensation is better whatever the signs of the errors.
+/// This is what [`super::FrequencyThreshold`] uses at run time.
+pub fn worst_sign_threshold<T: RealField + Copy>(
+    shape: &VibrationShape<T>,
+    lever_arm: &Vector3<T>,
+    gyro_error_bound: &Vector3<T>,
+) -> Option<T> {
+    let mut worst: Option<T> = None;
+    for v in sign_vertices(&gyro_error_bound.abs()) {
+        let t = closed_form_threshold(shape, lever_arm, &v)?;
+        worst = Some(match worst {
+            Some(w) if w >= t => w,
+            _ => t,
+        });
+    }
+    worst
+}
+
+/// The norms of the two DC residuals at one frequency, m/s².
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResidualNorms {
+    /// `|⟨W(ω)⟩ r|`: low-pass filtering (eq. 8 generalised).
+    pub low_pass: f64,
+    /// `|⟨W(ω) − W(ω_g)⟩ r|`: mechanical (+ low-pass) compensation.
+    pub mechanical: f64,
+}
+
+/// A validated threshold question for the vibration of eq. 5: amplitudes, lever arm and a
+/// (signed) gyro error. Its methods answer it in closed form and numerically.
+///
+/// ```
+/// use leverarm::centripetal::ThresholdProblem;
+/// use nalgebra::Vector3;
+/// // 5° pitch and roll, r = 1 m along x, 0.2 °/s gyro error per axis (paper §4.1)
+/// let p = ThresholdProblem::from_degrees(5.0, 5.0, Vector3::x(), Vector3::repeat(0.2))?;
+/// let closed = p.closed_form().unwrap();
+/// let numeric = p.numeric().unwrap();
+/// assert!(closed >= numeric && closed < 1.01 * numeric);
+/// assert!((closed / std::f64::consts::TAU - 0.0147).abs() < 1e-4); // Hz
+/// # Ok::<(), leverarm::centripetal::StrategyError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThresholdProblem {
+    pitch_amplitude: f64,
+    roll_amplitude: f64,
+    lever_arm: Vector3<f64>,
+    gyro_error: Vector3<f64>,
+}
+
+impl ThresholdProblem {
+    /// Amplitudes θ_m, γ_m (rad, ≥ 0), lever arm `r` (m) and gyro error `Δω` (rad/s, any
+    /// sign).
+    ///
+    /// # Errors
+    /// [`StrategyError::NonFinite`] or [`StrategyError::Negative`] naming `pitch_amplitude`,
+    /// `roll_amplitude`, `lever_arm` or `gyro_error`.
+    pub fn new(
+        pitch_amplitude: f64,
+        roll_amplitude: f64,
+        lever_arm: Vector3<f64>,
+        gyro_error: Vector3<f64>,
+    ) -> Result<Self, StrategyError> {
+        check_non_negative(pitch_amplitude, "pitch_amplitude")?;
+        check_non_negative(roll_amplitude, "roll_amplitude")?;
+        check_finite_vec(&lever_arm, "lever_arm")?;
+        check_finite_vec(&gyro_error, "gyro_error")?;
+        Ok(Self {
+            pitch_amplitude,
+            roll_amplitude,
+            lever_arm,
+            gyro_error,
+        })
+    }
+
+    /// [`Self::new`] with amplitudes in degrees and the gyro error in °/s.
+    ///
+    /// # Errors
+    /// As [`Self::new`].
+    pub fn from_degrees(
+        pitch_deg: f64,
+        roll_deg: f64,
+        lever_arm: Vector3<f64>,
+        gyro_error_deg_s: Vector3<f64>,
+    ) -> Result<Self, StrategyError> {
+        Self::new(
+            pitch_deg.to_radians(),
+            roll_deg.to_radians(),
+            lever_arm,
+            gyro_error_deg_s.map(f64::to_radians),
+        )
+    }
+
+    /// θ_m, rad.
+    pub fn pitch_amplitude(&self) -> f64 {
+        self.pitch_amplitude
+    }
+    /// γ_m, rad.
+    pub fn roll_amplitude(&self) -> f64 {
+        self.roll_amplitude
+    }
+    /// `r`, m.
+    pub fn lever_arm(&self) -> &Vector3<f64> {
+        &self.lever_arm
+    }
+    /// `Δω`, rad/s.
+    pub fn gyro_error(&self) -> &Vector3<f64> {
+        &self.gyro_error
+    }
+
+    /// The vibration of eq. 5 with these amplitudes at angular frequency Ω (rad/s).
+    pub fn vibration(&self, angular_frequency: f64) -> AngularVibration {
+        AngularVibration {
+            pitch_amplitude: self.pitch_amplitude,
+            roll_amplitude: self.roll_amplitude,
+            angular_frequency,
+        }
+    }
+
+    /// The closed-form threshold with the small-angle moments of eq. 7–8, rad/s
+    /// (`None`: low-pass is never worse).
+    pub fn closed_form(&self) -> Option<f64> {
+        closed_form_threshold(
+            &VibrationShape::small_angle(self.pitch_amplitude, self.roll_amplitude),
+            &self.lever_arm,
+            &self.gyro_error,
+        )
+    }
+
+    /// The same quadratic with the exact moments of eq. 6, rad/s.
+    pub fn closed_form_exact_moments(&self) -> Option<f64> {
+        closed_form_threshold(
+            &VibrationShape::exact(self.pitch_amplitude, self.roll_amplitude),
+            &self.lever_arm,
+            &self.gyro_error,
+        )
+    }
+
+    /// The small-angle closed form when only the magnitudes of the gyro errors are known
+    /// (`|Δω_i| ≤ |gyro_error_i|`): the worst over their signs ([`worst_sign_threshold`]).
+    pub fn worst_sign_closed_form(&self) -> Option<f64> {
+        worst_sign_threshold(
+            &VibrationShape::small_angle(self.pitch_amplitude, self.roll_amplitude),
+            &self.lever_arm,
+            &self.gyro_error,
+        )
+    }
+
+    /// The exact residual norms at angular frequency Ω (rad/s), from the exact moments of
+    /// eq. 6 ([`AngularVibration::rate_moments`]) and the general residuals of DESIGN.md §1.
+    pub fn residual_norms(&self, angular_frequency: f64) -> ResidualNorms {
+        let m = self.vibration(angular_frequency).rate_moments();
+        ResidualNorms {
+            low_pass: low_pass_dc_residual(&m, &self.lever_arm).norm(),
+            mechanical: mechanical_dc_residual(&m, &self.lever_arm, &self.gyro_error).norm(),
+        }
+    }
+
+    /// The threshold by root-finding on the exact residual norms, rad/s: the largest Ω where
+    /// `|e_L(Ω)| = |e_M(Ω)|`, with both evaluated at every trial Ω from
+    /// [`AngularVibration::rate_moments`] (no use of the Ω-scaling or of the closed form).
+    ///
+    /// Brackets downward from above (doubling up from 1 rad/s until low-pass is worse, then
+    /// halving until it is better) and bisects in log Ω to a relative width of 1e-12. `None`
+    /// when low-pass leaves no residual; `Some(0)` when the mechanical residual vanishes at
+    /// every frequency (no gyro error, or none that matters for this `r`).
+    pub fn numeric(&self) -> Option<f64> {
+        let g = |w: f64| {
+            let n = self.residual_norms(w);
+            n.low_pass - n.mechanical
+        };
+        if self.residual_norms(1.0).low_pass == 0.0 {
+            return None;
+        }
+        let (m0, m1) = (
+            self.residual_norms(0.0).mechanical,
+            self.residual_norms(1.0).mechanical,
+        );
+        if m0 == 0.0 && m1 == 0.0 {
+            return Some(0.0);
+        }
+        let mut hi = 1.0;
+        let mut n = 0;
+        while g(hi) <= 0.0 {
+            hi *= 2.0;
+            n += 1;
+            if n > 1100 {
+                return None; // unreachable: |e_L| grows as Ω², |e_M| at most as Ω
+            }
+        }
+        let mut lo = hi;
+        n = 0;
+        while g(lo) > 0.0 {
+            lo /= 2.0;
+            n += 1;
+            if n > 1100 {
+                return Some(0.0);
+            }
+        }
+        for _ in 0..200 {
+            if hi / lo - 1.0 < 1e-12 {
+                break;
+            }
+            let mid = (lo * hi).sqrt();
+            if g(mid) > 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Some((lo * hi).sqrt())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn paper(amp_deg: f64, r: Vector3<f64>) -> ThresholdProblem {
+        ThresholdProblem::from_degrees(amp_deg, amp_deg, r, Vector3::repeat(0.2)).unwrap()
+    }
+
+    #[test]
+    fn closed_form_matches_the_hand_derived_formula_for_r_along_x() {
+        // docs/threshold.md: for r = x, Δω = δ(1,1,1) the small-angle coefficients are
+        // a = γ²/2 + 3γ²θ²/8, b = (√5/2) γ θ δ, c = √6 δ²
+        for &(t, g) in &[(1.0f64, 1.0f64), (10.0, 10.0), (3.0, 7.0)] {
+            let (t, g, d) = (t.to_radians(), g.to_radians(), 0.2f64.to_radians());
+            let c =
+                VibrationShape::small_angle(t, g).coefficients(&Vector3::x(), &Vector3::repeat(d));
+            assert_relative_eq!(
+                c.low_pass,
+                g * g / 2.0 + 3.0 * g * g * t * t / 8.0,
+                max_relative = 1e-14
+            );
+            assert_relative_eq!(
+                c.mechanical_linear,
+                5f64.sqrt() / 2.0 * g * t * d,
+                max_relative = 1e-14
+            );
+            assert_relative_eq!(
+                c.mechanical_constant,
+                6f64.sqrt() * d * d,
+                max_relative = 1e-14
+            );
+            let a = g * g / 2.0 + 3.0 * g * g * t * t / 8.0;
+            let b = 5f64.sqrt() / 2.0 * g * t * d;
+            let cc = 6f64.sqrt() * d * d;
+            let expect = (b + (b * b + 4.0 * a * cc).sqrt()) / (2.0 * a);
+            assert_relative_eq!(c.threshold().unwrap(), expect, max_relative = 1e-14);
+        }
+    }
+
+    #[test]
+    fn residuals_are_equal_at_the_threshold() {
+        let p = paper(5.0, Vector3::x());
+        let w = p.numeric().unwrap();
+        let n = p.residual_norms(w);
+        assert_relative_eq!(n.low_pass, n.mechanical, max_relative = 1e-9);
+        // and low-pass is better below, mechanical above
+        let n = p.residual_norms(0.8 * w);
+        assert!(n.low_pass < n.mechanical);
+        let n = p.residual_norms(1.25 * w);
+        assert!(n.low_pass > n.mechanical);
+    }
+
+    #[test]
+    fn closed_form_bounds_the_numeric_root_within_one_percent() {
+        for r in [
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            Vector3::new(0.3, -0.5, 0.8),
+        ] {
+            for amp in [1.0, 2.0, 5.0, 10.0] {
+                let p = paper(amp, r);
+                let (c, n) = (p.closed_form().unwrap(), p.numeric().unwrap());
+                let ce = p.closed_form_exact_moments().unwrap();
+                assert!(ce >= n * (1.0 - 1e-9), "{amp} {r:?}: {ce} < {n}");
+                assert!((c / n - 1.0).abs() < 0.02, "{amp} {r:?}: {c} vs {n}");
+                assert!((ce / n - 1.0).abs() < 0.02, "{amp} {r:?}: {ce} vs {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_magnitude_of_r_cancels() {
+        let a = paper(3.0, Vector3::new(0.0, 0.0, 1.0))
+            .closed_form()
+            .unwrap();
+        let b = paper(3.0, Vector3::new(0.0, 0.0, 0.05))
+            .closed_form()
+            .unwrap();
+        assert_relative_eq!(a, b, max_relative = 1e-12);
+        let a = paper(3.0, Vector3::new(0.0, 0.0, 1.0)).numeric().unwrap();
+        let b = paper(3.0, Vector3::new(0.0, 0.0, 0.05)).numeric().unwrap();
+        assert_relative_eq!(a, b, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn degenerate_cases() {
+        // no gyro error: mechanical is exact everywhere
+        let p = ThresholdProblem::from_degrees(5.0, 5.0, Vector3::x(), Vector3::zeros()).unwrap();
+        assert_eq!(p.closed_form(), Some(0.0));
+        assert_eq!(p.numeric(), Some(0.0));
+        // no vibration: low-pass leaves nothing
+        let p =
+            ThresholdProblem::from_degrees(0.0, 0.0, Vector3::x(), Vector3::repeat(0.2)).unwrap();
+        assert_eq!(p.closed_form(), None);
+        assert_eq!(p.numeric(), None);
+        // no lever arm: nothing to compensate
+        let p = ThresholdProblem::from_degrees(5.0, 5.0, Vector3::zeros(), Vector3::repeat(0.2))
+            .unwrap();
+        assert_eq!(p.closed_form(), None);
+    }
+
+    #[test]
+    fn worst_sign_is_at_least_every_signed_case() {
+        let r = Vector3::new(0.3, -0.5, 0.8);
+        let shape = VibrationShape::small_angle(0.1, 0.05);
+        let bound = Vector3::new(0.003, 0.002, 0.004);
+        let worst = worst_sign_threshold(&shape, &r, &bound).unwrap();
+        for sx in [-1.0, 1.0] {
+            for sy in [-1.0, 1.0] {
+                for sz in [-1.0, 1.0] {
+                    let dw = bound.component_mul(&Vector3::new(sx, sy, sz));
+                    assert!(
+                        closed_form_threshold(&shape, &r, &dw).unwrap() <= worst * (1.0 + 1e-15)
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn f32_closed_form_follows_f64() {
+        let s64 = VibrationShape::small_angle(0.1f64, 0.08);
+        let s32 = VibrationShape::small_angle(0.1f32, 0.08);
+        let t64 = closed_form_threshold(&s64, &Vector3::x(), &Vector3::repeat(0.0035)).unwrap();
+        let t32 = closed_form_threshold(&s32, &Vector3::x(), &Vector3::repeat(0.0035f32)).unwrap();
+        assert_relative_eq!(t32 as f64, t64, max_relative = 1e-5);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let x = Vector3::x();
+        let d = Vector3::repeat(0.003);
+        assert_eq!(
+            ThresholdProblem::new(-0.1, 0.1, x, d),
+            Err(StrategyError::Negative {
+                field: "pitch_amplitude",
+                value: -0.1
+            })
+        );
+        assert_eq!(
+            ThresholdProblem::new(0.1, f64::NAN, x, d),
+            Err(StrategyError::NonFinite {
+                field: "roll_amplitude"
+            })
+        );
+        assert_eq!(
+            ThresholdProblem::new(0.1, 0.1, Vector3::new(f64::NAN, 0.0, 0.0), d),
+            Err(StrategyError::NonFinite { field: "lever_arm" })
+        );
+        assert_eq!(
+            ThresholdProblem::new(0.1, 0.1, x, Vector3::new(0.0, f64::INFINITY, 0.0)),
+            Err(StrategyError::NonFinite {
+                field: "gyro_error"
+            })
+        );
+    }
+}

@@ -1,0 +1,849 @@
+//! Butterworth low-pass filters for the centripetal strategies (paper sections 2.1 and 3:
+//! "low-pass filtering" and "mechanical compensation + low-pass filtering").
+//!
+//! [`ButterworthLowPass`] is an immutable, validated design: order 1–8, cutoff `f_c` and
+//! sample rate `f_s` in Hz, realised as a cascade of second-order sections (plus one
+//! first-order section for odd orders) obtained by the bilinear transform with the cutoff
+//! pre-warped, `K = tan(π f_c / f_s)`, so that the digital filter is exactly −3 dB at `f_c`.
+//! The caller owns the filter state ([`LowPassState`] for a scalar, [`LowPassState3`] for a
+//! `Vector3`), so one design can run any number of channels; [`ButterworthLowPass::process`]
+//! and [`ButterworthLowPass::process3`] are infallible and allocation-free (fixed-capacity
+//! arrays, no heap).
+//!
+//! # Why not `biquad` or `idsp`
+//!
+//! Both were checked (crates.io, 2026): `biquad` 0.6 (well kept, `no_std`) designs single
+//! second-order sections from the RBJ cookbook with one Q; a Butterworth filter of order N
+//! needs the per-section Q values and a first-order section for odd N, which it leaves to the
+//! caller, and its `DirectForm*` types hold coefficients and state together (we want them
+//! apart, STYLE.md) and are generic over `num_traits::Float`, not nalgebra's `RealField`.
+//! `idsp` 0.23 (well kept, configuration/state split via `dsp-process`) has biquads but lists
+//! Butterworth SOS cascades as a TODO in its source, targets mostly integer/fixed-point math,
+//! and needs Rust 1.91 (this crate's MSRV is 1.89). Neither supports arbitrary order, so the
+//! design (≈ 60 lines) is written here and checked against scipy's `butter` as golden numbers.
+//!
+//! # Structure and numerics
+//!
+//! Each second-order section is the bilinear (trapezoidal) discretisation of the analog
+//! section `1 / (s² + s/Q + 1)` (s in units of the pre-warped cutoff), and is run as a
+//! *topology-preserving* state-variable filter (Zavalishin's TPT SVF; two trapezoidal
+//! integrators, `g = K`, `k = 1/Q`). Its transfer function is exactly the bilinear biquad
+//! `(b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)` that scipy's `butter(..., output='sos')`
+//! prints ([`ButterworthLowPass::sections`] reports those coefficients), but the recursion
+//! works on the deviation of the input from the integrator states, so a settled state passes
+//! its constant exactly, and the low-pass integrator is accumulated with Kahan compensation.
+//! Without that, any float recursion with poles this close to z = 1 has a dead band at DC of
+//! about `ε / K²` (measured for transposed direct form II in f32: 1e-4 to 4e-4 relative for
+//! 6th order at `f_c / f_s = 0.003`, and 0.16 m/s² on gravity for 4th order at 0.05 Hz /
+//! 100 Hz), which would corrupt precisely the DC
+//! residual of eq. 8 that the strategies are about; with it, f32 settles on a constant to a
+//! few ulps. Odd orders add one first-order TPT
+//! section `1 / (s + 1)`. Sections run in increasing Q (the real pole first), the order
+//! scipy's `zpk2sos` uses.
+//!
+//! The design is done in `f64` and `g`, `k` are then cast to `T`; the f32 filter's response
+//! is that of the cast parameters (checked at DC, at the cutoff and against the f64 impulse
+//! response).
+//!
+//! # Non-finite samples
+//!
+//! A NaN or infinite input never enters the state: `process` leaves the state untouched,
+//! returns the last good output and counts the sample in [`LowPassState::skipped`]. The filter
+//! therefore recovers at the next finite sample with no transient beyond the dropped sample.
+
+use nalgebra::{RealField, Vector3};
+
+/// Highest supported order.
+pub const MAX_ORDER: usize = 8;
+/// Number of sections a state holds (`MAX_ORDER / 2`).
+const MAX_SECTIONS: usize = MAX_ORDER / 2;
+
+/// An invalid filter design parameter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FilterError {
+    /// `order` is 0 or above [`MAX_ORDER`].
+    #[error("order must be in 1..=8, got {order}")]
+    Order {
+        /// The order that was given.
+        order: usize,
+    },
+    /// `sample_rate` is NaN, infinite, zero or negative.
+    #[error("sample_rate must be finite and positive, got {sample_rate} Hz")]
+    SampleRate {
+        /// The sample rate that was given, Hz.
+        sample_rate: f64,
+    },
+    /// `cutoff` is not in the open interval (0, sample_rate / 2).
+    #[error("cutoff must be in (0, {nyquist}) Hz (below Nyquist), got {cutoff} Hz")]
+    Cutoff {
+        /// The cutoff that was given, Hz.
+        cutoff: f64,
+        /// Half the sample rate, Hz.
+        nyquist: f64,
+    },
+}
+
+/// The transfer-function coefficients of one section,
+/// `(b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)` (a first-order section has
+/// `b2 = a2 = 0`), as scipy's `sos` rows print them up to the split of the gain. Reported by
+/// [`ButterworthLowPass::sections`] for inspection; the filter runs the equivalent TPT
+/// state-variable form (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SecondOrderSection {
+    /// Numerator coefficient of z⁰.
+    pub b0: f64,
+    /// Numerator coefficient of z⁻¹.
+    pub b1: f64,
+    /// Numerator coefficient of z⁻².
+    pub b2: f64,
+    /// Denominator coefficient of z⁻¹ (the z⁰ coefficient is 1).
+    pub a1: f64,
+    /// Denominator coefficient of z⁻².
+    pub a2: f64,
+}
+
+impl SecondOrderSection {
+    const ZERO: Self = Self {
+        b0: 0.0,
+        b1: 0.0,
+        b2: 0.0,
+        a1: 0.0,
+        a2: 0.0,
+    };
+}
+
+/// One TPT section in the run-time scalar type.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Tpt<T> {
+    /// Pre-warped integrator gain `g = tan(π f_c / f_s)` (as cast to `T`).
+    g: T,
+    /// Damping `k = 1/Q` (second order; unused for first order).
+    k: T,
+    /// Second order: `1 / (1 + g (g + k))`; first order: `g / (1 + g)`.
+    c1: T,
+    /// Second order: `g c1`.
+    c2: T,
+    /// Second order: `g c2`.
+    c3: T,
+    /// Whether this is a second-order section.
+    second: bool,
+}
+
+/// A Butterworth low-pass filter of order 1–8: immutable configuration, validated once.
+///
+/// The strategies of paper sections 2.1 and 3 use it to remove the oscillating part of the
+/// lever-arm terms; by construction it leaves the DC (the rectification residual of eq. 8)
+/// unchanged.
+///
+/// ```
+/// use leverarm::filter::ButterworthLowPass;
+/// let lpf = ButterworthLowPass::<f64>::new(4, 5.0, 100.0)?;
+/// let mut state = lpf.settled_state(1.0);
+/// assert_eq!(lpf.process(&mut state, 1.0), 1.0);
+/// # Ok::<(), leverarm::filter::FilterError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ButterworthLowPass<T> {
+    tpt: [Tpt<T>; MAX_SECTIONS],
+    sos: [SecondOrderSection; MAX_SECTIONS],
+    n_sections: usize,
+    order: usize,
+    cutoff: f64,
+    sample_rate: f64,
+}
+
+/// The caller-owned state of a scalar [`ButterworthLowPass`] channel.
+///
+/// Fixed capacity (any order up to 8), `Copy`, no heap. A state can be used with any filter;
+/// using it with a different design than the one that made it only costs a transient.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LowPassState<T> {
+    s: [[T; 3]; MAX_SECTIONS],
+    last: T,
+    skipped: u64,
+}
+
+/// The caller-owned state of a three-axis ([`Vector3`]) [`ButterworthLowPass`] channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LowPassState3<T: RealField + Copy> {
+    /// Per axis, the same layout as [`LowPassState`] (axis-major, so the three recursions
+    /// are independent dependency chains).
+    s: [[[T; 3]; MAX_SECTIONS]; 3],
+    last: Vector3<T>,
+    skipped: u64,
+}
+
+impl<T: RealField + Copy> Default for LowPassState<T> {
+    fn default() -> Self {
+        Self {
+            s: [[T::zero(); 3]; MAX_SECTIONS],
+            last: T::zero(),
+            skipped: 0,
+        }
+    }
+}
+
+impl<T: RealField + Copy> Default for LowPassState3<T> {
+    fn default() -> Self {
+        Self {
+            s: [[[T::zero(); 3]; MAX_SECTIONS]; 3],
+            last: Vector3::zeros(),
+            skipped: 0,
+        }
+    }
+}
+
+impl<T: RealField + Copy> LowPassState<T> {
+    /// Zero the state (as at power-up: the output starts from 0 with the filter's step
+    /// transient). The skipped-sample count is kept.
+    pub fn reset(&mut self) {
+        self.s = [[T::zero(); 3]; MAX_SECTIONS];
+        self.last = T::zero();
+    }
+    /// The last output (the value returned again for a non-finite input).
+    pub fn last_output(&self) -> T {
+        self.last
+    }
+    /// How many non-finite inputs were skipped since the state was made.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
+    }
+}
+
+impl<T: RealField + Copy> LowPassState3<T> {
+    /// Zero the state. The skipped-sample count is kept.
+    pub fn reset(&mut self) {
+        self.s = [[[T::zero(); 3]; MAX_SECTIONS]; 3];
+        self.last = Vector3::zeros();
+    }
+    /// The last output (returned again for an input with a non-finite component).
+    pub fn last_output(&self) -> Vector3<T> {
+        self.last
+    }
+    /// How many inputs with a non-finite component were skipped since the state was made.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
+    }
+    /// Count a skipped sample and return the last output (for callers that detect a bad
+    /// sample before it reaches the filter).
+    pub(crate) fn skip(&mut self) -> Vector3<T> {
+        self.skipped = self.skipped.saturating_add(1);
+        self.last
+    }
+}
+
+/// Compensated (Kahan) addition: `sum − comp` holds the exact running value; returns the new
+/// `(sum, comp)` after adding `inc`.
+#[inline(always)]
+fn kahan_add<T: RealField + Copy>(sum: T, comp: T, inc: T) -> (T, T) {
+    let y = inc - comp;
+    let t = sum + y;
+    (t, (t - sum) - y)
+}
+
+/// Is every component finite?
+#[inline]
+pub(crate) fn vector_is_finite<T: RealField + Copy>(v: &Vector3<T>) -> bool {
+    v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
+}
+
+impl<T: RealField + Copy> ButterworthLowPass<T> {
+    /// Design a Butterworth low-pass filter of `order` (1–8) with −3 dB `cutoff` (Hz) for
+    /// samples at `sample_rate` (Hz).
+    ///
+    /// # Errors
+    /// [`FilterError::Order`] for order 0 or above 8, [`FilterError::SampleRate`] for a
+    /// non-finite or non-positive rate, [`FilterError::Cutoff`] for a cutoff outside
+    /// (0, rate/2) (checked in that order).
+    pub fn new(order: usize, cutoff: f64, sample_rate: f64) -> Result<Self, FilterError> {
+        if order == 0 || order > MAX_ORDER {
+            return Err(FilterError::Order { order });
+        }
+        if !(sample_rate.is_finite() && sample_rate > 0.0) {
+            return Err(FilterError::SampleRate { sample_rate });
+        }
+        let nyquist = sample_rate / 2.0;
+        if !(cutoff.is_finite() && cutoff > 0.0 && cutoff < nyquist) {
+            return Err(FilterError::Cutoff { cutoff, nyquist });
+        }
+        // pre-warping: the analog cutoff maps to `cutoff` exactly under the bilinear transform
+        let k = (core::f64::consts::PI * cutoff / sample_rate).tan();
+        let k2 = k * k;
+        let g: T = nalgebra::convert(k);
+        let one = T::one();
+        let zero_tpt = Tpt {
+            g,
+            k: T::zero(),
+            c1: T::zero(),
+            c2: T::zero(),
+            c3: T::zero(),
+            second: false,
+        };
+        let mut tpt = [zero_tpt; MAX_SECTIONS];
+        let mut sos = [SecondOrderSection::ZERO; MAX_SECTIONS];
+        let mut n = 0;
+        if order % 2 == 1 {
+            // H(s) = 1 / (s + 1)
+            let b = k / (1.0 + k);
+            sos[n] = SecondOrderSection {
+                b0: b,
+                b1: b,
+                b2: 0.0,
+                a1: (k - 1.0) / (k + 1.0),
+                a2: 0.0,
+            };
+            tpt[n] = Tpt {
+                c1: g / (one + g),
+                ..zero_tpt
+            };
+            n += 1;
+        }
+        // pole pairs s² + s/Q + 1 with 1/Q = 2 sin(π (2j + 1) / (2N)), in increasing Q
+        for j in (0..order / 2).rev() {
+            let inv_q =
+                2.0 * (core::f64::consts::PI * (2 * j + 1) as f64 / (2 * order) as f64).sin();
+            let norm = 1.0 / (1.0 + k * inv_q + k2);
+            let b = k2 * norm;
+            sos[n] = SecondOrderSection {
+                b0: b,
+                b1: 2.0 * b,
+                b2: b,
+                a1: 2.0 * (k2 - 1.0) * norm,
+                a2: (1.0 - k * inv_q + k2) * norm,
+            };
+            let kt: T = nalgebra::convert(inv_q);
+            let c1 = one / (one + g * (g + kt));
+            let c2 = g * c1;
+            tpt[n] = Tpt {
+                g,
+                k: kt,
+                c1,
+                c2,
+                c3: g * c2,
+                second: true,
+            };
+            n += 1;
+        }
+        Ok(Self {
+            tpt,
+            sos,
+            n_sections: n,
+            order,
+            cutoff,
+            sample_rate,
+        })
+    }
+
+    /// The filter order (1–8).
+    pub fn order(&self) -> usize {
+        self.order
+    }
+    /// The −3 dB cutoff, Hz.
+    pub fn cutoff(&self) -> f64 {
+        self.cutoff
+    }
+    /// The sample rate the filter was designed for, Hz.
+    pub fn sample_rate(&self) -> f64 {
+        self.sample_rate
+    }
+    /// The sample interval `1 / sample_rate`, s.
+    pub fn sample_interval(&self) -> f64 {
+        1.0 / self.sample_rate
+    }
+    /// The equivalent transfer-function coefficients of the sections (f64 design), in the
+    /// order they run: the real pole first for odd orders, then increasing Q. Each section
+    /// has unit DC gain.
+    pub fn sections(&self) -> &[SecondOrderSection] {
+        &self.sos[..self.n_sections]
+    }
+
+    /// Magnitude of the frequency response `|H(e^{j 2π f / f_s})|` at `freq` (Hz) of the
+    /// filter as cast to `T`: 1 at DC and 1/√2 at the cutoff by design.
+    ///
+    /// Evaluated through the bilinear map, `H(e^{jw}) = H_a(j tan(w/2) / g)`, which is exact
+    /// and free of the cancellation a direct polynomial evaluation suffers near the cutoff.
+    pub fn magnitude_at(&self, freq: f64) -> f64 {
+        let to = |x: T| x.to_subset().unwrap_or(f64::NAN);
+        let t = (core::f64::consts::PI * freq / self.sample_rate).tan();
+        let mut mag2 = 1.0;
+        for sec in self.active() {
+            let w = t / to(sec.g);
+            let w2 = w * w;
+            mag2 /= if sec.second {
+                let k = to(sec.k);
+                (1.0 - w2) * (1.0 - w2) + k * k * w2
+            } else {
+                1.0 + w2
+            };
+        }
+        mag2.sqrt()
+    }
+
+    #[inline]
+    fn active(&self) -> &[Tpt<T>] {
+        &self.tpt[..self.n_sections]
+    }
+
+    /// Steady state at DC `value`: every integrator that feeds the output holds the value,
+    /// the band-pass integrators and the compensations hold 0.
+    fn settle_sections(&self, state: &mut [[T; 3]; MAX_SECTIONS], value: T) {
+        for (sec, s) in self.active().iter().zip(state.iter_mut()) {
+            *s = if sec.second {
+                [T::zero(), value, T::zero()]
+            } else {
+                [value, T::zero(), T::zero()]
+            };
+        }
+    }
+
+    /// Run one finite sample through the sections.
+    #[inline(always)]
+    fn run_sections(&self, state: &mut [[T; 3]; MAX_SECTIONS], x: T) -> T {
+        let two = T::one() + T::one();
+        let mut v = x;
+        for (sec, s) in self.active().iter().zip(state.iter_mut()) {
+            // s = [band-pass integrator, low-pass integrator, its Kahan compensation]; the
+            // low-pass integrator's true value is s[1] − s[2] (second order) or s[0] − s[2]
+            if sec.second {
+                let v3 = (v - s[1]) + s[2];
+                let p = sec.c2 * s[0] + sec.c3 * v3;
+                let v1 = sec.c1 * s[0] + sec.c2 * v3;
+                let out = s[1] + (p - s[2]);
+                s[0] = two * v1 - s[0];
+                let (sum, comp) = kahan_add(s[1], s[2], two * p);
+                s[1] = sum;
+                s[2] = comp;
+                v = out;
+            } else {
+                let d = ((v - s[0]) + s[2]) * sec.c1;
+                let out = s[0] + (d - s[2]);
+                let (sum, comp) = kahan_add(s[0], s[2], two * d);
+                s[0] = sum;
+                s[2] = comp;
+                v = out;
+            }
+        }
+        v
+    }
+
+    /// A zero state for a scalar channel.
+    pub fn state(&self) -> LowPassState<T> {
+        LowPassState::default()
+    }
+
+    /// A scalar state settled at `value`: as if `value` had been the input for ever, so the
+    /// output starts at `value` with no start-up transient.
+    pub fn settled_state(&self, value: T) -> LowPassState<T> {
+        let mut s = self.state();
+        self.settle(&mut s, value);
+        s
+    }
+
+    /// Settle a scalar state at the DC value `value` (see [`Self::settled_state`]). A
+    /// non-finite `value` resets the state to zero instead.
+    pub fn settle(&self, state: &mut LowPassState<T>, value: T) {
+        if !value.is_finite() {
+            state.reset();
+            return;
+        }
+        self.settle_sections(&mut state.s, value);
+        state.last = value;
+    }
+
+    /// Filter one scalar sample. Infallible, allocation-free; a non-finite `x` is skipped
+    /// (the state is untouched, the last output is returned and counted as skipped).
+    #[inline]
+    pub fn process(&self, state: &mut LowPassState<T>, x: T) -> T {
+        if !x.is_finite() {
+            state.skipped = state.skipped.saturating_add(1);
+            return state.last;
+        }
+        let v = self.run_sections(&mut state.s, x);
+        state.last = v;
+        v
+    }
+
+    /// A zero state for a three-axis channel.
+    pub fn state3(&self) -> LowPassState3<T> {
+        LowPassState3::default()
+    }
+
+    /// A three-axis state settled at `value` (see [`Self::settled_state`]).
+    pub fn settled_state3(&self, value: &Vector3<T>) -> LowPassState3<T> {
+        let mut s = self.state3();
+        self.settle3(&mut s, value);
+        s
+    }
+
+    /// Settle a three-axis state at the DC value `value`. A value with a non-finite component
+    /// resets the state to zero instead.
+    pub fn settle3(&self, state: &mut LowPassState3<T>, value: &Vector3<T>) {
+        if !vector_is_finite(value) {
+            state.reset();
+            return;
+        }
+        for (axis, v) in state.s.iter_mut().zip(value.iter()) {
+            self.settle_sections(axis, *v);
+        }
+        state.last = *value;
+    }
+
+    /// Filter one three-axis sample (each axis independently, same design). Infallible,
+    /// allocation-free; if any component of `x` is non-finite the whole sample is skipped
+    /// (state untouched, last output returned, counted in [`LowPassState3::skipped`]).
+    #[inline]
+    pub fn process3(&self, state: &mut LowPassState3<T>, x: &Vector3<T>) -> Vector3<T> {
+        if !vector_is_finite(x) {
+            state.skipped = state.skipped.saturating_add(1);
+            return state.last;
+        }
+        let [sx, sy, sz] = &mut state.s;
+        let v = Vector3::new(
+            self.run_sections(sx, x.x),
+            self.run_sections(sy, x.y),
+            self.run_sections(sz, x.z),
+        );
+        state.last = v;
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// Run an impulse through the filter.
+    fn impulse<T: RealField + Copy>(f: &ButterworthLowPass<T>, n: usize) -> Vec<T> {
+        let mut s = f.state();
+        (0..n)
+            .map(|k| f.process(&mut s, if k == 0 { T::one() } else { T::zero() }))
+            .collect()
+    }
+
+    /// Golden values: `scipy.signal.butter(order, cutoff, fs=rate, output='sos')` (scipy
+    /// 1.17.1) and the first 8 samples of `scipy.signal.sosfilt(sos, [1, 0, 0, ...])`.
+    /// `den` lists `(a1, a2)` per sos row (scipy's rows have a0 = 1).
+    struct Golden {
+        order: usize,
+        cutoff: f64,
+        rate: f64,
+        den: &'static [(f64, f64)],
+        impulse: [f64; 8],
+    }
+
+    // the numbers are scipy's repr, digit for digit
+    #[allow(clippy::excessive_precision)]
+    const GOLDEN: &[Golden] = &[
+        // scipy.signal.butter(4, 5, fs=100, output='sos')
+        Golden {
+            order: 4,
+            cutoff: 5.0,
+            rate: 100.0,
+            den: &[
+                (-1.4796742169311934e+00, 5.5582154328248889e-01),
+                (-1.7009643319435257e+00, 7.8849973981529786e-01),
+            ],
+            impulse: [
+                0.0004165992044066,
+                0.00299144830659257,
+                0.01040574053350366,
+                0.02409265523187518,
+                0.04300386328531425,
+                0.06442081415630327,
+                0.08518000836484753,
+                0.10245740377665029,
+            ],
+        },
+        // scipy.signal.butter(3, 2, fs=50, output='sos')
+        Golden {
+            order: 3,
+            cutoff: 2.0,
+            rate: 50.0,
+            den: &[
+                (-7.7567951104961308e-01, 0.0),
+                (-1.7229288336415642e+00, 7.7881353175078949e-01),
+            ],
+            impulse: [
+                0.00156701035058827,
+                0.0086163761899621,
+                0.02291535538986398,
+                0.04154432940565594,
+                0.06053644449837678,
+                0.07722343961135929,
+                0.08999849891289045,
+                0.09809445434927426,
+            ],
+        },
+        // scipy.signal.butter(1, 10, fs=100, output='sos')
+        Golden {
+            order: 1,
+            cutoff: 10.0,
+            rate: 100.0,
+            den: &[(-0.5095254494944288, 0.0)],
+            impulse: [
+                0.24523727525278557,
+                0.37019190815875014,
+                0.18862219840378747,
+                0.09610781042631714,
+                0.04896937530739459,
+                0.02495114296496161,
+                0.01271324233462182,
+                0.00647772051507978,
+            ],
+        },
+        // scipy.signal.butter(8, 0.5, fs=100, output='sos')
+        Golden {
+            order: 8,
+            cutoff: 0.5,
+            rate: 100.0,
+            den: &[
+                (-1.9392696335916579e+00, 9.4022701850206536e-01),
+                (-1.9481335385151675e+00, 9.4909529938685122e-01),
+                (-1.9647269019487286e+00, 9.6569685468578736e-01),
+                (-1.9868379069766875e+00, 9.8781877554628506e-01),
+            ],
+            impulse: [
+                3.4219614165936484e-15,
+                5.4200337309754522e-14,
+                4.2868775373103837e-13,
+                2.2752058869001903e-12,
+                9.1844258646774878e-12,
+                3.0281662557729773e-11,
+                8.5420319588612532e-11,
+                2.1296905337760498e-10,
+            ],
+        },
+        // scipy.signal.butter(2, 1, fs=200, output='sos')
+        Golden {
+            order: 2,
+            cutoff: 1.0,
+            rate: 200.0,
+            den: &[(-1.9555782403150352e+00, 9.5654367651120309e-01)],
+            impulse: [
+                0.00024135904904198,
+                0.00095471460249359,
+                0.0018775076792596,
+                0.0027583869476963,
+                0.0035983233950869,
+                0.00439828534085853,
+                0.00515923761766684,
+                0.0058821407914339,
+            ],
+        },
+    ];
+
+    #[test]
+    fn matches_scipy_golden_coefficients_and_impulse_response() {
+        for g in GOLDEN {
+            let f = ButterworthLowPass::<f64>::new(g.order, g.cutoff, g.rate).unwrap();
+            assert_eq!(f.sections().len(), g.den.len(), "order {}", g.order);
+            for (sec, &(a1, a2)) in f.sections().iter().zip(g.den) {
+                assert_relative_eq!(sec.a1, a1, max_relative = 1e-13);
+                assert_relative_eq!(sec.a2, a2, epsilon = 1e-15, max_relative = 1e-13);
+            }
+            // the numerators differ in how the gain is spread, the transfer function does not
+            let h = impulse(&f, 8);
+            for (got, want) in h.iter().zip(g.impulse) {
+                assert_relative_eq!(*got, want, max_relative = 1e-11);
+            }
+        }
+    }
+
+    #[test]
+    fn f32_follows_the_f64_design() {
+        for g in GOLDEN.iter().filter(|g| g.cutoff / g.rate >= 0.01) {
+            let f = ButterworthLowPass::<f32>::new(g.order, g.cutoff, g.rate).unwrap();
+            let h = impulse(&f, 8);
+            for (got, want) in h.iter().zip(g.impulse) {
+                assert_relative_eq!(*got as f64, want, max_relative = 2e-4, epsilon = 1e-7);
+            }
+        }
+    }
+
+    fn dc_and_cutoff<T: RealField + Copy>(tol: f64) {
+        for order in 1..=MAX_ORDER {
+            for &(fc, fs) in &[(5.0, 100.0), (0.5, 100.0), (20.0, 50.0), (1.0, 400.0)] {
+                let f = ButterworthLowPass::<T>::new(order, fc, fs).unwrap();
+                assert_relative_eq!(f.magnitude_at(0.0), 1.0, epsilon = tol);
+                assert_relative_eq!(
+                    f.magnitude_at(fc),
+                    core::f64::consts::FRAC_1_SQRT_2,
+                    epsilon = tol
+                );
+                // monotone roll-off: an octave above the cutoff is ≈ −6N dB (pre-warped)
+                assert!(f.magnitude_at(fc * 1.5) < f.magnitude_at(fc));
+                // a constant passes exactly through a settled state
+                let one: T = nalgebra::convert(1.0);
+                let mut s = f.settled_state(one);
+                for _ in 0..10 {
+                    assert_eq!(f.process(&mut s, one), one);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn dc_gain_is_one_and_cutoff_is_minus_3_db_f64() {
+        dc_and_cutoff::<f64>(1e-12);
+    }
+
+    #[test]
+    fn dc_gain_is_one_and_cutoff_is_minus_3_db_f32() {
+        dc_and_cutoff::<f32>(2e-3);
+    }
+
+    #[test]
+    fn dc_gain_in_f32_is_exact_even_at_low_cutoff() {
+        // a transposed direct form with these poles (f_c/f_s = 0.003, order 6) settles 4e-4
+        // off in f32; the TPT form settles on the constant to rounding
+        let f = ButterworthLowPass::<f32>::new(6, 0.3, 100.0).unwrap();
+        let mut st = f.state();
+        let mut y = 0.0;
+        for _ in 0..20_000 {
+            y = f.process(&mut st, 9.80665f32);
+        }
+        assert!((y - 9.80665).abs() < 4.0 * f32::EPSILON * 9.8, "{y}");
+        let mut st = f.settled_state(9.80665f32);
+        assert_eq!(f.process(&mut st, 9.80665f32), 9.80665f32);
+        // 4th order at 0.05 Hz / 100 Hz: a transposed direct form II in f32 settles 0.16 m/s²
+        // off gravity (numpy float32 run of scipy's sos); this one to a few ulps
+        let f = ButterworthLowPass::<f32>::new(4, 0.05, 100.0).unwrap();
+        let mut st = f.state();
+        for _ in 0..60_000 {
+            y = f.process(&mut st, 9.80665f32);
+        }
+        assert!((y - 9.80665).abs() < 1e-5, "{y}");
+        // and follows a slow sine like the f64 filter does
+        let f64f = ButterworthLowPass::<f64>::new(4, 0.05, 100.0).unwrap();
+        let (mut a, mut b) = (f.settled_state(9.8), f64f.settled_state(9.8));
+        for k in 0..20_000 {
+            let x = 9.8 + (0.002 * k as f64).sin();
+            let ya = f.process(&mut a, x as f32) as f64;
+            let yb = f64f.process(&mut b, x);
+            assert!((ya - yb).abs() < 2e-5, "{k}: {ya} {yb}");
+        }
+        // sections have unit DC gain in the f64 design
+        for s in f.sections() {
+            let num = s.b0 + s.b1 + s.b2;
+            let den = 1.0 + s.a1 + s.a2;
+            assert_relative_eq!(num, den, max_relative = 1e-12);
+        }
+    }
+
+    #[test]
+    fn step_response_reaches_one_from_zero() {
+        let f = ButterworthLowPass::<f64>::new(4, 2.0, 100.0).unwrap();
+        let mut s = f.state();
+        let mut y = 0.0;
+        for _ in 0..2000 {
+            y = f.process(&mut s, 3.0);
+        }
+        assert_relative_eq!(y, 3.0, epsilon = 1e-12);
+        s.reset();
+        assert_eq!(f.process(&mut s, 0.0), 0.0);
+    }
+
+    #[test]
+    fn vector_channel_matches_three_scalar_channels() {
+        let f = ButterworthLowPass::<f64>::new(5, 3.0, 100.0).unwrap();
+        let mut sv = f.state3();
+        let mut sx = [f.state(), f.state(), f.state()];
+        for k in 0..200 {
+            let t = k as f64 * 0.01;
+            let x = Vector3::new((7.0 * t).sin(), 1.0 + t, (31.0 * t).cos());
+            let y = f.process3(&mut sv, &x);
+            for i in 0..3 {
+                assert_relative_eq!(y[i], f.process(&mut sx[i], x[i]), epsilon = 1e-14);
+            }
+        }
+        let v = Vector3::new(1.0, -2.0, 9.8);
+        let mut s = f.settled_state3(&v);
+        assert_relative_eq!(f.process3(&mut s, &v), v, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn non_finite_samples_are_skipped_not_absorbed() {
+        let f = ButterworthLowPass::<f64>::new(4, 5.0, 100.0).unwrap();
+        let mut a = f.state();
+        let mut b = f.state();
+        let xs: Vec<f64> = (0..100).map(|k| (0.3 * k as f64).sin()).collect();
+        for (k, &x) in xs.iter().enumerate() {
+            let ya = f.process(&mut a, x);
+            if k == 40 {
+                let held = f.process(&mut b, f64::NAN);
+                assert_eq!(held, b.last_output());
+                let held = f.process(&mut b, f64::INFINITY);
+                assert!(held.is_finite());
+            }
+            let yb = f.process(&mut b, x);
+            assert!(yb.is_finite());
+            // dropping samples is the only effect: same state as the clean run
+            assert_eq!(ya, yb);
+        }
+        assert_eq!(b.skipped(), 2);
+        assert_eq!(a.skipped(), 0);
+
+        let mut v = f.state3();
+        let y = f.process3(&mut v, &Vector3::new(1.0, 2.0, 3.0));
+        let held = f.process3(&mut v, &Vector3::new(1.0, f64::NAN, 3.0));
+        assert_eq!(y, held);
+        assert_eq!(v.skipped(), 1);
+        assert!(
+            f.process3(&mut v, &Vector3::new(1.0, 2.0, 3.0))
+                .iter()
+                .all(|c| c.is_finite())
+        );
+        // settling at a non-finite value resets instead of poisoning
+        f.settle3(&mut v, &Vector3::new(f64::NAN, 0.0, 0.0));
+        assert_eq!(v.last_output(), Vector3::zeros());
+        let mut s = f.state();
+        f.settle(&mut s, f64::NAN);
+        assert_eq!(f.process(&mut s, 0.0), 0.0);
+    }
+
+    #[test]
+    fn every_validation_rule_names_its_parameter() {
+        type F = ButterworthLowPass<f64>;
+        assert_eq!(F::new(0, 1.0, 10.0), Err(FilterError::Order { order: 0 }));
+        assert_eq!(F::new(9, 1.0, 10.0), Err(FilterError::Order { order: 9 }));
+        assert!(matches!(
+            F::new(2, 1.0, 0.0),
+            Err(FilterError::SampleRate { .. })
+        ));
+        assert!(matches!(
+            F::new(2, 1.0, -5.0),
+            Err(FilterError::SampleRate { .. })
+        ));
+        assert!(matches!(
+            F::new(2, 1.0, f64::NAN),
+            Err(FilterError::SampleRate { .. })
+        ));
+        assert!(matches!(
+            F::new(2, 1.0, f64::INFINITY),
+            Err(FilterError::SampleRate { .. })
+        ));
+        for bad in [0.0, -1.0, 5.0, 6.0, f64::NAN, f64::INFINITY] {
+            assert!(
+                matches!(F::new(2, bad, 10.0), Err(FilterError::Cutoff { nyquist, .. }) if nyquist == 5.0),
+                "{bad}"
+            );
+        }
+        let e = F::new(2, 6.0, 10.0).unwrap_err().to_string();
+        assert!(e.contains("cutoff") && e.contains('5'), "{e}");
+        assert!(
+            F::new(0, 1.0, 10.0)
+                .unwrap_err()
+                .to_string()
+                .contains("order")
+        );
+        assert!(
+            F::new(1, 1.0, 0.0)
+                .unwrap_err()
+                .to_string()
+                .contains("sample_rate")
+        );
+        assert!(F::new(8, 4.999, 10.0).is_ok());
+    }
+}
