@@ -96,6 +96,10 @@
 //! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation | eq. 9, 24, 26 |
 //! | [`budget`] | error propagation and budgets, Cramér–Rao bound | eq. 11, 25, 27 |
 //! | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
+//! | [`filter`] | Butterworth low-pass filters for the strategies | §2.1 |
+//! | [`centripetal`] | [`centripetal::CentripetalStrategy`]: low-pass, mechanical, the frequency-threshold switch; rectification analysis | eq. 8, §2–3 |
+//! | [`tangential`] | [`tangential::TangentialSource`]: none, differentiated gyro, accelerometer array | eq. 9, §3.2 |
+//! | [`sim`] | trajectories, sensor error models, seeded parallel Monte Carlo (feature `sim`) | §4 |
 //!
 //! Units are SI throughout: m, s, m/s², rad/s, rad/s². Degrees and g appear only in
 //! constructors whose names say so. `docs/` in the repository holds the derivations and the
@@ -104,22 +108,22 @@
 
 pub mod array;
 pub mod budget;
+pub mod centripetal;
 pub mod error;
+pub mod filter;
 pub mod kinematics;
 pub mod model;
 pub mod motion;
-
-pub use error::{LayoutError, Mode, SensorError, SolveError};
-pub mod filter;
 #[cfg(feature = "sim")]
 pub mod sim;
 pub mod solve;
 pub mod tangential;
 
+pub use centripetal::{CentripetalMode, CentripetalStrategy, StrategyError};
+pub use error::{LayoutError, Mode, SensorError, SolveError};
+pub use filter::{ButterworthLowPass, FilterError};
+
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
-pub mod centripetal;
-pub use centripetal::{CentripetalMode, CentripetalStrategy, StrategyError};
-pub use filter::{ButterworthLowPass, FilterError};
