@@ -1,0 +1,430 @@
+//! `leverarm reproduce --out DIR`: the paper's figures 2, 6, 7(a), 7(b), 8 and 9 as SVG with
+//! the CSV behind each, a figure of the differentiation-to-configuration-1 ratio against
+//! sample rate and gyro noise, and `summary.json` / `summary.md` with every number the paper
+//! states beside ours (`docs/reproduction.md` explains each figure).
+//!
+//! Every estimate comes from the library's estimators applied to simulated sensor data
+//! ([`leverarm::sim`]): the general least-squares designs ([`leverarm::solve::Design`];
+//! gyro-free for configuration 1, gyro-aided for configuration 2), cross-checked sample by
+//! sample against the closed forms (eq. 24, 26), and the differentiated gyro
+//! ([`leverarm::solve::GyroDifferentiator`], eq. 9). The analytic prediction of
+//! [`leverarm::budget`] is shown beside each Monte Carlo result.
+//!
+//! **Randomness.** Every random draw comes from the base seed `--seed` (default 2020): trial
+//! `i` draws from ChaCha8 streams keyed by `(seed, i)` ([`leverarm::sim::montecarlo`]). Every
+//! point of a sweep and both configurations use the same trials, so they see the same gyro
+//! noise and the same standard-normal bias draw per sensor index (common random numbers); a
+//! curve shows the swept variable, not the luck of a draw. A single-run figure is trial 0 and
+//! names its seed. Monte Carlo results are RMS over samples and `--trials` trials (at least
+//! 200 unless `--quick`); results are bit-identical for a seed whatever the thread count.
+//!
+//! **Output.** Everything is written into a temporary directory beside `DIR`, which is
+//! renamed onto `DIR` at the end when `DIR` does not exist; when it does, the new files are
+//! renamed into it one by one (each atomically) and other files in it are left alone. On any
+//! failure the temporary directory is removed and `DIR` is untouched.
+//!
+//! **Cost.** About 200 million simulated samples for the full run; trials run in parallel on
+//! rayon's pool. `--quick` keeps every figure and key but lowers sample rates, shortens the
+//! vibration runs and uses 16 trials (for tests; its numbers are not a reproduction).
+
+mod attitude;
+mod centripetal;
+mod common;
+mod plot;
+mod ramps;
+mod ratio;
+mod summary;
+mod table;
+mod vibration;
+
+use crate::CliError;
+use common::Progress;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The default base seed (the paper's year).
+pub const DEFAULT_SEED: u64 = 2020;
+/// The default number of Monte Carlo trials, also the least a full run accepts.
+pub const DEFAULT_TRIALS: usize = 200;
+/// Trials of a `--quick` run unless `--trials` says otherwise.
+pub const QUICK_TRIALS: usize = 16;
+
+/// Options of `leverarm reproduce`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Directory for the figures (SVG + CSV) and summary.json / summary.md; created if it
+    /// does not exist (its parent must), files of the same names in it are replaced.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Monte Carlo trials per point (default 200; at least 200 unless --quick).
+    #[arg(long, value_name = "N", value_parser = parse_trials)]
+    pub trials: Option<usize>,
+    /// Base seed of every random draw.
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_SEED)]
+    pub seed: u64,
+    /// Reduced sample rates, durations and trials (16): every file and key, in seconds; for
+    /// tests, not a reproduction.
+    #[arg(long)]
+    pub quick: bool,
+}
+
+fn parse_trials(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    match t.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("must be a whole number ≥ 1, got `{t}`")),
+    }
+}
+
+/// The settings of one reproduction (recorded in `summary.json` under `settings`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Settings {
+    /// Base seed.
+    pub seed: u64,
+    /// Monte Carlo trials per point.
+    pub trials: usize,
+    /// A `--quick` run.
+    pub quick: bool,
+    /// Inner lever arm of 4.2.1–4.2.3, m.
+    pub inner_arm_m: f64,
+    /// Outer lever arm r (fig. 6), m, along body x.
+    pub outer_lever_arm_m: [f64; 3],
+    /// The paper's gyro constant error per axis, °/s.
+    pub gyro_constant_error_deg_s: f64,
+    /// The paper's accelerometer bias std, g.
+    pub accel_bias_std_g: f64,
+    /// Assumed gyro white-noise density, °/s/√Hz (the paper states none).
+    pub gyro_noise_density_deg_s_sqrt_hz: f64,
+    /// Sample rate of the 650 s ramps (4.2.1, 4.2.2, 4.2.4), Hz.
+    pub ramp_rate_hz: f64,
+    /// Duration of the ramps, s.
+    pub ramp_duration_s: f64,
+    /// About this many rows of a single run go into its CSV and SVG.
+    pub plotted_rows: usize,
+    /// Sample rate of the vibration runs (4.2.3), Hz.
+    pub vibration_rate_hz: f64,
+    /// Duration of the vibration runs, s.
+    pub vibration_duration_s: f64,
+    /// θ_m = γ_m of 4.2.3, degrees.
+    pub vibration_amplitude_deg: f64,
+    /// Frequencies of fig. 8, Hz.
+    pub vibration_freqs_hz: Vec<f64>,
+    /// Inner lever arms of fig. 9, cm (the last one is the paper's 5 cm of 4.2.1).
+    pub inner_arms_cm: Vec<f64>,
+    /// Sample rate of fig. 9's runs, Hz (its errors are quasi-static: bias plus a slowly
+    /// growing gyro term).
+    pub inner_arm_rate_hz: f64,
+    /// Sample rates of the ratio figure, Hz.
+    pub ratio_rates_hz: Vec<f64>,
+    /// Gyro noise densities of the ratio figure, °/s/√Hz.
+    pub ratio_densities_deg_s_sqrt_hz: Vec<f64>,
+    /// Duration of each ratio run (low dynamic), s.
+    pub ratio_duration_s: f64,
+    /// The sample rate of the assumed operating point marked in the ratio figure, Hz.
+    pub ratio_assumed_rate_hz: f64,
+    /// Vibration amplitudes of fig. 6, degrees.
+    pub fig6_amplitudes_deg: Vec<f64>,
+    /// Frequencies at which fig. 6's strategies are simulated, Hz.
+    pub fig6_simulated_freqs_hz: Vec<f64>,
+    /// Lever arms of fig. 2, m.
+    pub fig2_lever_arms_m: Vec<f64>,
+}
+
+impl Settings {
+    /// The settings of a full run with `trials` trials under `seed`.
+    pub fn full(seed: u64, trials: usize) -> Self {
+        Self {
+            seed,
+            trials,
+            quick: false,
+            inner_arm_m: 0.05,
+            outer_lever_arm_m: [1.0, 0.0, 0.0],
+            gyro_constant_error_deg_s: 0.2,
+            accel_bias_std_g: 1e-4,
+            gyro_noise_density_deg_s_sqrt_hz: 0.01,
+            ramp_rate_hz: 100.0,
+            ramp_duration_s: 650.0,
+            plotted_rows: 1300,
+            vibration_rate_hz: 400.0,
+            vibration_duration_s: 40.0,
+            vibration_amplitude_deg: 10.0,
+            vibration_freqs_hz: (1..=20).map(f64::from).collect(),
+            inner_arms_cm: vec![1.0, 2.0, 3.0, 4.0, 5.0],
+            inner_arm_rate_hz: 10.0,
+            ratio_rates_hz: vec![10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0],
+            ratio_densities_deg_s_sqrt_hz: vec![0.002, 0.005, 0.01, 0.02],
+            ratio_duration_s: 5.0,
+            ratio_assumed_rate_hz: 100.0,
+            fig6_amplitudes_deg: vec![1.0, 2.0, 5.0, 10.0],
+            fig6_simulated_freqs_hz: vec![0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 20.0],
+            fig2_lever_arms_m: vec![0.1, 0.5, 1.0],
+        }
+    }
+
+    /// The settings of a `--quick` run: the same figures and keys, 2 Hz ramps, 2 s
+    /// vibrations, short ratio runs and fewer simulated fig. 6 points.
+    pub fn quick(seed: u64, trials: usize) -> Self {
+        Self {
+            quick: true,
+            ramp_rate_hz: 2.0,
+            inner_arm_rate_hz: 1.0,
+            plotted_rows: 400,
+            vibration_duration_s: 2.0,
+            ratio_duration_s: 0.3,
+            fig6_simulated_freqs_hz: vec![0.03, 3.0],
+            ..Self::full(seed, trials)
+        }
+    }
+
+    /// The settings `args` ask for.
+    ///
+    /// # Errors
+    /// [`CliError::Option`] for fewer than 200 trials without `--quick`.
+    pub fn from_args(args: &Args) -> Result<Self, CliError> {
+        if args.quick {
+            return Ok(Self::quick(args.seed, args.trials.unwrap_or(QUICK_TRIALS)));
+        }
+        let trials = args.trials.unwrap_or(DEFAULT_TRIALS);
+        if trials < DEFAULT_TRIALS {
+            return Err(CliError::Option {
+                option: "--trials",
+                message: format!(
+                    "a reproduction needs at least {DEFAULT_TRIALS} trials, got {trials} \
+                     (use --quick for a smaller run)"
+                ),
+            });
+        }
+        Ok(Self::full(args.seed, trials))
+    }
+
+    /// The assumed per-sample gyro white-noise std at `rate_hz`, rad/s.
+    pub fn gyro_noise_std(&self, rate_hz: f64) -> f64 {
+        common::gyro_noise_std(self.gyro_noise_density_deg_s_sqrt_hz, rate_hz)
+    }
+
+    /// Samples of one ramp run.
+    fn ramp_samples(&self) -> u64 {
+        (self.ramp_duration_s * self.ramp_rate_hz).floor() as u64 + 1
+    }
+
+    /// The work of the whole run in simulated samples (for the progress bar).
+    fn work(&self) -> u64 {
+        let t = self.trials as u64;
+        let ramp = self.ramp_samples();
+        let arm_samples = (self.ramp_duration_s * self.inner_arm_rate_hz).floor() as u64 + 1;
+        let arms = self.inner_arms_cm.len() as u64 * arm_samples;
+        let vib = (self.vibration_duration_s * self.vibration_rate_hz).floor() as u64 + 1;
+        let freqs = self.vibration_freqs_hz.len() as u64;
+        let ratio: u64 = self
+            .ratio_rates_hz
+            .iter()
+            .map(|r| (self.ratio_duration_s * r).floor() as u64 + 1)
+            .sum::<u64>()
+            * self.ratio_densities_deg_s_sqrt_hz.len() as u64;
+        // single runs (fig. 7, both scenarios, twice each), the sweeps, the 650 s trials
+        // single runs (fig. 7: two scenarios, two arrays) and the gyro-only 650 s run, then per
+        // trial: the low- and high-dynamic Monte Carlo, fig. 9, the 650 s runs, fig. 8, ratio
+        4 * ramp + 2 * 651 + t * (4 * ramp + 2 * arms + 2 * 651 + 2 * vib * freqs + ratio)
+    }
+}
+
+/// The files of a reproduction, staged in a temporary directory beside the destination.
+#[derive(Debug)]
+pub struct Staging {
+    dir: tempfile::TempDir,
+    dest: PathBuf,
+    files: Vec<String>,
+}
+
+impl Staging {
+    /// Stage for `dest`: its parent must be an existing, writable directory and `dest` must
+    /// not be anything but a directory.
+    ///
+    /// # Errors
+    /// [`CliError::Write`] naming `dest`.
+    pub fn create(dest: &Path) -> Result<Self, CliError> {
+        let err = |source| CliError::Write {
+            path: Some(dest.to_path_buf()),
+            source,
+        };
+        if dest.exists() && !dest.is_dir() {
+            return Err(err(std::io::Error::other("exists and is not a directory")));
+        }
+        let parent = match dest.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if !parent.is_dir() {
+            return Err(err(std::io::Error::other(format!(
+                "parent directory `{}` does not exist or is not a directory",
+                parent.display()
+            ))));
+        }
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "reproduction".to_owned());
+        let dir = tempfile::Builder::new()
+            .prefix(&format!(".{name}."))
+            .suffix(".tmp")
+            .tempdir_in(parent)
+            .map_err(err)?;
+        Ok(Self {
+            dir,
+            dest: dest.to_path_buf(),
+            files: Vec::new(),
+        })
+    }
+
+    /// Write one file into the staging directory.
+    ///
+    /// # Errors
+    /// [`CliError::Write`].
+    pub fn write(&mut self, name: &str, contents: &str) -> Result<(), CliError> {
+        let path = self.dir.path().join(name);
+        std::fs::write(&path, contents).map_err(|source| CliError::Write {
+            path: Some(self.dest.join(name)),
+            source,
+        })?;
+        self.files.push(name.to_owned());
+        Ok(())
+    }
+
+    /// The names written so far, in order.
+    pub fn files(&self) -> &[String] {
+        &self.files
+    }
+
+    /// Move the staged files to the destination: rename the directory when the destination
+    /// does not exist, else rename each file into it.
+    ///
+    /// # Errors
+    /// [`CliError::Write`]; the staging directory is removed.
+    pub fn commit(self) -> Result<PathBuf, CliError> {
+        let err = |source| CliError::Write {
+            path: Some(self.dest.clone()),
+            source,
+        };
+        if !self.dest.exists() {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                // a temporary directory is private (0o700); the result should not be
+                std::fs::set_permissions(self.dir.path(), std::fs::Permissions::from_mode(0o755))
+                    .map_err(err)?;
+            }
+            let staged = self.dir.path().to_path_buf();
+            match std::fs::rename(&staged, &self.dest) {
+                Ok(()) => {
+                    // the directory is gone from its temporary name; nothing to clean up
+                    let _ = self.dir.keep();
+                    return Ok(self.dest);
+                }
+                Err(e) if self.dest.exists() => {
+                    // created meanwhile: fall through to the file-by-file move
+                    let _ = e;
+                }
+                Err(e) => return Err(err(e)),
+            }
+        }
+        for name in &self.files {
+            std::fs::rename(self.dir.path().join(name), self.dest.join(name)).map_err(err)?;
+        }
+        Ok(self.dest)
+    }
+}
+
+/// Run the reproduction.
+///
+/// # Errors
+/// [`CliError::Option`] for too few trials, [`CliError::Write`] when `--out` cannot be
+/// written (checked before any computation), [`CliError::Compute`] if a figure cannot be
+/// drawn.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let settings = Settings::from_args(args)?;
+    let mut staging = Staging::create(&args.out)?;
+    let start = Instant::now();
+    let progress = Progress::new(settings.work());
+
+    progress.stage("fig. 2: attitude error");
+    attitude::run(&settings, &mut staging)?;
+    progress.stage("fig. 6: centripetal residuals");
+    let fig6 = centripetal::run(&settings, &mut staging)?;
+    let ramps = ramps::run(&settings, &mut staging, &progress)?;
+    progress.stage("fig. 8: vibration Monte Carlo");
+    let fig8 = vibration::run(&settings, &mut staging, &progress)?;
+    progress.stage("ratio: sample rate, gyro noise");
+    let ratio = ratio::run(&settings, &mut staging, &progress)?;
+    progress.stage("summary");
+    summary::write(&settings, &fig6, &ramps, &fig8, &ratio, &mut staging)?;
+    progress.finish();
+
+    let files = staging.files().to_vec();
+    let dest = staging.commit()?;
+    let elapsed = start.elapsed().as_secs_f64();
+    let mut text = format!(
+        "leverarm reproduce: {} files in {} (seed {}, {} trials{}, {elapsed:.1} s)\n",
+        files.len(),
+        dest.display(),
+        settings.seed,
+        settings.trials,
+        if settings.quick { ", quick" } else { "" },
+    );
+    for f in &files {
+        text.push_str(&format!("  {}\n", dest.join(f).display()));
+    }
+    print!("{text}");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trials_are_checked() {
+        let args = |trials, quick| Args {
+            out: PathBuf::from("x"),
+            trials,
+            seed: 1,
+            quick,
+        };
+        assert_eq!(Settings::from_args(&args(None, false)).unwrap().trials, 200);
+        assert_eq!(Settings::from_args(&args(None, true)).unwrap().trials, 16);
+        assert_eq!(Settings::from_args(&args(Some(3), true)).unwrap().trials, 3);
+        let e = Settings::from_args(&args(Some(199), false)).unwrap_err();
+        assert!(e.to_string().starts_with("--trials: "), "{e}");
+        assert!(parse_trials("0").is_err() && parse_trials("x").is_err());
+        assert_eq!(parse_trials(" 7 ").unwrap(), 7);
+    }
+
+    #[test]
+    fn staging_moves_files_into_place() {
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("out");
+        let mut s = Staging::create(&dest).unwrap();
+        s.write("a.txt", "1").unwrap();
+        assert!(!dest.exists());
+        s.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(dest.join("a.txt")).unwrap(), "1");
+        // into an existing directory: replace a.txt, keep other files
+        std::fs::write(dest.join("keep.txt"), "k").unwrap();
+        let mut s = Staging::create(&dest).unwrap();
+        s.write("a.txt", "2").unwrap();
+        s.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(dest.join("a.txt")).unwrap(), "2");
+        assert!(dest.join("keep.txt").exists());
+        // nothing but the destination is left in the parent
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+        // an abandoned staging leaves nothing
+        let mut s = Staging::create(&root.path().join("other")).unwrap();
+        s.write("b.txt", "3").unwrap();
+        drop(s);
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+        // a file in the way, a missing parent
+        std::fs::write(root.path().join("file"), "").unwrap();
+        assert!(Staging::create(&root.path().join("file")).is_err());
+        assert!(Staging::create(&root.path().join("no/such/dir")).is_err());
+    }
+}

@@ -1,0 +1,250 @@
+//! The ratio figure: RMS ω̇x error of the differentiated gyro over that of configuration 1,
+//! against the sample rate and the gyro noise (paper §4.2.1 claims "an order of magnitude"
+//! but states neither).
+//!
+//! With a gyro of white-noise density N (rad/s/√Hz) sampled at f_s with the anti-alias
+//! bandwidth f_s/2, the per-sample noise is `σ_g = N √(f_s/2)` and first differences have
+//! the std `√2 σ_g f_s = N f_s^{3/2}` (eq. 11); configuration 1's error is the bias term
+//! `σ_b/(√2 l)` (eq. 25), independent of f_s. The ratio `N f_s^{3/2} √2 l / σ_b` reaches 10
+//! at `f_s = (10 σ_b / (√2 l N))^{2/3}`. The markers are a Monte Carlo of the low-dynamic
+//! scenario through configuration 1 with the library's differentiator and estimator.
+
+use super::Settings;
+use super::Staging;
+use super::common::{Arrays, Progress, gyro, gyro_noise_std, internal};
+use super::plot::{Axis, GREY, INK, Legend, Mark, PALETTE, Panel, Series, render};
+use super::table::{Cell, Table};
+use crate::CliError;
+use leverarm::sim::{AccelErrorModel, MonteCarlo, Sampling, Scenario, SensorModel, Simulation};
+use leverarm::solve::GyroDifferentiator;
+
+/// One (density, rate) point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RatioPoint {
+    /// Gyro noise density, °/s/√Hz.
+    pub density: f64,
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+    /// Monte Carlo RMS of the differentiated gyro, rad/s².
+    pub differentiation: f64,
+    /// Monte Carlo RMS of configuration 1, rad/s².
+    pub config1: f64,
+    /// The analytic ratio.
+    pub analytic: f64,
+}
+
+impl RatioPoint {
+    /// The Monte Carlo ratio.
+    pub fn ratio(&self) -> f64 {
+        self.differentiation / self.config1
+    }
+}
+
+/// What the ratio figure gives the summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ratio {
+    /// Every point, density-major.
+    pub points: Vec<RatioPoint>,
+    /// Per density (°/s/√Hz): the sample rate (Hz) above which the analytic ratio exceeds 10.
+    pub rate_for_ten: Vec<(f64, f64)>,
+    /// The point of the assumed gyro and rate, if on the grid.
+    pub assumed: Option<RatioPoint>,
+}
+
+/// The analytic ratio at density `n_deg` (°/s/√Hz) and rate `fs` (Hz) for configuration 1's
+/// bias std `c1` (rad/s²).
+fn analytic(n_deg: f64, fs: f64, c1: f64) -> f64 {
+    2f64.sqrt() * gyro_noise_std(n_deg, fs) * fs / c1
+}
+
+/// Run the ratio Monte Carlo and write `fig_ratio_differentiation.csv` and `.svg`.
+///
+/// # Errors
+/// Write or drawing errors.
+pub fn run(
+    settings: &Settings,
+    staging: &mut Staging,
+    progress: &Progress,
+) -> Result<Ratio, CliError> {
+    let err = internal("ratio runs");
+    let arrays = Arrays::new(settings.inner_arm_m)?;
+    let c1_analytic = Arrays::bias_std_x(&arrays.design1, AccelErrorModel::PAPER_BIAS_STD);
+    let mut grid = Vec::new();
+    for &n in &settings.ratio_densities_deg_s_sqrt_hz {
+        for &fs in &settings.ratio_rates_hz {
+            let sampling = Sampling::new(fs, settings.ratio_duration_s).map_err(&err)?;
+            let sensors = SensorModel::new(
+                &arrays.layout1,
+                AccelErrorModel::from_paper(),
+                gyro(gyro_noise_std(n, fs))?,
+            )
+            .map_err(&err)?;
+            let sim = Simulation::from_scenario(&Scenario::LowDynamic, sampling, sensors)
+                .map_err(&err)?;
+            let diff = GyroDifferentiator::<f64>::new(sampling.dt())?;
+            grid.push((n, fs, sim, diff));
+        }
+    }
+    let est = arrays.design1.estimator();
+    let m = grid.len();
+    // per point: samples, Σ e²(differentiation), Σ e²(configuration 1)
+    let sums = MonteCarlo::new(settings.seed, settings.trials).map_reduce(
+        |trial| {
+            let mut out = vec![[0.0f64; 3]; m];
+            for (j, (_, _, sim, diff)) in grid.iter().enumerate() {
+                let mut state = diff.init();
+                let mut sampler = sim.sampler(trial);
+                while let Some(s) = sampler.next_sample() {
+                    let wd = s.truth.angular_acceleration.x;
+                    let d = diff.step(&mut state, &s.gyro).x - wd;
+                    let c = est.angular_acceleration(s.array, &s.gyro).x - wd;
+                    if s.index >= 1 {
+                        out[j][0] += 1.0;
+                        out[j][1] += d * d;
+                        out[j][2] += c * c;
+                    }
+                }
+                progress.inc(sim.sampling().samples() as u64);
+            }
+            out
+        },
+        || vec![[0.0f64; 3]; m],
+        |a, b| {
+            a.into_iter()
+                .zip(b)
+                .map(|(x, y)| [x[0] + y[0], x[1] + y[1], x[2] + y[2]])
+                .collect()
+        },
+    );
+
+    let points: Vec<RatioPoint> = grid
+        .iter()
+        .zip(&sums)
+        .map(|((n, fs, _, _), s)| RatioPoint {
+            density: *n,
+            rate_hz: *fs,
+            differentiation: (s[1] / s[0]).sqrt(),
+            config1: (s[2] / s[0]).sqrt(),
+            analytic: analytic(*n, *fs, c1_analytic),
+        })
+        .collect();
+    let rate_for_ten: Vec<(f64, f64)> = settings
+        .ratio_densities_deg_s_sqrt_hz
+        .iter()
+        .map(|&n| {
+            // N f^{3/2} = 10 c1  ⇒  f = (10 c1 / N)^{2/3}
+            (n, (10.0 * c1_analytic / n.to_radians()).powf(2.0 / 3.0))
+        })
+        .collect();
+    let assumed = points
+        .iter()
+        .find(|p| {
+            p.density == settings.gyro_noise_density_deg_s_sqrt_hz
+                && p.rate_hz == settings.ratio_assumed_rate_hz
+        })
+        .copied();
+
+    let mut table = Table::new([
+        "gyro_noise_density_deg_s_sqrt_hz",
+        "rate_hz",
+        "gyro_noise_std_deg_s",
+        "differentiation_rms",
+        "config1_rms",
+        "ratio",
+        "ratio_analytic",
+        "trials",
+        "seed",
+    ]);
+    for p in &points {
+        table.push(vec![
+            p.density.into(),
+            p.rate_hz.into(),
+            gyro_noise_std(p.density, p.rate_hz).to_degrees().into(),
+            p.differentiation.into(),
+            p.config1.into(),
+            p.ratio().into(),
+            p.analytic.into(),
+            Cell::from(settings.trials as u64),
+            settings.seed.into(),
+        ]);
+    }
+
+    let (lo, hi) = settings
+        .ratio_rates_hz
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    let mut series = Vec::new();
+    for (i, &n) in settings.ratio_densities_deg_s_sqrt_hz.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let line = (0..=60)
+            .map(|k| {
+                let fs = lo * (hi / lo).powf(f64::from(k) / 60.0);
+                (fs, analytic(n, fs, c1_analytic))
+            })
+            .collect();
+        series.push(Series::line(
+            format!("N = {n} °/s/√Hz, analytic"),
+            color,
+            line,
+        ));
+        let mc = points
+            .iter()
+            .filter(|p| p.density == n)
+            .map(|p| (p.rate_hz, p.ratio()))
+            .collect();
+        series.push(Series::points("", color, Mark::Circle, mc).unlabelled());
+    }
+    series.push(
+        Series::dashed(
+            "×10: \"an order of magnitude\"",
+            INK,
+            vec![(lo, 10.0), (hi, 10.0)],
+        )
+        .width(1),
+    );
+    series.push(Series::dashed("×1", GREY, vec![(lo, 1.0), (hi, 1.0)]).width(1));
+    if let Some(a) = assumed {
+        series.push(Series::points(
+            format!(
+                "assumed: {} Hz, {} °/s/√Hz (Monte Carlo ratio {:.1})",
+                a.rate_hz,
+                a.density,
+                a.ratio()
+            ),
+            INK,
+            Mark::Cross,
+            vec![(a.rate_hz, a.ratio())],
+        ));
+    }
+    series.push(Series::points(
+        "Monte Carlo",
+        GREY,
+        Mark::Circle,
+        Vec::new(),
+    ));
+    let panel = Panel {
+        title: format!(
+            "low dynamic, l = {} cm, σ_b = 1e-4 g; {} trials, seed {}",
+            settings.inner_arm_m * 100.0,
+            settings.trials,
+            settings.seed
+        ),
+        x: Axis::log("sample rate f_s (Hz)").range(lo / 1.2, hi * 1.2),
+        y: Axis::log("RMS ω̇x error: differentiation / configuration 1"),
+        series,
+        legend: Legend::UpperLeft,
+    };
+    let svg = render(
+        "Differentiated gyro vs configuration 1 — where \"an order of magnitude\" holds",
+        (1000, 700),
+        (1, 1),
+        &[panel],
+    )?;
+    staging.write("fig_ratio_differentiation.csv", &table.to_csv())?;
+    staging.write("fig_ratio_differentiation.svg", &svg)?;
+    Ok(Ratio {
+        points,
+        rate_for_ten,
+        assumed,
+    })
+}
