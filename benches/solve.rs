@@ -1,0 +1,256 @@
+//! Run-time and design-time costs of the angular-acceleration estimators (issue 2, §6).
+//!
+//! * `estimate_per_sample/{mode}/{f64|f32}/N={6,12,96}`: `Estimator::estimate` on one sample,
+//!   looped over 1024 pre-drawn samples (throughput = samples, so criterion's time per
+//!   element is the cost of one sample).
+//! * `batch_1e6_N6/...`: `Estimator::estimate_batch` over 10⁶ samples of N = 6 beside plain
+//!   reads of the same buffer (`plain_read_sum`: every sample's readings summed, each sum
+//!   through `black_box`; `plain_read_lanes`: the whole buffer summed into six independent
+//!   accumulators, the bandwidth bound), so the ratio batch / plain read can be reported.
+//! * `design/{gyro_free|gyro_aided}/N={6,96,1000}`: `Design::gyro_free` / `gyro_aided` on
+//!   random generic layouts (N = 6 gyro-free is configuration 1: a generic 6-sensor layout
+//!   is gyro-aided only).
+//!
+//! Inputs are seeded (ChaCha8, fixed seeds): positions 0.02–0.5 m, random unit axes, noise
+//! std 1e-3 m/s², readings ±50 m/s², rates ±10 rad/s.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use leverarm::Mode;
+use leverarm::array::{Accelerometer, Layout, config1};
+use leverarm::solve::{AccelNoise, Design, Estimate, Estimator};
+use nalgebra::{RealField, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use std::hint::black_box;
+use std::time::Duration;
+
+const NOISE: AccelNoise = AccelNoise::Default(1e-3);
+
+fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
+        if v.norm() > 1e-3 {
+            return v.normalize();
+        }
+    }
+}
+
+/// A random generic layout of `n` single-axis sensors.
+fn random_layout(n: usize, seed: u64) -> Layout {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let sensors = (0..n)
+        .map(|_| {
+            let p = unit(&mut rng) * rng.random_range(0.02..0.5);
+            Accelerometer::new(p, unit(&mut rng)).expect("finite, unit axis")
+        })
+        .collect();
+    Layout::new(sensors).expect("continuous draws never coincide")
+}
+
+/// The layout benchmarked for `n` sensors in `mode`.
+fn layout_for(n: usize, mode: Mode) -> Layout {
+    if n == 6 && mode == Mode::GyroFree {
+        config1(0.05).expect("valid arm")
+    } else {
+        random_layout(n, 1000 + n as u64)
+    }
+}
+
+fn estimator(n: usize, mode: Mode) -> Estimator<f64> {
+    Design::new(&layout_for(n, mode), &NOISE, mode, &Default::default())
+        .expect("identifiable")
+        .into_estimator()
+}
+
+/// `samples` seeded samples of `n` readings, row-major, and one gyro rate per sample.
+fn inputs(n: usize, samples: usize, seed: u64) -> (Vec<f64>, Vec<Vector3<f64>>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let readings = (0..n * samples)
+        .map(|_| rng.random_range(-50.0..50.0))
+        .collect();
+    let omegas = (0..samples)
+        .map(|_| Vector3::from_fn(|_, _| rng.random_range(-10.0..10.0)))
+        .collect();
+    (readings, omegas)
+}
+
+fn type_name<T: 'static>() -> &'static str {
+    if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f32>() {
+        "f32"
+    } else {
+        "f64"
+    }
+}
+
+fn bench_per_sample_for<T: RealField + Copy + 'static>(
+    c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    est: &Estimator<T>,
+    readings: &[T],
+    omegas: &[Vector3<T>],
+) {
+    let n = est.sensors();
+    let samples = omegas.len();
+    c.throughput(Throughput::Elements(samples as u64));
+    c.bench_function(
+        BenchmarkId::new(
+            format!("{}/{}", est.mode(), type_name::<T>()),
+            format!("N={n}"),
+        ),
+        |b| {
+            b.iter(|| {
+                for (sample, w) in readings.chunks_exact(n).zip(omegas) {
+                    black_box(est.estimate(black_box(sample), black_box(w)));
+                }
+            })
+        },
+    );
+}
+
+/// Per-sample `Estimator::estimate`, f64 and f32, both modes, N = 6, 12, 96.
+fn per_sample(c: &mut Criterion) {
+    const SAMPLES: usize = 1024;
+    let mut g = c.benchmark_group("estimate_per_sample");
+    g.measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1));
+    for mode in [Mode::GyroFree, Mode::GyroAided] {
+        for n in [6, 12, 96] {
+            let est = estimator(n, mode);
+            let (a, w) = inputs(n, SAMPLES, 7 + n as u64);
+            bench_per_sample_for(&mut g, &est, &a, &w);
+            let est32 = est.cast::<f32>();
+            let a32: Vec<f32> = a.iter().map(|&x| x as f32).collect();
+            let w32: Vec<Vector3<f32>> = w.iter().map(|v| v.cast()).collect();
+            bench_per_sample_for(&mut g, &est32, &a32, &w32);
+        }
+    }
+    g.finish();
+}
+
+/// The baselines for one buffer: `plain_read_sum` sums each sample's readings and passes
+/// every sum through `black_box` (one dependent chain of N − 1 additions per sample, the
+/// shape of an estimate: read N numbers, produce a result); `plain_read_lanes` adds every
+/// sample into N independent accumulators (no dependency chain: the memory-bandwidth bound
+/// of reading the buffer).
+fn bench_plain_reads<T: RealField + Copy + 'static>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    readings: &[T],
+    n: usize,
+) {
+    let ty = type_name::<T>();
+    g.bench_function(format!("plain_read_sum/{ty}"), |b| {
+        b.iter(|| {
+            for sample in black_box(readings).chunks_exact(n) {
+                let mut s = T::zero();
+                for &x in sample {
+                    s += x;
+                }
+                black_box(s);
+            }
+        })
+    });
+    g.bench_function(format!("plain_read_lanes/{ty}"), |b| {
+        b.iter(|| {
+            let mut acc = [T::zero(); 6];
+            for sample in black_box(readings).chunks_exact(n) {
+                for (a, &x) in acc.iter_mut().zip(sample) {
+                    *a += x;
+                }
+            }
+            black_box(acc);
+        })
+    });
+}
+
+fn bench_batch_for<T: RealField + Copy + 'static>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    est: &Estimator<T>,
+    readings: &[T],
+    omegas: &[Vector3<T>],
+    out: &mut [Estimate<T>],
+) {
+    g.bench_function(
+        format!("estimate_batch/{}/{}", est.mode(), type_name::<T>()),
+        |b| {
+            b.iter(|| {
+                est.estimate_batch(black_box(readings), black_box(omegas), out)
+                    .expect("shapes fit");
+                black_box(&mut *out);
+            })
+        },
+    );
+}
+
+/// `estimate_batch` over 10⁶ samples of N = 6, beside plain reads of the same buffer.
+fn batch(c: &mut Criterion) {
+    const SAMPLES: usize = 1_000_000;
+    let mut g = c.benchmark_group("batch_1e6_N6");
+    g.throughput(Throughput::Elements(SAMPLES as u64))
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1));
+    let (a, w) = inputs(6, SAMPLES, 11);
+    let zero = Estimate {
+        angular_acceleration: Vector3::zeros(),
+        force: None,
+    };
+    let mut out = vec![zero; SAMPLES];
+    bench_plain_reads(&mut g, &a, 6);
+    for mode in [Mode::GyroFree, Mode::GyroAided] {
+        bench_batch_for(&mut g, &estimator(6, mode), &a, &w, &mut out);
+    }
+    drop(out);
+    let a32: Vec<f32> = a.iter().map(|&x| x as f32).collect();
+    let w32: Vec<Vector3<f32>> = w.iter().map(|v| v.cast()).collect();
+    drop((a, w));
+    let zero32 = Estimate {
+        angular_acceleration: Vector3::zeros(),
+        force: None,
+    };
+    let mut out32 = vec![zero32; SAMPLES];
+    bench_plain_reads(&mut g, &a32, 6);
+    for mode in [Mode::GyroFree, Mode::GyroAided] {
+        bench_batch_for(
+            &mut g,
+            &estimator(6, mode).cast::<f32>(),
+            &a32,
+            &w32,
+            &mut out32,
+        );
+    }
+    g.finish();
+}
+
+/// Estimator design (faer SVDs, gains, covariance) for N = 6, 96, 1000.
+fn design(c: &mut Criterion) {
+    let mut g = c.benchmark_group("design");
+    g.measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1))
+        .throughput(Throughput::Elements(1));
+    for n in [6, 96, 1000] {
+        if n == 1000 {
+            g.sample_size(20);
+        }
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            let layout = layout_for(n, mode);
+            let name = match mode {
+                Mode::GyroFree if n == 6 => "gyro_free(config1)".to_owned(),
+                Mode::GyroFree => "gyro_free".to_owned(),
+                Mode::GyroAided => "gyro_aided".to_owned(),
+            };
+            g.bench_function(BenchmarkId::new(name, format!("N={n}")), |b| {
+                b.iter(|| {
+                    let d = match mode {
+                        Mode::GyroFree => Design::gyro_free(black_box(&layout), &NOISE),
+                        Mode::GyroAided => Design::gyro_aided(black_box(&layout), &NOISE),
+                    };
+                    black_box(d.expect("identifiable"))
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, per_sample, batch, design);
+criterion_main!(benches);
