@@ -856,18 +856,16 @@ fn check_rotation(
     let d = design(layout, stds, mode).unwrap();
     let dr = design(&rotated, stds, mode).unwrap();
     let (o, or) = (d.observability(), dr.observability());
-    // gyro-free, κ is that of the whitened projected T, whose singular values a rotation
-    // keeps; gyro-aided, the library equilibrates the columns of [F T] one by one, which a
-    // rotation does not commute with (see `gyro_aided_condition_number_is_frame_invariant`)
+    // κ is frame-invariant in both modes: gyro-free it is that of the whitened projected T,
+    // whose singular values a rotation keeps; gyro-aided the blocks of [F T] are scaled by
+    // their Frobenius norms, which a rotation keeps (`gyro_aided_condition_number_is_frame_invariant`)
     let kappa = o.condition_number.max(or.condition_number);
-    if mode == Mode::GyroFree {
-        prop_assert!(
-            (or.condition_number - o.condition_number).abs() <= 1e-9 * kappa,
-            "κ {} vs {}",
-            or.condition_number,
-            o.condition_number
-        );
-    }
+    prop_assert!(
+        (or.condition_number - o.condition_number).abs() <= 1e-9 * kappa,
+        "κ {} vs {}",
+        or.condition_number,
+        o.condition_number
+    );
     prop_assert_eq!(or.nuisance_rank, o.nuisance_rank);
     let n = layout.len() as f64;
 
@@ -1226,16 +1224,11 @@ fn solvers_are_interchangeable_behind_the_trait() {
     }
 }
 
-/// Known design issue, reported to the lead (not a violation of the documented definition):
-/// the gyro-aided condition number is `σ_max/σ_min` of `[F T]` after equilibrating each
-/// column separately, and column-by-column equilibration does not commute with a rotation of
-/// the body axes, so the same physical layout described in a rotated frame reports a
-/// different κ (here 120.6 vs 182.8 for a seeded 7-sensor draw; the covariances are
-/// invariant, as `joint_rotation_rotates_estimates_and_covariances` shows). Equilibrating by
-/// blocks (one scale for F, one for T) would make κ invariant under rotations and under
-/// scaling of the positions. Run with `--ignored` to see it fail.
+/// The gyro-aided condition number is `σ_max/σ_min` of `[F T]` equilibrated by blocks (one
+/// scale for F, one for T), so the same physical layout described in a rotated frame reports
+/// the same κ. (Column-by-column equilibration, the first design, changed κ by up to 3.3×
+/// under rotation.)
 #[test]
-#[ignore = "design issue reported to the lead: gyro-aided κ depends on the body frame"]
 fn gyro_aided_condition_number_is_frame_invariant() {
     let mut runner = runner();
     let strategy = (layout_with_noise(6..=20), rotation());

@@ -5,7 +5,8 @@
 //! tolerance ([`DesignOptions::rank_tolerance`]), never from a failed inversion:
 //!
 //! * **Gyro-free.** After whitening by `R^{-1/2}`, the nuisance columns `N = [F C]` are
-//!   equilibrated (each column scaled to unit norm, zero columns dropped) and factored; their
+//!   block-equilibrated (the `F` block and the `C` block each scaled to unit RMS column norm)
+//!   and factored; their
 //!   range (singular values above `tol · σ_max`) is projected out of `T`, `B = (I − Q Qᵀ) T̃`.
 //!   ω̇ is observable along the right singular vectors of `B` whose singular values exceed
 //!   `tol · σ_max(T̃)`. When all three are, the BLUE is `K̃ = B⁺`, `Cov = (BᵀB)⁻¹`.
@@ -16,6 +17,11 @@
 //!
 //! The condition number reported is `σ_max / σ_min` of the (equilibrated, whitened) reduced
 //! design that the estimate inverts: `B` gyro-free, `[F T]` gyro-aided.
+//!
+//! Equilibration is by blocks of one physical unit (`F` dimensionless, `T` and `C` in m), each
+//! block scaled by its Frobenius norm, never column by column: a body rotation mixes the
+//! columns within a block but keeps the block's Frobenius norm, so ranks and condition numbers
+//! do not depend on the frame the layout is described in, nor on its size.
 
 use super::estimator::Estimator;
 use super::noise::AccelNoise;
@@ -147,24 +153,32 @@ fn rank(s: &[f64], reference: f64, tol: f64) -> usize {
         .count()
 }
 
-/// Scale every column to unit norm, dropping zero columns; returns the scaled matrix and the
-/// norms of the kept columns.
-fn equilibrate(m: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
-    let kept: Vec<(usize, f64)> = (0..m.ncols())
-        .map(|j| (j, m.column(j).norm()))
-        .filter(|&(_, n)| n > 0.0)
-        .collect();
-    let out = DMatrix::from_fn(m.nrows(), kept.len(), |i, k| m[(i, kept[k].0)] / kept[k].1);
-    (out, kept.into_iter().map(|(_, n)| n).collect())
+/// Scale each block of columns (`blocks` lists their widths, which sum to the column count) by
+/// the inverse of its RMS column norm `‖block‖_F / √width`; returns the scaled matrix and the
+/// scale of every column (zero blocks are left as they are, with scale 1).
+fn equilibrate_blocks(m: &DMatrix<f64>, blocks: &[usize]) -> (DMatrix<f64>, Vec<f64>) {
+    let mut out = m.clone();
+    let mut scales = Vec::with_capacity(m.ncols());
+    let mut start = 0;
+    for &w in blocks {
+        let norm = m.columns(start, w).norm() / (w as f64).sqrt();
+        let norm = if norm > 0.0 { norm } else { 1.0 };
+        out.columns_mut(start, w).unscale_mut(norm);
+        scales.extend(std::iter::repeat_n(norm, w));
+        start += w;
+    }
+    debug_assert_eq!(start, m.ncols());
+    (out, scales)
 }
 
-/// An orthonormal basis of the range of `m` (columns equilibrated first).
-fn range_basis(m: &DMatrix<f64>, tol: f64) -> Result<DMatrix<f64>, SolveError> {
-    let (eq, _) = equilibrate(m);
-    if eq.ncols() == 0 {
+/// An orthonormal basis of the range of `m`, whose column blocks (widths `blocks`) are
+/// equilibrated first.
+fn range_basis(m: &DMatrix<f64>, blocks: &[usize], tol: f64) -> Result<DMatrix<f64>, SolveError> {
+    let (eq, _) = equilibrate_blocks(m, blocks);
+    let f = svd(&eq)?;
+    if f.s[0] == 0.0 {
         return Ok(DMatrix::zeros(m.nrows(), 0));
     }
-    let f = svd(&eq)?;
     let r = rank(&f.s, f.s[0], tol).min(f.u.ncols());
     Ok(f.u.columns(0, r).into_owned())
 }
@@ -324,7 +338,11 @@ impl Design {
             }
             Mode::GyroAided => f.clone(),
         };
-        let q = range_basis(&nuisance, tol)?;
+        let blocks: &[usize] = match mode {
+            Mode::GyroFree => &[3, 6],
+            Mode::GyroAided => &[3],
+        };
+        let q = range_basis(&nuisance, blocks, tol)?;
         let p = projected_tangential(&q, &t, tol)?;
         let observable_rank = p.rank;
         let observable_directions = (0..observable_rank).map(|j| column3(&p.svd.v, j)).collect();
@@ -382,7 +400,7 @@ impl Design {
             }
             Mode::GyroAided => {
                 // is f identifiable with ω̇ as nuisance?
-                let qt = range_basis(&t, tol)?;
+                let qt = range_basis(&t, &[3], tol)?;
                 let pf = projected_tangential(&qt, &f, tol)?;
                 obs.force_rank = pf.rank;
                 obs.force_identifiable = pf.rank == 3;
@@ -392,10 +410,7 @@ impl Design {
                 let mut m = DMatrix::zeros(n, 6);
                 m.columns_mut(0, 3).copy_from(&f);
                 m.columns_mut(3, 3).copy_from(&t);
-                let (meq, norms) = equilibrate(&m);
-                if meq.ncols() < 6 {
-                    return Ok((obs, None));
-                }
+                let (meq, norms) = equilibrate_blocks(&m, &[3, 3]);
                 let Svd { u, s, v } = svd(&meq)?;
                 if rank(&s, s[0], tol) < 6 {
                     return Ok((obs, None));

@@ -152,17 +152,28 @@ impl<T: RealField + Copy> Estimator<T> {
     /// When `readings.len()` differs from [`Estimator::sensors`].
     #[inline]
     pub fn estimate(&self, readings: &[T], omega: &Vector3<T>) -> Estimate<T> {
-        let angular_acceleration = self.angular_acceleration(readings, omega);
-        let force = (self.mode == Mode::GyroAided).then(|| {
-            let mut f = Vector3::zeros();
-            for (k, &a) in self.force_gain.iter().zip(readings) {
-                f += k * a;
-            }
-            f + self.force_centripetal * centripetal_vector(omega)
-        });
+        if self.mode == Mode::GyroFree {
+            return Estimate {
+                angular_acceleration: self.angular_acceleration(readings, omega),
+                force: None,
+            };
+        }
+        assert_eq!(
+            readings.len(),
+            self.wdot_gain.len(),
+            "one reading per sensor"
+        );
+        // one pass over the readings for both outputs, and w(ω) once
+        let w = centripetal_vector(omega);
+        let mut wd = self.wdot_centripetal * w;
+        let mut f = self.force_centripetal * w;
+        for ((kw, kf), &a) in self.wdot_gain.iter().zip(&self.force_gain).zip(readings) {
+            wd += kw * a;
+            f += kf * a;
+        }
         Estimate {
-            angular_acceleration,
-            force,
+            angular_acceleration: wd,
+            force: Some(f),
         }
     }
 
