@@ -109,6 +109,7 @@
 pub mod array;
 pub mod budget;
 pub mod centripetal;
+pub mod compensate;
 pub mod error;
 pub mod filter;
 pub mod kinematics;
@@ -120,6 +121,7 @@ pub mod solve;
 pub mod tangential;
 
 pub use centripetal::{CentripetalMode, CentripetalStrategy, StrategyError};
+pub use compensate::{CompensateError, LeverArmCompensator};
 pub use error::{LayoutError, Mode, SensorError, SolveError};
 pub use filter::{ButterworthLowPass, FilterError};
 

@@ -72,6 +72,12 @@ pub trait TangentialSource<T: RealField + Copy> {
     /// A sample was dropped (not finite): keep the state consistent, e.g. so that a
     /// differentiator bridges the gap.
     fn skip(&self, state: &mut Self::State);
+
+    /// The sample interval (s) the source was configured for, `None` when it does not depend
+    /// on one. The compensator checks that it matches its own.
+    fn sample_interval(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// No tangential subtraction: rely on the centripetal strategy's low-pass filter (paper
@@ -104,6 +110,8 @@ impl<T: RealField + Copy> TangentialSource<T> for LowPassOnly {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Differentiated<T> {
     differentiator: GyroDifferentiator<T>,
+    /// The interval as given (the differentiator holds it cast to `T`).
+    dt: f64,
 }
 
 impl<T: RealField + Copy> Differentiated<T> {
@@ -114,6 +122,7 @@ impl<T: RealField + Copy> Differentiated<T> {
     pub fn new(dt: f64) -> Result<Self, crate::SolveError> {
         Ok(Self {
             differentiator: GyroDifferentiator::new(dt)?,
+            dt,
         })
     }
 
@@ -148,6 +157,9 @@ impl<T: RealField + Copy> TangentialSource<T> for Differentiated<T> {
     }
     fn skip(&self, state: &mut Self::State) {
         self.differentiator.skip(state);
+    }
+    fn sample_interval(&self) -> Option<f64> {
+        Some(self.dt)
     }
 }
 

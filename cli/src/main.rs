@@ -55,6 +55,14 @@ pub enum Command {
     Solve(cmd::solve::Args),
     /// Print the error budget of a layout as one JSON object.
     Budget(cmd::budget::Args),
+    /// Compensate the lever-arm effect of a triad sample by sample: the specific force at the
+    /// reference point, ω̇, levelling and the centripetal mode, from a CSV of gyro and triad
+    /// (and array) readings.
+    Compensate(cmd::compensate::Args),
+    /// Simulate a paper scenario (section 4) through the sensor models and write it as CSV.
+    Simulate(cmd::simulate::Args),
+    /// Reproduce the paper's figures and numbers (SVG, CSV, summary.json/md) into a directory.
+    Reproduce(cmd::reproduce::Args),
 }
 
 /// Run one parsed command line.
@@ -66,6 +74,9 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Layout(args) => cmd::layout::run(args),
         Command::Solve(args) => cmd::solve::run(args),
         Command::Budget(args) => cmd::budget::run(args),
+        Command::Compensate(args) => cmd::compensate::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Reproduce(args) => cmd::reproduce::run(args),
     }
 }
 

@@ -143,6 +143,30 @@ pub trait CentripetalStrategy<T: RealField + Copy> {
         f_p: &Vector3<T>,
         omega_gyro: &Vector3<T>,
     ) -> CentripetalOutput<T>;
+
+    /// Drop a sample for a reason the strategy cannot see (e.g. a non-finite
+    /// accelerometer-array reading in [`crate::compensate::LeverArmCompensator`]): the state
+    /// changes exactly as for a non-finite input to [`Self::step`] (only the skipped counter),
+    /// and the previous output is returned flagged as skipped.
+    ///
+    /// The provided implementation hands `step` an infinite reading, which every strategy
+    /// must skip (module docs, "Non-finite samples").
+    fn skip(&self, state: &mut Self::State) -> CentripetalOutput<T> {
+        let inf = T::one() / T::zero();
+        self.step(state, &Vector3::repeat(inf), &Vector3::zeros())
+    }
+
+    /// The lever arm `r` (m) the strategy compensates, `None` when it does not use one
+    /// ([`LowPass`]). The compensator checks that it equals its own.
+    fn configured_lever_arm(&self) -> Option<Vector3<T>> {
+        None
+    }
+
+    /// The sample rate (Hz) the strategy's low-pass filter was designed for, `None` without a
+    /// filter ([`Mechanical`]). The compensator checks that it matches its sample interval.
+    fn sample_rate(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// An invalid strategy, threshold or simulation parameter; every variant names the field.

@@ -46,9 +46,16 @@
 //! `K = clamp(⌈τ f_s⌉ / 64, 1, 64)` samples, at least 64 times per time constant, which the
 //! hold time and the averaging make invisible and which halves the per-sample cost.
 //!
-//! Both filter paths, `LPF(f_P)` and `LPF(f_P − W(ω_g) r)`, run all the time and the mode
-//! selects which one is output, so a switch needs no settling time (the output steps by the
-//! difference of the two residuals, nothing more).
+//! **One filter path.** The mode selects what enters the one low-pass filter: `f_P` in
+//! low-pass mode, `f_P − W(ω_g) r` in mechanical + low-pass mode. The filter is linear and
+//! time-invariant, so after a switch its output is exactly the output of the fixed strategy of
+//! the new mode plus the free response of its state to the input before the switch, which
+//! decays with the filter's impulse response: the output glides from one residual to the
+//! other within one filter settling time (about `1/f_c`), without a jump and without an
+//! explicit settle, and from then on equals the fixed strategy's output. Switches are at least
+//! a hold time (default τ) apart, so the glide is over long before the next decision. Running
+//! one path instead of two (both `LPF(f_P)` and `LPF(f_P − W(ω_g) r)`, with the mode picking
+//! one) halves the filtering cost, the bulk of a step.
 //!
 //! **Rate guard.** A steady turn is not a vibration: Ω̂ ≈ 0 there, yet low-pass filtering
 //! keeps the whole `W(m) r`. The paper's criterion does not cover it. The strategy therefore
@@ -173,8 +180,7 @@ pub struct VibrationEstimate<T: RealField + Copy> {
 /// The caller-owned state of [`FrequencyThreshold`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrequencyThresholdState<T: RealField + Copy> {
-    low_pass: LowPassState3<T>,
-    mechanical: LowPassState3<T>,
+    filter: LowPassState3<T>,
     mean_acc: Vector3<T>,
     var_acc: Vector3<T>,
     phi: Vector3<T>,
@@ -315,7 +321,7 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
     pub fn config(&self) -> &FrequencyThresholdConfig<T> {
         &self.config
     }
-    /// The filter both paths use.
+    /// The low-pass filter.
     pub fn filter(&self) -> &ButterworthLowPass<T> {
         &self.filter
     }
@@ -340,7 +346,8 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
         let keep = one - a;
         s.weight = keep * s.weight + a;
         s.mean_acc = s.mean_acc * keep + w * a;
-        let e = w - s.mean_acc / s.weight;
+        // one division, not three
+        let e = w - s.mean_acc * (one / s.weight);
         s.phi = s.phi * self.lambda + e * self.dt;
         if s.samples == self.restart_samples {
             // forget the start-up: m̂ and φ were still settling
@@ -448,8 +455,7 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
     fn init(&self) -> Self::State {
         let z = Vector3::zeros();
         FrequencyThresholdState {
-            low_pass: self.filter.state3(),
-            mechanical: self.filter.state3(),
+            filter: self.filter.state3(),
             mean_acc: z,
             var_acc: z,
             phi: z,
@@ -474,9 +480,16 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
     }
 
     fn settle(&self, state: &mut Self::State, force: &Vector3<T>) {
-        self.filter.settle3(&mut state.low_pass, force);
-        self.filter.settle3(&mut state.mechanical, force);
-        state.last = state.low_pass.last_output();
+        self.filter.settle3(&mut state.filter, force);
+        state.last = state.filter.last_output();
+    }
+
+    fn configured_lever_arm(&self) -> Option<Vector3<T>> {
+        Some(self.config.lever_arm)
+    }
+
+    fn sample_rate(&self) -> Option<f64> {
+        Some(self.filter.sample_rate())
     }
 
     fn step(
@@ -517,15 +530,21 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
                 state.since_switch = 0;
             }
         }
-        let low = self.filter.process3(&mut state.low_pass, f_p);
-        let mech = self.filter.process3(
-            &mut state.mechanical,
-            &(f_p - centripetal(omega_gyro, &self.config.lever_arm)),
-        );
-        let force = match state.mode {
-            CentripetalMode::LowPass => low,
-            _ => mech,
+        let input = match state.mode {
+            CentripetalMode::LowPass => *f_p,
+            _ => f_p - centripetal(omega_gyro, &self.config.lever_arm),
         };
+        if !vector_is_finite(&input) {
+            // a finite rate so large that the centripetal term overflows: the filter must
+            // not see it (the estimator already has; such rates are outside any gyro's range)
+            state.skipped = state.skipped.saturating_add(1);
+            return CentripetalOutput {
+                force: state.last,
+                mode: state.mode,
+                skipped: true,
+            };
+        }
+        let force = self.filter.process3(&mut state.filter, &input);
         state.last = force;
         CentripetalOutput {
             force,

@@ -40,6 +40,10 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for LowPass<T> {
         self.filter.settle3(state, force);
     }
 
+    fn sample_rate(&self) -> Option<f64> {
+        Some(self.filter.sample_rate())
+    }
+
     #[inline]
     fn step(
         &self,
@@ -122,6 +126,10 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for Mechanical<T> {
         };
     }
 
+    fn configured_lever_arm(&self) -> Option<Vector3<T>> {
+        Some(self.lever_arm)
+    }
+
     #[inline]
     fn step(
         &self,
@@ -129,11 +137,14 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for Mechanical<T> {
         f_p: &Vector3<T>,
         omega_gyro: &Vector3<T>,
     ) -> CentripetalOutput<T> {
-        let skipped = !(vector_is_finite(f_p) && vector_is_finite(omega_gyro));
+        let out = f_p - centripetal(omega_gyro, &self.lever_arm);
+        // a finite input can still overflow in the centripetal term: skipped the same way
+        let skipped =
+            !(vector_is_finite(f_p) && vector_is_finite(omega_gyro) && vector_is_finite(&out));
         if skipped {
             state.skipped = state.skipped.saturating_add(1);
         } else {
-            state.last = f_p - centripetal(omega_gyro, &self.lever_arm);
+            state.last = out;
         }
         CentripetalOutput {
             force: state.last,
@@ -187,6 +198,14 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for MechanicalLowPass<T> {
         self.filter.settle3(state, force);
     }
 
+    fn configured_lever_arm(&self) -> Option<Vector3<T>> {
+        Some(self.lever_arm)
+    }
+
+    fn sample_rate(&self) -> Option<f64> {
+        Some(self.filter.sample_rate())
+    }
+
     #[inline]
     fn step(
         &self,
@@ -194,12 +213,14 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for MechanicalLowPass<T> {
         f_p: &Vector3<T>,
         omega_gyro: &Vector3<T>,
     ) -> CentripetalOutput<T> {
-        let skipped = !(vector_is_finite(f_p) && vector_is_finite(omega_gyro));
+        let input = f_p - centripetal(omega_gyro, &self.lever_arm);
+        // a finite input can still overflow in the centripetal term: skipped the same way
+        let skipped =
+            !(vector_is_finite(f_p) && vector_is_finite(omega_gyro) && vector_is_finite(&input));
         let force = if skipped {
             state.skip()
         } else {
-            self.filter
-                .process3(state, &(f_p - centripetal(omega_gyro, &self.lever_arm)))
+            self.filter.process3(state, &input)
         };
         CentripetalOutput {
             force,

@@ -129,7 +129,10 @@ mod tests {
         let held = d.step(&mut s, &Vector3::new(f64::NAN, 0.0, 0.0));
         assert_eq!(held, first);
         let next = d.step(&mut s, &Vector3::new(1.3, 1.0, 1.0));
-        assert!((next.x - 1.0).abs() < 1e-9, "differenced over two intervals: {next:?}");
+        assert!(
+            (next.x - 1.0).abs() < 1e-9,
+            "differenced over two intervals: {next:?}"
+        );
         // an explicit skip bridges too
         d.skip(&mut s);
         let next = d.step(&mut s, &Vector3::new(1.5, 1.0, 1.0));

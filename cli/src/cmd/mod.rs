@@ -2,5 +2,8 @@
 //! `Result<(), CliError>`. Shared options and I/O live in [`crate::io`].
 
 pub mod budget;
+pub mod compensate;
 pub mod layout;
+pub mod reproduce;
+pub mod simulate;
 pub mod solve;

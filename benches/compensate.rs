@@ -1,0 +1,248 @@
+//! `LeverArmCompensator::step`, ns per sample, for each centripetal strategy with the
+//! accelerometer-array source (paper configuration 1, N = 6, gyro-free) and with the
+//! differentiated gyro (eq. 9), in f64 and f32.
+//!
+//! The strategies filter with a 4th-order Butterworth low-pass at 0.5 Hz (as
+//! `benches/centripetal.rs`); `frequency_threshold_order2` repeats the threshold strategy with
+//! the CLI's default order 2. Inputs are a seeded buffer of 4096 samples: the eq. 5–6 vibration (10°, 2 Hz) at 200 Hz,
+//! perfect readings of configuration 1 (l = 5 cm) and of a triad at r = (1, 0.2, −0.1) m from
+//! the forward model, plus seeded white noise on the gyro (1e-3 rad/s), the triad (1e-2 m/s²)
+//! and the array (1e-3 m/s²), and a 0.2 °/s gyro bias. Each benchmark runs the whole buffer
+//! through one state, so the reported time divided by 4096 is the cost per sample (criterion
+//! prints it as throughput). Two baselines in the same run: `baseline/read` reads the same
+//! buffer and sums it (the floor any per-sample function pays), `baseline/level` levels every
+//! triad reading (eq. 3: two `atan2` and a square root), the cost that
+//! `CompensatorOutput::level` adds on demand; `…/array_config1+level` is a step followed by
+//! levelling its output.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use leverarm::array::config1;
+use leverarm::centripetal::{
+    CentripetalStrategy, FrequencyThreshold, FrequencyThresholdConfig, LowPass, Mechanical,
+    MechanicalLowPass,
+};
+use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
+use leverarm::filter::ButterworthLowPass;
+use leverarm::kinematics::{level, transfer_to_point};
+use leverarm::model::readings_into;
+use leverarm::motion::{AngularMotion, AngularVibration};
+use leverarm::solve::{AccelNoise, Estimator};
+use leverarm::tangential::{ArraySolved, Differentiated, TangentialSource};
+use nalgebra::{RealField, Vector3};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use simba::scalar::SupersetOf;
+use std::hint::black_box;
+
+/// Samples per buffer.
+const SAMPLES: usize = 4096;
+/// Sample rate, Hz.
+const FS: f64 = 200.0;
+/// Sensors of configuration 1.
+const N: usize = 6;
+
+/// The seeded buffer in f64: gyro, triad, array (row-major, N per sample).
+struct Buffer<T> {
+    gyro: Vec<Vector3<T>>,
+    force: Vec<Vector3<T>>,
+    array: Vec<T>,
+}
+
+fn lever_arm() -> Vector3<f64> {
+    Vector3::new(1.0, 0.2, -0.1)
+}
+
+fn buffer() -> Buffer<f64> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0xc0_4e5a7e);
+    let unit = Normal::new(0.0, 1.0).expect("valid normal");
+    let layout = config1(0.05).expect("valid arm");
+    let v = AngularVibration::from_degrees_hz(10.0, 10.0, 2.0);
+    let bias = Vector3::repeat(0.2f64.to_radians());
+    let g = Vector3::new(0.0, 0.0, 9.80665);
+    let mut b = Buffer {
+        gyro: Vec::with_capacity(SAMPLES),
+        force: Vec::with_capacity(SAMPLES),
+        array: Vec::with_capacity(SAMPLES * N),
+    };
+    let mut row = vec![0.0; N];
+    for k in 0..SAMPLES {
+        let t = k as f64 / FS;
+        let (w, wd) = (v.rate(t), v.angular_acceleration(t));
+        let mut n3 = || Vector3::from_fn(|_, _| unit.sample(&mut rng));
+        b.gyro.push(w + bias + n3() * 1e-3);
+        b.force
+            .push(transfer_to_point(&g, &w, &wd, &lever_arm()) + n3() * 1e-2);
+        readings_into(&layout, &g, &w, &wd, &mut row);
+        b.array
+            .extend(row.iter().map(|a| a + 1e-3 * unit.sample(&mut rng)));
+    }
+    b
+}
+
+fn cast<T: RealField + Copy + SupersetOf<f64>>(b: &Buffer<f64>) -> Buffer<T> {
+    Buffer {
+        gyro: b.gyro.iter().map(|v| v.cast()).collect(),
+        force: b.force.iter().map(|v| v.cast()).collect(),
+        array: b.array.iter().map(|&a| nalgebra::convert(a)).collect(),
+    }
+}
+
+/// Run the whole buffer through `c`, summing the outputs so nothing is optimised away.
+fn run<T, C, S>(
+    c: &LeverArmCompensator<T, C, S>,
+    state: &mut leverarm::compensate::StateOf<T, C, S>,
+    b: &Buffer<T>,
+) -> Vector3<T>
+where
+    T: RealField + Copy,
+    C: CentripetalStrategy<T>,
+    S: TangentialSource<T>,
+{
+    let n = c.array_len();
+    let mut acc = Vector3::zeros();
+    for (k, (w, f)) in b.gyro.iter().zip(&b.force).enumerate() {
+        let a = &b.array[k * n..(k + 1) * n];
+        let out = c.step(state, black_box(&CompensatorSample::new(*w, *f, a)));
+        acc += out.force;
+    }
+    acc
+}
+
+/// [`run`] plus the levelling of every output (eq. 3), the whole cost of a levelled sample.
+fn run_level<T, C, S>(
+    c: &LeverArmCompensator<T, C, S>,
+    state: &mut leverarm::compensate::StateOf<T, C, S>,
+    b: &Buffer<T>,
+) -> Vector3<T>
+where
+    T: RealField + Copy,
+    C: CentripetalStrategy<T>,
+    S: TangentialSource<T>,
+{
+    let n = c.array_len();
+    let mut acc = Vector3::zeros();
+    for (k, (w, f)) in b.gyro.iter().zip(&b.force).enumerate() {
+        let a = &b.array[k * n..(k + 1) * n];
+        let out = c.step(state, black_box(&CompensatorSample::new(*w, *f, a)));
+        let l = out.level();
+        acc += out.force;
+        acc.x += l.roll;
+        acc.y += l.pitch;
+    }
+    acc
+}
+
+/// Benchmark one strategy with both sources.
+fn pair<T, C>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    strategy: C,
+    array: &ArraySolved<T>,
+    bufs: (&Buffer<T>, &Buffer<T>),
+) where
+    T: RealField + Copy + SupersetOf<f64>,
+    C: CentripetalStrategy<T> + Clone,
+{
+    let r: Vector3<T> = lever_arm().cast();
+    let dt = 1.0 / FS;
+    let c = LeverArmCompensator::new(r, dt, strategy.clone(), array.clone())
+        .expect("consistent configuration");
+    g.bench_function(BenchmarkId::new(name, "array_config1"), |bch| {
+        let mut st = c.init();
+        bch.iter(|| run(&c, &mut st, bufs.0))
+    });
+    g.bench_function(BenchmarkId::new(name, "array_config1+level"), |bch| {
+        let mut st = c.init();
+        bch.iter(|| run_level(&c, &mut st, bufs.0))
+    });
+    let d = Differentiated::new(dt).expect("positive interval");
+    let c = LeverArmCompensator::new(r, dt, strategy, d).expect("consistent configuration");
+    g.bench_function(BenchmarkId::new(name, "differentiate"), |bch| {
+        let mut st = c.init();
+        bch.iter(|| run(&c, &mut st, bufs.1))
+    });
+}
+
+fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &str) {
+    let with_array = cast::<T>(&buffer());
+    let without_array = Buffer {
+        gyro: with_array.gyro.clone(),
+        force: with_array.force.clone(),
+        array: Vec::new(),
+    };
+    let r: Vector3<T> = lever_arm().cast();
+    let lpf = ButterworthLowPass::<T>::new(4, 0.5, FS).expect("valid filter");
+    let layout = config1(0.05).expect("valid arm");
+    let est = Estimator::<f64>::gyro_free(&layout, &AccelNoise::default()).expect("gyro-free");
+    let array = ArraySolved::new(est.cast::<T>());
+
+    let mut g = c.benchmark_group(format!("compensate_step_{name}"));
+    g.throughput(Throughput::Elements(SAMPLES as u64));
+    g.bench_function(BenchmarkId::new("baseline", "read"), |b| {
+        b.iter(|| {
+            let mut acc = Vector3::<T>::zeros();
+            for (k, (w, f)) in with_array.gyro.iter().zip(&with_array.force).enumerate() {
+                acc += black_box(w) + black_box(f);
+                for a in &with_array.array[k * N..(k + 1) * N] {
+                    acc.x += *black_box(a);
+                }
+            }
+            acc
+        })
+    });
+    g.bench_function(BenchmarkId::new("baseline", "level"), |b| {
+        b.iter(|| {
+            let mut acc = Vector3::<T>::zeros();
+            for f in &with_array.force {
+                let l = level(black_box(f));
+                acc.x += l.roll;
+                acc.y += l.pitch;
+            }
+            acc
+        })
+    });
+
+    let bufs = (&with_array, &without_array);
+    pair(&mut g, "low_pass", LowPass::new(lpf), &array, bufs);
+    pair(
+        &mut g,
+        "mechanical",
+        Mechanical::new(r).expect("finite lever arm"),
+        &array,
+        bufs,
+    );
+    pair(
+        &mut g,
+        "mechanical_low_pass",
+        MechanicalLowPass::new(r, lpf).expect("finite lever arm"),
+        &array,
+        bufs,
+    );
+    let cfg =
+        FrequencyThresholdConfig::from_degrees(r, nalgebra::convert(0.2), nalgebra::convert(5.0));
+    pair(
+        &mut g,
+        "frequency_threshold",
+        FrequencyThreshold::new(cfg, lpf).expect("valid config"),
+        &array,
+        bufs,
+    );
+    // the CLI's default filter order (2): half the filtering of the order-4 runs above
+    let lpf2 = ButterworthLowPass::<T>::new(2, 0.5, FS).expect("valid filter");
+    pair(
+        &mut g,
+        "frequency_threshold_order2",
+        FrequencyThreshold::new(cfg, lpf2).expect("valid config"),
+        &array,
+        bufs,
+    );
+    g.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    bench_type::<f64>(c, "f64");
+    bench_type::<f32>(c, "f32");
+}
+
+criterion_group!(compensate_benches, benches);
+criterion_main!(compensate_benches);

@@ -1,0 +1,998 @@
+//! The streaming compensator (issue 3 §4): with perfect sensors it returns the reference-point
+//! specific force exactly (mechanical strategy, array source: configuration 1 gyro-free,
+//! configuration 2 gyro-aided, custom layouts) and to the filter's accuracy for the low-pass
+//! variants; every strategy × source combination runs; non-finite samples are skipped and
+//! recovery is exact; f32 follows f64; every configuration error has its variant; the
+//! differentiated source's noise is 2Q/ΔT² (eq. 11) through the compensator.
+//!
+//! "Perfect sensors" are the library's simulator ([`leverarm::sim`]) with ideal error models:
+//! the array reads the forward model (*) and the triad `f + ω × (ω × r) + ω̇ × r` (eq. 1) of
+//! the true motion, so the only errors left are rounding (tolerance 1e-9 m/s² on readings of
+//! order 10–100 m/s², ≈ 1e5 ulps, against a first error term of ω̇-rounding × |r|).
+
+use leverarm::array::{Accelerometer, Layout, config1, config2};
+use leverarm::centripetal::{
+    CentripetalMode, CentripetalStrategy, FrequencyThreshold, FrequencyThresholdConfig, LowPass,
+    Mechanical, MechanicalLowPass, low_pass_dc_residual,
+};
+use leverarm::compensate::{
+    CompensateError, CompensatorOutput, CompensatorSample, LeverArmCompensator, StateOf,
+};
+use leverarm::filter::ButterworthLowPass;
+use leverarm::kinematics::{centripetal, level};
+use leverarm::motion::AngularVibration;
+use leverarm::sim::Sampling;
+use leverarm::sim::{
+    AccelErrorModel, GyroErrorModel, Scenario, SensorModel, SimRun, Simulation, TriadModel, Trial,
+};
+use leverarm::solve::{AccelNoise, Estimator};
+use leverarm::tangential::{ArraySolved, Differentiated, LowPassOnly, TangentialSource};
+use nalgebra::{RealField, Vector3};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+type V3 = Vector3<f64>;
+
+/// Sample rate of the simulated runs, Hz.
+const FS: f64 = 200.0;
+const DT: f64 = 1.0 / FS;
+/// Rounding tolerance of an "exact" force, m/s² (module docs).
+const EXACT: f64 = 1e-9;
+
+/// The triad's lever arm in most tests: off every axis, 1.4 m long.
+fn r() -> V3 {
+    V3::new(0.7, -0.4, 1.1)
+}
+
+/// A manoeuvre with a fast vibration on top: ω̇ up to ≈ 60 rad/s², ω up to ≈ 3.3 rad/s.
+fn busy() -> Scenario {
+    Scenario::HighDynamic.plus(Scenario::paper_vibration(3.0))
+}
+
+/// A perfect-sensor run of `layout` with the triad at `lever_arm`.
+fn perfect(layout: &Layout, lever_arm: V3, scenario: &Scenario, seconds: f64) -> SimRun {
+    let sensors = SensorModel::ideal(layout)
+        .unwrap()
+        .with_triad(TriadModel::new(lever_arm, AccelErrorModel::ideal()).unwrap());
+    Simulation::from_scenario(scenario, Sampling::new(FS, seconds).unwrap(), sensors)
+        .unwrap()
+        .run(Trial::new(3, 0))
+        .unwrap()
+}
+
+/// A run with the paper's sensor errors plus white noise: gyro `gyro_noise` rad/s,
+/// accelerometers (array and triad) 1e-3 m/s².
+fn noisy(layout: &Layout, scenario: &Scenario, seconds: f64, gyro_noise: f64) -> SimRun {
+    let sensors = SensorModel::new(
+        layout,
+        AccelErrorModel::new(AccelErrorModel::PAPER_BIAS_STD, 1e-3).unwrap(),
+        GyroErrorModel::from_paper()
+            .with_noise_std(gyro_noise)
+            .unwrap(),
+    )
+    .unwrap()
+    .with_triad(TriadModel::new(r(), AccelErrorModel::new(1e-3, 1e-3).unwrap()).unwrap());
+    Simulation::from_scenario(scenario, Sampling::new(FS, seconds).unwrap(), sensors)
+        .unwrap()
+        .run(Trial::new(11, 0))
+        .unwrap()
+}
+
+/// Compensate a whole run with [`LeverArmCompensator::step_batch`].
+fn compensate<C, S>(c: &LeverArmCompensator<f64, C, S>, run: &SimRun) -> Vec<CompensatorOutput<f64>>
+where
+    C: CentripetalStrategy<f64>,
+    S: TangentialSource<f64>,
+{
+    let mut state = c.init();
+    compensate_from(c, &mut state, run)
+}
+
+fn compensate_from<C, S>(
+    c: &LeverArmCompensator<f64, C, S>,
+    state: &mut StateOf<f64, C, S>,
+    run: &SimRun,
+) -> Vec<CompensatorOutput<f64>>
+where
+    C: CentripetalStrategy<f64>,
+    S: TangentialSource<f64>,
+{
+    let triad = run.triad().unwrap();
+    let array: &[f64] = if c.array_len() > 0 { run.array() } else { &[] };
+    let mut out = vec![blank(); run.len()];
+    c.step_batch(state, run.gyro(), triad, array, &mut out)
+        .unwrap();
+    out
+}
+
+fn blank() -> CompensatorOutput<f64> {
+    CompensatorOutput {
+        force: V3::zeros(),
+        angular_acceleration: None,
+        mode: CentripetalMode::Mechanical,
+        skipped: false,
+    }
+}
+
+fn array_source(layout: &Layout, gyro_aided: bool) -> ArraySolved<f64> {
+    let noise = AccelNoise::default();
+    ArraySolved::new(if gyro_aided {
+        Estimator::gyro_aided(layout, &noise).unwrap()
+    } else {
+        Estimator::gyro_free(layout, &noise).unwrap()
+    })
+}
+
+/// The largest `|out.force − truth|` and `|ω̇ − truth|` over a run (from sample `from`).
+fn worst(out: &[CompensatorOutput<f64>], run: &SimRun, from: usize) -> (f64, f64) {
+    let mut e = (0.0f64, 0.0f64);
+    for (k, o) in out.iter().enumerate().skip(from) {
+        assert!(!o.skipped);
+        e.0 = e.0.max((o.force - run.true_specific_force()[k]).norm());
+        if let Some(wd) = o.angular_acceleration {
+            e.1 = e.1.max((wd - run.true_angular_acceleration()[k]).norm());
+        }
+    }
+    e
+}
+
+fn exact_with_mechanical_array(layout: &Layout, gyro_aided: bool, what: &str) {
+    let run = perfect(layout, r(), &busy(), 3.0);
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        Mechanical::new(r()).unwrap(),
+        array_source(layout, gyro_aided),
+    )
+    .unwrap();
+    let out = compensate(&c, &run);
+    let (ef, ewd) = worst(&out, &run, 0);
+    // the motion is not trivial: the triad reads far from the reference point
+    let lever: f64 = (0..run.len())
+        .map(|k| (run.triad().unwrap()[k] - run.true_specific_force()[k]).norm())
+        .fold(0.0, f64::max);
+    println!("{what}: lever-arm effect up to {lever:.3} m/s², residual {ef:.2e} m/s², ω̇ {ewd:.2e}");
+    assert!(lever > 50.0, "{what}: {lever}");
+    assert!(ef < EXACT, "{what}: force off by {ef:e}");
+    assert!(ewd < 1e-9, "{what}: ω̇ off by {ewd:e}");
+    for (k, o) in out.iter().enumerate() {
+        assert_eq!(o.mode, CentripetalMode::Mechanical);
+        let (got, want) = (o.level(), level(&run.true_specific_force()[k]));
+        assert!((got.roll - want.roll).abs() < 1e-10 && (got.pitch - want.pitch).abs() < 1e-10);
+    }
+}
+
+#[test]
+fn perfect_sensors_give_the_reference_force_exactly_config1_gyro_free() {
+    exact_with_mechanical_array(&config1(0.05).unwrap(), false, "config1 gyro-free");
+}
+
+#[test]
+fn perfect_sensors_give_the_reference_force_exactly_config2_gyro_aided() {
+    exact_with_mechanical_array(&config2(0.05).unwrap(), true, "config2 gyro-aided");
+}
+
+/// Four triads at irregular, non-coplanar positions (N = 12, gyro-free) and seven skewed
+/// single-axis sensors (gyro-aided).
+fn custom_layouts() -> (Layout, Layout) {
+    let corners = [
+        V3::new(0.08, 0.01, -0.02),
+        V3::new(-0.03, 0.09, 0.01),
+        V3::new(-0.04, -0.05, 0.06),
+        V3::new(0.02, -0.03, -0.1),
+    ];
+    let mut sensors = Vec::new();
+    for p in corners {
+        for axis in [V3::x(), V3::y(), V3::z()] {
+            sensors.push(Accelerometer::new(p, axis).unwrap());
+        }
+    }
+    let triads = Layout::new(sensors).unwrap();
+    let skewed = Layout::from_arrays(
+        &[
+            [0.1, 0.0, 0.02],
+            [-0.05, 0.08, 0.0],
+            [0.0, -0.07, 0.05],
+            [0.03, 0.03, -0.09],
+            [-0.08, -0.02, -0.03],
+            [0.06, -0.06, 0.07],
+            [0.0, 0.1, 0.1],
+        ],
+        &[
+            [0.0, 1.0, 0.3],
+            [1.0, 0.2, 0.0],
+            [0.3, 0.0, 1.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 0.5, -1.0],
+            [-0.7, 0.0, 0.4],
+            [0.2, -1.0, 0.6],
+        ],
+    )
+    .unwrap();
+    (triads, skewed)
+}
+
+#[test]
+fn perfect_sensors_give_the_reference_force_exactly_with_custom_layouts() {
+    let (triads, skewed) = custom_layouts();
+    exact_with_mechanical_array(&triads, false, "four triads gyro-free");
+    exact_with_mechanical_array(&triads, true, "four triads gyro-aided");
+    exact_with_mechanical_array(&skewed, true, "seven skewed sensors gyro-aided");
+}
+
+#[test]
+fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants() {
+    // with perfect sensors, what enters a strategy's filter is known exactly: f for
+    // mechanical + low-pass, f + W(ω) r for low-pass (the tangential term is removed by the
+    // array); the output must be that signal through the same filter, to rounding
+    let layout = config1(0.05).unwrap();
+    let run = perfect(&layout, r(), &busy(), 3.0);
+    let lpf = ButterworthLowPass::new(4, 1.0, FS).unwrap();
+    let f = run.true_specific_force();
+    let w = run.true_rate();
+    let expect = |input: &dyn Fn(usize, CentripetalMode) -> V3, out: &[CompensatorOutput<f64>]| {
+        let mut s = lpf.settled_state3(&input(0, out[0].mode));
+        let mut e = 0.0f64;
+        for (k, o) in out.iter().enumerate() {
+            let y = lpf.process3(&mut s, &input(k, o.mode));
+            e = e.max((o.force - y).norm());
+        }
+        e
+    };
+    let through = |mode: CentripetalMode, k: usize| match mode {
+        CentripetalMode::LowPass => f[k] + centripetal(&w[k], &r()),
+        _ => f[k],
+    };
+
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        MechanicalLowPass::new(r(), lpf).unwrap(),
+        array_source(&layout, false),
+    )
+    .unwrap();
+    let mut st = c.init();
+    c.settle(&mut st, &f[0]);
+    let out = compensate_from(&c, &mut st, &run);
+    let e = expect(&|k, m| through(m, k), &out);
+    assert!(e < EXACT, "mechanical + low-pass: {e:e}");
+    // and the filter is what separates it from the truth: its lag on the 3 Hz attitude swing
+    let (lag, _) = worst(&out, &run, 0);
+    assert!(lag > 0.1, "{lag}");
+
+    let c =
+        LeverArmCompensator::new(r(), DT, LowPass::new(lpf), array_source(&layout, false)).unwrap();
+    let mut st = c.init();
+    c.settle(&mut st, &through(CentripetalMode::LowPass, 0));
+    let out = compensate_from(&c, &mut st, &run);
+    assert!(out.iter().all(|o| o.mode == CentripetalMode::LowPass));
+    let e = expect(&|k, m| through(m, k), &out);
+    assert!(e < EXACT, "low-pass: {e:e}");
+
+    // the threshold strategy: a steady 0.6 rad/s turn trips its rate guard after the 2τ
+    // warm-up, so it runs low-pass first and mechanical + low-pass after; its one filter
+    // takes whichever input the mode selects
+    let turn = Scenario::Ramp { alpha_deg_s2: 20.0 };
+    let run = perfect(&layout, r(), &turn, 3.0);
+    let f = run.true_specific_force();
+    let w = run.true_rate();
+    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 0.5);
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        FrequencyThreshold::new(cfg, lpf).unwrap(),
+        array_source(&layout, false),
+    )
+    .unwrap();
+    let mut st = c.init();
+    c.settle(&mut st, &f[0]);
+    let out = compensate_from(&c, &mut st, &run);
+    assert_eq!(out[0].mode, CentripetalMode::LowPass);
+    assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
+    assert_eq!(st.centripetal().switches(), 1);
+    let input = |k: usize, m: CentripetalMode| match m {
+        CentripetalMode::LowPass => f[k] + centripetal(&w[k], &r()),
+        _ => f[k],
+    };
+    let e = expect(&input, &out);
+    assert!(e < EXACT, "threshold: {e:e}");
+}
+
+#[test]
+fn differentiated_source_is_exact_on_a_constant_angular_acceleration() {
+    // the ramps have ω = α t: first differences are exact, so mechanical + differentiated is
+    // exact from the second sample on (the first has no predecessor and uses ω̇ = 0)
+    let layout = config1(0.05).unwrap();
+    let run = perfect(
+        &layout,
+        r(),
+        &Scenario::Ramp {
+            alpha_deg_s2: 2000.0,
+        },
+        2.0,
+    );
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        Mechanical::new(r()).unwrap(),
+        Differentiated::new(DT).unwrap(),
+    )
+    .unwrap();
+    let out = compensate(&c, &run);
+    assert_eq!(out[0].angular_acceleration, Some(V3::zeros()));
+    let (ef, ewd) = worst(&out, &run, 1);
+    assert!(ef < EXACT && ewd < 1e-9, "{ef:e} {ewd:e}");
+}
+
+/// Run `strategy` with each source on a noisy run and check the basics.
+fn with_every_source<C>(name: &str, strategy: C, run: &SimRun, layout: &Layout, bound: f64)
+where
+    C: CentripetalStrategy<f64> + Clone,
+{
+    fn check<C: CentripetalStrategy<f64>, S: TangentialSource<f64>>(
+        name: &str,
+        c: LeverArmCompensator<f64, C, S>,
+        run: &SimRun,
+        subtracts: bool,
+        bound: f64,
+    ) {
+        let mut st = c.init();
+        c.settle(&mut st, &run.true_specific_force()[0]);
+        let out = compensate_from(&c, &mut st, run);
+        assert_eq!(st.samples(), run.len() as u64, "{name}");
+        assert_eq!(st.skipped(), 0);
+        for o in &out {
+            assert!(o.force.iter().all(|v| v.is_finite()), "{name}");
+            assert_eq!(o.angular_acceleration.is_some(), subtracts, "{name}");
+            assert!(!o.skipped);
+            let l = o.level();
+            assert!(l.roll.is_finite() && l.pitch.is_finite());
+        }
+        let e = rms(&out, run, SETTLED);
+        println!("{name}: rms error {e:.3e} m/s² (bound {bound:.3e})");
+        assert!(e < bound, "{name}: {e}");
+    }
+    let rr = r();
+    // without a filter nothing removes the tangential term: the error is ω̇ × r itself
+    let low_pass_only = if strategy.sample_rate().is_some() {
+        bound
+    } else {
+        let t: f64 = run
+            .true_angular_acceleration()
+            .iter()
+            .skip(SETTLED)
+            .map(|wd| wd.cross(&rr).norm_squared())
+            .sum();
+        1.02 * (t / (run.len() - SETTLED) as f64).sqrt()
+    };
+    check(
+        &format!("{name} + low-pass only"),
+        LeverArmCompensator::new(rr, DT, strategy.clone(), LowPassOnly).unwrap(),
+        run,
+        false,
+        low_pass_only,
+    );
+    // nor the differencing error (eq. 9 estimates ω̇ half a sample late), or its noise
+    let differentiate = if strategy.sample_rate().is_some() {
+        bound
+    } else {
+        let (w, wd) = (run.true_rate(), run.true_angular_acceleration());
+        let t: f64 = (SETTLED..run.len())
+            .map(|k| (((w[k] - w[k - 1]) / DT - wd[k]).cross(&rr)).norm_squared())
+            .sum();
+        1.02 * (t / (run.len() - SETTLED) as f64).sqrt() + bound
+    };
+    check(
+        &format!("{name} + differentiate"),
+        LeverArmCompensator::new(rr, DT, strategy.clone(), Differentiated::new(DT).unwrap())
+            .unwrap(),
+        run,
+        true,
+        differentiate,
+    );
+    check(
+        &format!("{name} + array"),
+        LeverArmCompensator::new(rr, DT, strategy, array_source(layout, false)).unwrap(),
+        run,
+        true,
+        bound,
+    );
+}
+
+/// Where [`every_strategy_runs_with_every_source`] starts measuring: 4 s, when the filters'
+/// start-up transient (a 5 Hz ω̇ × r of 24 m/s² switched on at t = 0) has died out.
+const SETTLED: usize = 4 * FS as usize;
+
+/// The rms of `|out.force − truth|` from sample `from` on.
+fn rms(out: &[CompensatorOutput<f64>], run: &SimRun, from: usize) -> f64 {
+    let e: Vec<f64> = out
+        .iter()
+        .enumerate()
+        .skip(from)
+        .map(|(k, o)| (o.force - run.true_specific_force()[k]).norm_squared())
+        .collect();
+    (e.iter().sum::<f64>() / e.len() as f64).sqrt()
+}
+
+#[test]
+fn every_strategy_runs_with_every_source() {
+    // a 1°, 5 Hz vibration on the low-dynamic ramp, gyro noise 1e-4 rad/s; a 4th-order
+    // 0.5 Hz filter attenuates the 5 Hz terms 1e4-fold
+    let layout = config1(0.05).unwrap();
+    let vibration = Scenario::Vibration {
+        freq_hz: 5.0,
+        amplitude_deg: 1.0,
+    };
+    let run = noisy(&layout, &Scenario::LowDynamic.plus(vibration), 8.0, 1e-4);
+    let lpf = ButterworthLowPass::new(4, 0.5, FS).unwrap();
+    // what a filtered strategy cannot follow: the true specific force's own 5 Hz swing
+    // (gravity tilting by ±1°), ≈ 0.17 m/s² rms
+    let f = run.true_specific_force();
+    let mut fs = lpf.settled_state3(&f[0]);
+    let ac: f64 = f
+        .iter()
+        .map(|fk| (lpf.process3(&mut fs, fk) - fk).norm_squared())
+        .skip(SETTLED)
+        .sum::<f64>();
+    let ac = (ac / (run.len() - SETTLED) as f64).sqrt();
+    // what low-pass filtering leaves on top: the DC of the centripetal term (eq. 8
+    // generalised), 0.35 m/s² here; the mechanical family leaves noise of a few 1e-2 m/s²
+    let moments = AngularVibration::from_degrees_hz(1.0, 1.0, 5.0).rate_moments();
+    let dc = low_pass_dc_residual(&moments, &r()).norm();
+    println!("filter's own error {ac:.3} m/s², low-pass DC residual {dc:.3} m/s²");
+    assert!(dc > 0.3 && ac > 0.1);
+    let low = (1.1 * dc).hypot(ac) + 0.02;
+    with_every_source("low-pass", LowPass::new(lpf), &run, &layout, low);
+    let mech = Mechanical::new(r()).unwrap();
+    with_every_source("mechanical", mech, &run, &layout, 0.1);
+    let ml = MechanicalLowPass::new(r(), lpf).unwrap();
+    with_every_source("mechanical + low-pass", ml, &run, &layout, ac + 0.05);
+    // the threshold strategy runs low-pass for its 2τ = 2 s warm-up, then switches (5 Hz is
+    // far above Ω*/2π for 1°) and glides to the mechanical + low-pass output
+    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 1.0);
+    let ft = FrequencyThreshold::new(cfg, lpf).unwrap();
+    with_every_source("threshold", ft, &run, &layout, low);
+    let c = LeverArmCompensator::new(r(), DT, ft, array_source(&layout, false)).unwrap();
+    let mut st = c.init();
+    let out = compensate_from(&c, &mut st, &run);
+    assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
+    assert_eq!(st.centripetal().switches(), 1);
+    let tail = rms(&out, &run, SETTLED + 2 * FS as usize);
+    println!("threshold + array after the switch: rms error {tail:.3e} m/s²");
+    assert!(tail < ac + 0.05, "threshold after the switch: {tail}");
+}
+
+/// No NaN or infinity anywhere in a state (its `Debug` form lists every field).
+fn assert_clean<D: std::fmt::Debug>(state: &D) {
+    let s = format!("{state:?}");
+    assert!(!s.contains("NaN") && !s.contains("inf"), "{s}");
+}
+
+/// Drop samples 100 (gyro), 200 (triad) and, with an array, 300 (array) by making one
+/// component non-finite, and compare with the run on the same samples with those removed.
+fn recovery<C, S>(name: &str, c: &LeverArmCompensator<f64, C, S>, run: &SimRun)
+where
+    C: CentripetalStrategy<f64>,
+    S: TangentialSource<f64>,
+    StateOf<f64, C, S>: std::fmt::Debug,
+{
+    let n = c.array_len();
+    let bad: &[usize] = if n > 0 { &[100, 200, 300] } else { &[100, 200] };
+    let triad = run.triad().unwrap();
+    let row = |k: usize| if n > 0 { run.array_row(k) } else { &[][..] };
+    let mut dirty = c.init();
+    let mut clean = c.init();
+    let mut skipped = 0;
+    let mut previous: Option<CompensatorOutput<f64>> = None;
+    for (k, (&w, &f)) in run.gyro().iter().zip(triad).enumerate() {
+        let (mut w, mut f, mut a) = (w, f, row(k).to_vec());
+        match bad.iter().position(|&b| b == k) {
+            Some(0) => w.y = f64::NAN,
+            Some(1) => f.z = f64::INFINITY,
+            Some(_) => a[2] = f64::NEG_INFINITY,
+            None => {}
+        }
+        let got = c.step(&mut dirty, &CompensatorSample::new(w, f, &a));
+        if bad.contains(&k) {
+            skipped += 1;
+            let p = previous.unwrap();
+            assert!(got.skipped, "{name}: sample {k}");
+            assert_eq!(
+                (got.force, got.angular_acceleration, got.mode),
+                (p.force, p.angular_acceleration, p.mode),
+                "{name}: a skipped sample returns the previous output"
+            );
+            assert_clean(&dirty);
+            continue;
+        }
+        let want = c.step(&mut clean, &CompensatorSample::new(w, f, &a));
+        assert!(!got.skipped);
+        assert_eq!(
+            got, want,
+            "{name}: sample {k} differs from the run without the drops"
+        );
+        previous = Some(got);
+    }
+    assert_eq!(dirty.skipped(), skipped, "{name}");
+    assert_eq!(dirty.samples() + skipped, run.len() as u64);
+    assert_clean(&dirty);
+}
+
+#[test]
+fn non_finite_samples_are_skipped_and_recovery_is_exact() {
+    let layout = config1(0.05).unwrap();
+    let run = noisy(&layout, &busy(), 2.0, 1e-3);
+    let lpf = ButterworthLowPass::new(4, 2.0, FS).unwrap();
+    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 0.2);
+    let ft = FrequencyThreshold::new(cfg, lpf).unwrap();
+    let ml = MechanicalLowPass::new(r(), lpf).unwrap();
+    let c = LeverArmCompensator::new(r(), DT, ft, array_source(&layout, false)).unwrap();
+    recovery("threshold + array", &c, &run);
+    let c = LeverArmCompensator::new(r(), DT, ml, array_source(&layout, true)).unwrap();
+    recovery("mechanical + low-pass + gyro-aided array", &c, &run);
+    let c = LeverArmCompensator::new(r(), DT, LowPass::new(lpf), LowPassOnly).unwrap();
+    recovery("low-pass + low-pass only", &c, &run);
+    let c = LeverArmCompensator::new(r(), DT, ft, LowPassOnly).unwrap();
+    recovery("threshold + low-pass only", &c, &run);
+}
+
+#[test]
+fn the_differentiator_bridges_a_dropped_sample() {
+    // after a drop, the next ω̇ is the difference over both intervals: the mean over the gap
+    let layout = config1(0.05).unwrap();
+    let run = noisy(&layout, &busy(), 1.0, 1e-3);
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        Mechanical::new(r()).unwrap(),
+        Differentiated::new(DT).unwrap(),
+    )
+    .unwrap();
+    let mut s = c.init();
+    let g = run.gyro();
+    let triad = run.triad().unwrap();
+    for k in 0..run.len() {
+        let mut f = triad[k];
+        if k == 50 {
+            f.x = f64::NAN;
+        }
+        let out = c.step(&mut s, &CompensatorSample::without_array(g[k], f));
+        let expect = match k {
+            0 => V3::zeros(),
+            50 => (g[49] - g[48]) / DT, // held
+            51 => (g[51] - g[49]) / (2.0 * DT),
+            _ => (g[k] - g[k - 1]) / DT,
+        };
+        let wd = out.angular_acceleration.unwrap();
+        assert!(
+            (wd - expect).norm() <= 1e-12 * expect.norm().max(1.0),
+            "{k}"
+        );
+        assert_eq!(out.skipped, k == 50);
+        if k != 50 {
+            let want = triad[k] - wd.cross(&r()) - centripetal(&g[k], &r());
+            assert!((out.force - want).norm() < 1e-9, "{k}");
+        }
+    }
+    assert_clean(&s);
+}
+
+#[test]
+fn overflowing_finite_samples_are_flagged_not_output() {
+    let lpf = ButterworthLowPass::new(2, 1.0, FS).unwrap();
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        MechanicalLowPass::new(r(), lpf).unwrap(),
+        LowPassOnly,
+    )
+    .unwrap();
+    let mut s = c.init();
+    let g = V3::new(0.0, 0.0, 9.8);
+    c.settle(&mut s, &g);
+    let good = c.step(&mut s, &CompensatorSample::without_array(V3::zeros(), g));
+    // finite, but the centripetal term ω × (ω × r) overflows
+    let out = c.step(
+        &mut s,
+        &CompensatorSample::without_array(V3::repeat(1e200), g),
+    );
+    assert!(out.skipped);
+    assert_eq!(out.force, good.force);
+    assert_eq!((s.samples(), s.skipped()), (1, 1));
+    assert_clean(&s);
+    let next = c.step(&mut s, &CompensatorSample::without_array(V3::zeros(), g));
+    assert!(!next.skipped && (next.force - g).norm() < 1e-12);
+}
+
+/// The same configuration in f32 and f64 (configuration 2, gyro-aided) on the same noisy run.
+fn f32_follows_f64_with<C32, C64>(name: &str, s32: C32, s64: C64, tol: f64)
+where
+    C32: CentripetalStrategy<f32>,
+    C64: CentripetalStrategy<f64>,
+{
+    let layout = config2(0.05).unwrap();
+    let run = noisy(&layout, &busy(), 2.0, 1e-3);
+    let est = Estimator::gyro_aided(&layout, &AccelNoise::default()).unwrap();
+    let c64 = LeverArmCompensator::new(r(), DT, s64, ArraySolved::new(est.clone())).unwrap();
+    let c32 =
+        LeverArmCompensator::new(r().cast::<f32>(), DT, s32, ArraySolved::new(est.cast())).unwrap();
+    let (mut a, mut b) = (c64.init(), c32.init());
+    let f0 = run.true_specific_force()[0];
+    c64.settle(&mut a, &f0);
+    c32.settle(&mut b, &f0.cast());
+    let triad = run.triad().unwrap();
+    let mut worst = 0.0f64;
+    for (k, (w, f)) in run.gyro().iter().zip(triad).enumerate() {
+        let row32: Vec<f32> = run.array_row(k).iter().map(|&x| x as f32).collect();
+        let o64 = c64.step(&mut a, &CompensatorSample::new(*w, *f, run.array_row(k)));
+        let o32 = c32.step(&mut b, &CompensatorSample::new(w.cast(), f.cast(), &row32));
+        assert_eq!(o32.mode, o64.mode, "{name}: {k}");
+        worst = worst.max((o32.force.cast::<f64>() - o64.force).norm());
+    }
+    println!("{name}: f32 − f64 up to {worst:.2e} m/s²");
+    assert!(worst < tol, "{name}: {worst}");
+}
+
+#[test]
+fn f32_follows_f64() {
+    // f32 rounding of readings of ≈ 60 m/s² (1e-5 relative: 4e-6 m/s² each) through the
+    // array solve (gain 1/(2l) = 10 per m) times |r| = 1.4 m: a few 1e-4 m/s² at worst
+    let lp32 = ButterworthLowPass::<f32>::new(2, 1.0, FS).unwrap();
+    let lp64 = ButterworthLowPass::<f64>::new(2, 1.0, FS).unwrap();
+    let r32 = r().cast::<f32>();
+    f32_follows_f64_with(
+        "mechanical",
+        Mechanical::new(r32).unwrap(),
+        Mechanical::new(r()).unwrap(),
+        2e-3,
+    );
+    f32_follows_f64_with(
+        "mechanical + low-pass",
+        MechanicalLowPass::new(r32, lp32).unwrap(),
+        MechanicalLowPass::new(r(), lp64).unwrap(),
+        2e-4,
+    );
+    f32_follows_f64_with("low-pass", LowPass::new(lp32), LowPass::new(lp64), 2e-4);
+}
+
+fn lpf(rate: f64) -> ButterworthLowPass<f64> {
+    ButterworthLowPass::new(2, 1.0, rate).unwrap()
+}
+
+#[test]
+fn every_configuration_error_has_its_variant() {
+    let me = Mechanical::new(r()).unwrap();
+    let d = Differentiated::<f64>::new(DT).unwrap();
+    let bad = V3::new(0.0, f64::NAN, 1.0);
+    assert_eq!(
+        LeverArmCompensator::new(bad, DT, LowPass::new(lpf(FS)), d).unwrap_err(),
+        CompensateError::NonFinite { field: "lever_arm" }
+    );
+    for dt in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+        let e = LeverArmCompensator::new(r(), dt, me, LowPassOnly).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                CompensateError::NotPositive {
+                    field: "sample_interval",
+                    ..
+                }
+            ),
+            "{dt}: {e:?}"
+        );
+    }
+    // the strategy compensates another lever arm
+    let other = V3::new(0.7, -0.4, 1.0);
+    for e in [
+        LeverArmCompensator::new(r(), DT, Mechanical::new(other).unwrap(), d).unwrap_err(),
+        LeverArmCompensator::new(r(), DT, MechanicalLowPass::new(other, lpf(FS)).unwrap(), d)
+            .unwrap_err(),
+        LeverArmCompensator::new(
+            r(),
+            DT,
+            FrequencyThreshold::new(
+                FrequencyThresholdConfig::from_degrees(other, 0.2, 1.0),
+                lpf(FS),
+            )
+            .unwrap(),
+            d,
+        )
+        .unwrap_err(),
+    ] {
+        assert_eq!(
+            e,
+            CompensateError::LeverArmMismatch {
+                field: "centripetal.lever_arm",
+                compensator: [0.7, -0.4, 1.1],
+                strategy: [0.7, -0.4, 1.0],
+            }
+        );
+        let m = e.to_string();
+        assert!(
+            m.starts_with("centripetal.lever_arm is [0.7, -0.4, 1.0] m"),
+            "{m}"
+        );
+    }
+    // a low-pass strategy has no lever arm to disagree with
+    assert!(LeverArmCompensator::new(r(), DT, LowPass::new(lpf(FS)), d).is_ok());
+    // filters and differentiators designed for another rate
+    let e = LeverArmCompensator::new(r(), DT, LowPass::new(lpf(100.0)), LowPassOnly).unwrap_err();
+    assert_eq!(
+        e,
+        CompensateError::SampleRateMismatch {
+            field: "centripetal.sample_rate",
+            expected: FS,
+            designed: 100.0,
+        }
+    );
+    assert!(e.to_string().contains("100 Hz"), "{e}");
+    let e = LeverArmCompensator::new(
+        r(),
+        DT,
+        FrequencyThreshold::new(
+            FrequencyThresholdConfig::from_degrees(r(), 0.2, 1.0),
+            lpf(400.0),
+        )
+        .unwrap(),
+        d,
+    )
+    .unwrap_err();
+    assert!(matches!(
+        e,
+        CompensateError::SampleRateMismatch {
+            field: "centripetal.sample_rate",
+            ..
+        }
+    ));
+    let e = LeverArmCompensator::new(r(), DT, me, Differentiated::<f64>::new(0.01).unwrap())
+        .unwrap_err();
+    assert_eq!(
+        e,
+        CompensateError::SampleRateMismatch {
+            field: "tangential.sample_interval",
+            expected: FS,
+            designed: 100.0,
+        }
+    );
+    // a mechanical strategy with a differentiator at the same rate, in f32 too
+    let r32 = r().cast::<f32>();
+    assert!(
+        LeverArmCompensator::new(
+            r32,
+            DT,
+            Mechanical::new(r32).unwrap(),
+            Differentiated::<f32>::new(DT).unwrap()
+        )
+        .is_ok()
+    );
+}
+
+#[test]
+fn sample_and_batch_shapes_are_checked() {
+    let layout = config1(0.05).unwrap();
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        Mechanical::new(r()).unwrap(),
+        array_source(&layout, false),
+    )
+    .unwrap();
+    let mut s = c.init();
+    let w = V3::zeros();
+    let e = c
+        .try_step(&mut s, &CompensatorSample::new(w, w, &[0.0; 5]))
+        .unwrap_err();
+    assert_eq!(
+        e,
+        CompensateError::ArrayLength {
+            kind: leverarm::tangential::TangentialKind::Array,
+            expected: 6,
+            got: 5
+        }
+    );
+    assert!(
+        e.to_string().contains("array tangential source needs 6"),
+        "{e}"
+    );
+    assert_eq!(s, c.init(), "a rejected sample leaves the state alone");
+    assert!(
+        c.try_step(&mut s, &CompensatorSample::new(w, w, &[0.0; 6]))
+            .is_ok()
+    );
+
+    let d = LeverArmCompensator::new(
+        r(),
+        DT,
+        Mechanical::new(r()).unwrap(),
+        Differentiated::new(DT).unwrap(),
+    )
+    .unwrap();
+    let mut ds = d.init();
+    assert!(matches!(
+        d.try_step(&mut ds, &CompensatorSample::new(w, w, &[1.0])),
+        Err(CompensateError::ArrayLength {
+            expected: 0,
+            got: 1,
+            ..
+        })
+    ));
+
+    // batches: every slice is checked before anything runs
+    let run = perfect(&layout, r(), &busy(), 0.2);
+    let k = run.len();
+    let triad = run.triad().unwrap();
+    let mut out = vec![blank(); k];
+    let fresh = c.init();
+    let mut st = c.init();
+    let shape = |e: CompensateError| match e {
+        CompensateError::BatchShape {
+            field,
+            expected,
+            got,
+        } => (field, expected, got),
+        e => panic!("{e:?}"),
+    };
+    let e = c
+        .step_batch(&mut st, run.gyro(), &triad[1..], run.array(), &mut out)
+        .unwrap_err();
+    assert_eq!(shape(e), ("force (one per gyro sample)", k, k - 1));
+    let e = c
+        .step_batch(&mut st, run.gyro(), triad, &run.array()[1..], &mut out)
+        .unwrap_err();
+    assert_eq!(shape(e), ("array (array_len per sample)", 6 * k, 6 * k - 1));
+    let e = c
+        .step_batch(&mut st, run.gyro(), triad, run.array(), &mut out[1..])
+        .unwrap_err();
+    assert_eq!(shape(e), ("out (one per gyro sample)", k, k - 1));
+    assert_eq!(st, fresh);
+    // and a batch is the same as the steps one by one
+    c.step_batch(&mut st, run.gyro(), triad, run.array(), &mut out)
+        .unwrap();
+    let mut one = c.init();
+    for i in 0..k {
+        let o = c.step(
+            &mut one,
+            &CompensatorSample::new(run.gyro()[i], triad[i], run.array_row(i)),
+        );
+        assert_eq!(o, out[i]);
+    }
+    assert_eq!(one, st);
+    // without an array the array slice must be empty
+    let mut o2 = vec![blank(); k];
+    assert!(
+        d.step_batch(&mut d.init(), run.gyro(), triad, &[], &mut o2)
+            .is_ok()
+    );
+    assert!(
+        d.step_batch(&mut d.init(), run.gyro(), triad, run.array(), &mut o2)
+            .is_err()
+    );
+}
+
+#[test]
+#[should_panic(expected = "one array reading per sensor")]
+fn step_panics_on_a_wrong_array_length() {
+    let layout = config1(0.05).unwrap();
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        Mechanical::new(r()).unwrap(),
+        array_source(&layout, false),
+    )
+    .unwrap();
+    let mut s = c.init();
+    let w = V3::zeros();
+    c.step(&mut s, &CompensatorSample::new(w, w, &[0.0; 3]));
+}
+
+/// Eq. 9–11 through the compensator: a body at rest, a gyro with white noise σ, the
+/// differentiated source. Its ω̇ has variance 2σ²/ΔT² per axis (eq. 11) and the force error
+/// it causes, `−ω̇ × r`, 2σ²r²/ΔT² on the axes across r = (1, 0, 0).
+///
+/// Tolerance: first differences of white noise are MA(1) with lag-1 correlation −1/2, so the
+/// sample variance of n of them has relative std √((2/n)(1 + 2·¼)) = √(3/n) = 0.87 % for
+/// n = 40 000; the test allows 5 of those (4.3 %) per axis. (The ω̇ noise alone is also
+/// checked, with the estimator's lag structure, in `tests/budget_monte_carlo.rs`.)
+#[test]
+fn differentiation_noise_is_two_q_over_dt_squared_through_the_compensator() {
+    let n = 40_000;
+    let (sigma, dt, arm) = (2e-3, 0.01, 1.0);
+    let r = V3::new(arm, 0.0, 0.0);
+    let c = LeverArmCompensator::new(
+        r,
+        dt,
+        Mechanical::new(r).unwrap(),
+        Differentiated::new(dt).unwrap(),
+    )
+    .unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x2a_2a11);
+    let noise = Normal::new(0.0, sigma).unwrap();
+    let g = V3::new(0.0, 0.0, 9.80665);
+    let mut s = c.init();
+    c.step(
+        &mut s,
+        &CompensatorSample::without_array(V3::from_fn(|_, _| noise.sample(&mut rng)), g),
+    );
+    let (mut wd2, mut f2) = (V3::zeros(), V3::zeros());
+    for _ in 0..n {
+        let w = V3::from_fn(|_, _| noise.sample(&mut rng));
+        let o = c.step(&mut s, &CompensatorSample::without_array(w, g));
+        let wd = o.angular_acceleration.unwrap();
+        wd2 += wd.component_mul(&wd);
+        let e = o.force - g;
+        f2 += e.component_mul(&e);
+    }
+    let expect = 2.0 * sigma * sigma / (dt * dt);
+    let tol = 5.0 * (3.0 / n as f64).sqrt();
+    for axis in 0..3 {
+        let ratio = wd2[axis] / n as f64 / expect;
+        println!("ω̇ axis {axis}: var / (2Q/ΔT²) = {ratio:.4}");
+        assert!((ratio - 1.0).abs() < tol, "axis {axis}: {ratio}");
+    }
+    for axis in [1, 2] {
+        // the mechanical term W(ω_g) r adds only O(σ²) = 4e-6 m/s² to an error of 0.28
+        let ratio = f2[axis] / n as f64 / (expect * arm * arm);
+        println!("force axis {axis}: var / (2Q r²/ΔT²) = {ratio:.4}");
+        assert!((ratio - 1.0).abs() < tol, "axis {axis}: {ratio}");
+    }
+}
+
+#[test]
+fn works_generically_over_the_scalar() {
+    fn at_rest<T: RealField + Copy>() -> Vector3<T> {
+        let r = Vector3::new(T::one(), T::zero(), T::zero());
+        let c =
+            LeverArmCompensator::new(r, 0.01, Mechanical::new(r).unwrap(), LowPassOnly).unwrap();
+        let mut s = c.init();
+        let g = Vector3::new(T::zero(), T::zero(), nalgebra::convert(9.8));
+        c.step(
+            &mut s,
+            &CompensatorSample::without_array(Vector3::zeros(), g),
+        )
+        .force
+    }
+    assert_eq!(at_rest::<f32>(), Vector3::new(0.0, 0.0, 9.8f32));
+    assert_eq!(at_rest::<f64>(), V3::new(0.0, 0.0, 9.8));
+}
+
+#[test]
+fn settle_and_step_starts_without_a_transient() {
+    let layout = config1(0.05).unwrap();
+    let run = perfect(&layout, r(), &busy(), 0.5);
+    let lpf = ButterworthLowPass::new(2, 0.5, FS).unwrap();
+    let c = LeverArmCompensator::new(
+        r(),
+        DT,
+        MechanicalLowPass::new(r(), lpf).unwrap(),
+        array_source(&layout, false),
+    )
+    .unwrap();
+    let triad = run.triad().unwrap();
+    let sample = |k: usize| CompensatorSample::new(run.gyro()[k], triad[k], run.array_row(k));
+    let f0 = run.true_specific_force()[0];
+    // settled on the first sample's own mechanical estimate: the truth, with perfect sensors
+    let mut s = c.init();
+    let first = c.settle_and_step(&mut s, &sample(0));
+    assert!((first.force - f0).norm() < EXACT, "{}", first.force);
+    // the same as settling by hand on the truth
+    let mut by_hand = c.init();
+    c.settle(&mut by_hand, &f0);
+    assert!((c.step(&mut by_hand, &sample(0)).force - first.force).norm() < EXACT);
+    for k in 1..run.len() {
+        let (a, b) = (c.step(&mut s, &sample(k)), c.step(&mut by_hand, &sample(k)));
+        assert!((a.force - b.force).norm() < EXACT, "{k}");
+    }
+    // without settling, the filter starts from zero
+    let mut cold = c.init();
+    assert!((c.step(&mut cold, &sample(0)).force - f0).norm() > 9.0);
+    // a non-finite first sample is skipped, and nothing is settled
+    let mut s = c.init();
+    let bad = CompensatorSample::new(V3::repeat(f64::NAN), triad[0], run.array_row(0));
+    let out = c.settle_and_step(&mut s, &bad);
+    assert!(out.skipped && out.force == V3::zeros());
+    assert_eq!(s, {
+        let mut fresh = c.init();
+        c.step(&mut fresh, &bad);
+        fresh
+    });
+}
