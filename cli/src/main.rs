@@ -190,7 +190,7 @@ fn solve_hint(e: &SolveError) -> &'static str {
         SolveError::NotIdentifiable {
             mode: leverarm::Mode::GyroFree,
             ..
-        } => "; use --mode gyro-aided (solve then needs wx, wy, wz columns)",
+        } => "; use --mode gyro-aided (the input then needs the gyro columns wx, wy, wz)",
         _ => "",
     }
 }
