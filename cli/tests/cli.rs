@@ -4,66 +4,12 @@
 use leverarm::array::{AccelArray, Layout, config1, config2, tetrahedron};
 use leverarm::model::readings;
 use nalgebra::Vector3;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+mod common;
+use common::{files, input_error, leverarm, ok, write};
 
 /// σ = 1e-4 g, the CLI's default accelerometer noise (m/s²).
 const SIGMA: f64 = 9.80665e-4;
-
-fn leverarm(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_leverarm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).expect("stdout is UTF-8")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).expect("stderr is UTF-8")
-}
-
-/// Assert success and return stdout.
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "exit {:?}, stderr: {}",
-        o.status.code(),
-        stderr(o)
-    );
-    assert!(stderr(o).is_empty(), "stderr: {}", stderr(o));
-    stdout(o)
-}
-
-/// Assert an input error: exit code 2, nothing on stdout, one line `error: …` on stderr that
-/// contains every needle, no panic.
-fn input_error(o: &Output, needles: &[&str]) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    assert!(o.stdout.is_empty(), "stdout: {}", stdout(o));
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(err.starts_with("error: "), "{err}");
-    assert!(
-        err.ends_with('\n') && err.trim_end().lines().count() == 1,
-        "not one line: {err:?}"
-    );
-    for n in needles {
-        assert!(err.contains(n), "stderr lacks {n:?}: {err}");
-    }
-}
-
-/// Files in `dir`, sorted (to see that no output or temporary file is left).
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
 
 /// A body motion at sample k: specific force, rate, angular acceleration.
 fn motion(k: usize) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
@@ -130,12 +76,6 @@ fn readings_csv(layout: &Layout, corrupt: Option<(usize, &str, &str)>) -> String
         text += "\n";
     }
     text
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
 }
 
 /// Parse a CSV of numbers: header and rows.

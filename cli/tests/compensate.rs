@@ -9,73 +9,14 @@ use leverarm::sim::{
     AccelErrorModel, Sampling, Scenario, SensorModel, SimRun, Simulation, TriadModel, Trial,
 };
 use nalgebra::Vector3;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+
+mod common;
+use common::{files, input_error, leverarm, ok, stderr, write};
 
 type V3 = Vector3<f64>;
 
 const RATE: f64 = 200.0;
 const HEADER: &str = "t,fx,fy,fz,wdx,wdy,wdz,roll,pitch,centripetal_mode";
-
-fn leverarm(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_leverarm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).expect("stdout is UTF-8")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).expect("stderr is UTF-8")
-}
-
-/// Assert success and return stdout.
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "exit {:?}, stderr: {}",
-        o.status.code(),
-        stderr(o)
-    );
-    assert!(stderr(o).is_empty(), "stderr: {}", stderr(o));
-    stdout(o)
-}
-
-/// Assert an input error: exit code 2, nothing on stdout, one line `error: …` on stderr that
-/// contains every needle, no panic.
-fn input_error(o: &Output, needles: &[&str]) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    assert!(o.stdout.is_empty(), "stdout: {}", stdout(o));
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(err.starts_with("error: "), "{err}");
-    assert!(
-        err.ends_with('\n') && err.trim_end().lines().count() == 1,
-        "not one line: {err:?}"
-    );
-    for n in needles {
-        assert!(err.contains(n), "stderr lacks {n:?}: {err}");
-    }
-}
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 /// A compensate output: the nine numeric columns and the mode of each row.
 struct Compensated {

@@ -4,7 +4,10 @@
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::leverarm;
 
 const FILES: [&str; 16] = [
     "fig2_attitude_error.csv",
@@ -24,14 +27,6 @@ const FILES: [&str; 16] = [
     "summary.json",
     "summary.md",
 ];
-
-fn leverarm(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_leverarm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

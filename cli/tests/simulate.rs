@@ -3,20 +3,15 @@
 //! into `leverarm solve` within the analytic error budget, and bad input.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::{files, leverarm};
 
 /// σ_b = 1e-4 g, the paper's accelerometer bias std (m/s²).
 const SIGMA_B: f64 = 9.80665e-4;
 /// The paper's gyro error, 0.2 °/s in rad/s.
 const DW: f64 = 0.2 * std::f64::consts::PI / 180.0;
-
-fn leverarm(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_leverarm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -47,15 +42,6 @@ fn fails(o: &Output, code: i32, needles: &[&str]) {
 
 fn strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
-}
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// A CSV as its header and rows of numbers.
