@@ -757,6 +757,20 @@ enum Sink {
     Stdout(Vec<u8>),
 }
 
+/// Write one CSV row of numbers (shortest round-trip form, [`Num`]) and a newline.
+///
+/// # Errors
+/// The writer's I/O error (map it with [`Output::error`]).
+pub fn write_row<W: Write>(out: &mut W, values: &[f64]) -> std::io::Result<()> {
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            out.write_all(b",")?;
+        }
+        write!(out, "{}", Num(*v))?;
+    }
+    out.write_all(b"\n")
+}
+
 /// An output that appears all at once or not at all.
 ///
 /// With a path, everything is written to a temporary file in the same directory, which

@@ -28,13 +28,12 @@
 //! onto `--output` only when the whole run is written.
 
 use crate::CliError;
-use crate::io::{LayoutArgs, Num, Output, parse_non_negative, parse_positive, parse_vec3};
+use crate::io::{LayoutArgs, Output, parse_non_negative, parse_positive, parse_vec3, write_row};
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, SimError, Simulation,
     TriadModel, Trial,
 };
 use nalgebra::Vector3;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// The scenario as a command-line value.
@@ -221,17 +220,6 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         write_row(&mut out, &row).map_err(|e| out.error(e))?;
     }
     out.finish()
-}
-
-/// Write `values` as one CSV line in round-trip form.
-fn write_row(out: &mut Output, values: &[f64]) -> std::io::Result<()> {
-    for (i, v) in values.iter().enumerate() {
-        if i > 0 {
-            out.write_all(b",")?;
-        }
-        write!(out, "{}", Num(*v))?;
-    }
-    out.write_all(b"\n")
 }
 
 #[cfg(test)]

@@ -12,10 +12,9 @@
 //! read without error.
 
 use crate::CliError;
-use crate::io::{CsvReader, DesignArgs, LayoutArgs, Num, Output, reading_columns};
+use crate::io::{CsvReader, DesignArgs, LayoutArgs, Output, reading_columns, write_row};
 use leverarm::Mode;
 use nalgebra::Vector3;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Options of `leverarm solve`.
@@ -103,15 +102,4 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     drop(csv);
     out.finish()
-}
-
-/// Write `values` as one CSV line in round-trip form.
-fn write_row(out: &mut Output, values: &[f64]) -> std::io::Result<()> {
-    for (i, v) in values.iter().enumerate() {
-        if i > 0 {
-            out.write_all(b",")?;
-        }
-        write!(out, "{}", Num(*v))?;
-    }
-    out.write_all(b"\n")
 }
