@@ -91,7 +91,7 @@
 //! | module | what | paper |
 //! |---|---|---|
 //! | [`kinematics`] | lever-arm terms, specific-force transfer, levelling | eq. 1–4 |
-//! | [`array`] | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
+//! | [`array`](mod@array) | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
 //! | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
 //! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation | eq. 9, 24, 26 |
 //! | [`budget`] | error propagation and budgets, Cramér–Rao bound | eq. 11, 25, 27 |

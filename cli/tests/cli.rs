@@ -165,6 +165,32 @@ fn layout_file_normalises_axes_and_keeps_noise() {
     assert!(v["accelerometers"][1].get("noise_std").is_none());
 }
 
+#[test]
+fn layout_numbers_round_trip_bit_for_bit() {
+    // numbers whose shortest decimal form is long, and that a fast float parser mis-rounds
+    let xs = [
+        0.1 + 0.2,
+        7.850462293418881e-16,
+        1.0 / 3.0,
+        -2.0f64.sqrt() / 7.0,
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        r#"{{"accelerometers":[{{"position":[{:?},{:?},{:?}],"axis":[0,0,1]}},{{"position":[{:?},0,0],"axis":[1,0,0]}}]}}"#,
+        xs[0], xs[1], xs[2], xs[3]
+    );
+    write(dir.path(), "l.json", &text);
+    let v = json(&ok(&leverarm(
+        dir.path(),
+        &["layout", "--layout", "l.json"],
+    )));
+    let p0 = vec3(&v["accelerometers"][0]["position"]);
+    let p1 = vec3(&v["accelerometers"][1]["position"]);
+    for (got, want) in [p0[0], p0[1], p0[2], p1[0]].iter().zip(xs) {
+        assert_eq!(got.to_bits(), want.to_bits(), "{got:?} vs {want:?}");
+    }
+}
+
 // ------------------------------------------------------------------------------------------
 // solve
 // ------------------------------------------------------------------------------------------

@@ -218,3 +218,25 @@ fn f32_estimator_agrees_with_f64() {
     assert_relative_eq!(got.angular_acceleration, wd.cast::<f32>(), epsilon = 2e-3);
     assert_relative_eq!(got.force.unwrap(), f.cast::<f32>(), epsilon = 1e-4);
 }
+
+#[cfg(feature = "serde")]
+#[test]
+fn estimator_serde_round_trip_and_validation() {
+    let est = Estimator::gyro_aided(&config2(0.05).unwrap(), &AccelNoise::default()).unwrap();
+    let json = serde_json::to_string(&est).unwrap();
+    let back: Estimator<f64> = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, est);
+    // an f32 estimator ships the same way
+    let e32 = est.cast::<f32>();
+    let back32: Estimator<f32> =
+        serde_json::from_str(&serde_json::to_string(&e32).unwrap()).unwrap();
+    assert_eq!(back32, e32);
+    // deserialisation validates: a gyro-free estimator may not carry force gains
+    let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    v["mode"] = serde_json::Value::String("gyro-free".into());
+    assert!(serde_json::from_value::<Estimator<f64>>(v).is_err());
+    // and the gains must agree on the sensor count
+    let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    v["force_gain"].as_array_mut().unwrap().pop();
+    assert!(serde_json::from_value::<Estimator<f64>>(v).is_err());
+}
