@@ -6,7 +6,7 @@ use leverarm::model::readings;
 use nalgebra::Vector3;
 
 mod common;
-use common::{files, input_error, leverarm, ok, write};
+use common::{files, input_error, leverarm, ok, parse_csv, write};
 
 /// σ = 1e-4 g, the CLI's default accelerometer noise (m/s²).
 const SIGMA: f64 = 9.80665e-4;
@@ -76,21 +76,6 @@ fn readings_csv(layout: &Layout, corrupt: Option<(usize, &str, &str)>) -> String
         text += "\n";
     }
     text
-}
-
-/// Parse a CSV of numbers: header and rows.
-fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
-        .collect();
-    (header, rows)
 }
 
 fn json(text: &str) -> serde_json::Value {

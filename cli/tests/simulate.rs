@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Output;
 
 mod common;
-use common::{files, leverarm};
+use common::{files, leverarm, parse_csv};
 
 /// σ_b = 1e-4 g, the paper's accelerometer bias std (m/s²).
 const SIGMA_B: f64 = 9.80665e-4;
@@ -46,18 +46,7 @@ fn strs(v: &[String]) -> Vec<&str> {
 
 /// A CSV as its header and rows of numbers.
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect())
-        .collect();
-    (header, rows)
+    parse_csv(&std::fs::read_to_string(path).unwrap())
 }
 
 fn col(header: &[String], name: &str) -> usize {
