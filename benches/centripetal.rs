@@ -8,12 +8,14 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::centripetal::{
-    CentripetalStrategy, FrequencyThreshold, FrequencyThresholdConfig, LowPass, Mechanical,
-    MechanicalLowPass,
+    BuildCentripetal, CentripetalInput, CentripetalStrategy, FrequencyThresholdConfig,
+    LowPassConfig, MechanicalConfig, MechanicalLowPassConfig,
 };
-use leverarm::filter::ButterworthLowPass;
+use leverarm::filter::LowPassSpec;
 use leverarm::kinematics::centripetal;
 use leverarm::motion::{AngularMotion, AngularVibration};
+use leverarm::process::Process;
+use leverarm::stream::Stream;
 use nalgebra::{RealField, Vector3};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -57,7 +59,13 @@ fn run<T: RealField + Copy, S: CentripetalStrategy<T>>(
 ) -> Vector3<T> {
     let mut acc = Vector3::zeros();
     for (f, w) in buf {
-        acc += s.step(state, black_box(f), black_box(w)).force;
+        acc += s.step(
+            state,
+            CentripetalInput {
+                f_p: *black_box(f),
+                omega_gyro: *black_box(w),
+            },
+        );
     }
     acc
 }
@@ -65,7 +73,8 @@ fn run<T: RealField + Copy, S: CentripetalStrategy<T>>(
 fn bench_type<T: RealField + Copy>(c: &mut Criterion, name: &str) {
     let buf = cast::<T>(&samples());
     let r: Vector3<T> = Vector3::new(1.0, 0.2, -0.1).map(|x| nalgebra::convert(x));
-    let lpf = ButterworthLowPass::<T>::new(4, 0.5, FS).expect("valid filter");
+    let stream = Stream::new(r, FS).expect("valid stream");
+    let lpf = LowPassSpec::new(4, 0.5).expect("valid filter");
     let mut g = c.benchmark_group(format!("centripetal_step_{name}"));
     g.throughput(Throughput::Elements(N as u64));
 
@@ -79,27 +88,29 @@ fn bench_type<T: RealField + Copy>(c: &mut Criterion, name: &str) {
         })
     });
 
-    let lp = LowPass::new(lpf);
+    let lp = LowPassConfig::new(lpf).build(&stream).expect("valid");
     g.bench_function(BenchmarkId::new("low_pass", "order4"), |b| {
         let mut st = lp.init();
         b.iter(|| run(&lp, &mut st, &buf))
     });
 
-    let me = Mechanical::new(r).expect("finite lever arm");
+    let me = MechanicalConfig.build(&stream).expect("valid");
     g.bench_function(BenchmarkId::new("mechanical", "-"), |b| {
-        let mut st = me.init();
-        b.iter(|| run(&me, &mut st, &buf))
+        // stateless: its state is `()`
+        b.iter(|| run(&me, &mut (), &buf))
     });
 
-    let ml = MechanicalLowPass::new(r, lpf).expect("finite lever arm");
+    let ml = MechanicalLowPassConfig::new(lpf)
+        .build(&stream)
+        .expect("valid");
     g.bench_function(BenchmarkId::new("mechanical_low_pass", "order4"), |b| {
         let mut st = ml.init();
         b.iter(|| run(&ml, &mut st, &buf))
     });
 
     let cfg =
-        FrequencyThresholdConfig::from_degrees(r, nalgebra::convert(0.2), nalgebra::convert(5.0));
-    let ft = FrequencyThreshold::new(cfg, lpf).expect("valid config");
+        FrequencyThresholdConfig::from_degrees(lpf, nalgebra::convert(0.2), nalgebra::convert(5.0));
+    let ft = cfg.build(&stream).expect("valid config");
     g.bench_function(BenchmarkId::new("frequency_threshold", "order4"), |b| {
         let mut st = ft.init();
         b.iter(|| run(&ft, &mut st, &buf))

@@ -18,16 +18,18 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::config1;
 use leverarm::centripetal::{
-    CentripetalStrategy, FrequencyThreshold, FrequencyThresholdConfig, LowPass, Mechanical,
-    MechanicalLowPass,
+    BuildCentripetal, CentripetalStrategy, FrequencyThresholdConfig, LowPassConfig,
+    MechanicalConfig, MechanicalLowPassConfig,
 };
 use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
-use leverarm::filter::ButterworthLowPass;
-use leverarm::kinematics::{level, transfer_to_point};
+use leverarm::filter::LowPassSpec;
+use leverarm::kinematics::{BodyAxes, level, transfer_to_point};
 use leverarm::model::readings_into;
 use leverarm::motion::{AngularMotion, AngularVibration};
+use leverarm::process::Process;
 use leverarm::solve::{AccelNoise, Estimator};
-use leverarm::tangential::{ArraySolved, Differentiated, TangentialSource};
+use leverarm::stream::Stream;
+use leverarm::tangential::{ArraySolved, DifferentiatedConfig, TangentialSource};
 use nalgebra::{RealField, Vector3};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -102,7 +104,7 @@ where
     let mut acc = Vector3::zeros();
     for (k, (w, f)) in b.gyro.iter().zip(&b.force).enumerate() {
         let a = &b.array[k * n..(k + 1) * n];
-        let out = c.step(state, black_box(&CompensatorSample::new(*w, *f, a)));
+        let out = c.step(state, black_box(CompensatorSample::new(*w, *f, a)));
         acc += out.force;
     }
     acc
@@ -123,8 +125,8 @@ where
     let mut acc = Vector3::zeros();
     for (k, (w, f)) in b.gyro.iter().zip(&b.force).enumerate() {
         let a = &b.array[k * n..(k + 1) * n];
-        let out = c.step(state, black_box(&CompensatorSample::new(*w, *f, a)));
-        let l = out.level();
+        let out = c.step(state, black_box(CompensatorSample::new(*w, *f, a)));
+        let l = out.level(BodyAxes::RightForwardUp);
         acc += out.force;
         acc.x += l.roll;
         acc.y += l.pitch;
@@ -137,15 +139,14 @@ fn pair<T, C>(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     name: &str,
     strategy: C,
-    array: &ArraySolved<T>,
+    array: &ArraySolved<Estimator<T>>,
     bufs: (&Buffer<T>, &Buffer<T>),
 ) where
     T: RealField + Copy + SupersetOf<f64>,
-    C: CentripetalStrategy<T> + Clone,
+    C: BuildCentripetal<T> + Clone,
 {
-    let r: Vector3<T> = lever_arm().cast();
-    let dt = 1.0 / FS;
-    let c = LeverArmCompensator::new(r, dt, strategy.clone(), array.clone())
+    let stream = Stream::new(lever_arm().cast::<T>(), FS).expect("valid stream");
+    let c = LeverArmCompensator::new(stream, strategy.clone(), array.clone())
         .expect("consistent configuration");
     g.bench_function(BenchmarkId::new(name, "array_config1"), |bch| {
         let mut st = c.init();
@@ -155,8 +156,8 @@ fn pair<T, C>(
         let mut st = c.init();
         bch.iter(|| run_level(&c, &mut st, bufs.0))
     });
-    let d = Differentiated::new(dt).expect("positive interval");
-    let c = LeverArmCompensator::new(r, dt, strategy, d).expect("consistent configuration");
+    let c = LeverArmCompensator::new(stream, strategy, DifferentiatedConfig)
+        .expect("consistent configuration");
     g.bench_function(BenchmarkId::new(name, "differentiate"), |bch| {
         let mut st = c.init();
         bch.iter(|| run(&c, &mut st, bufs.1))
@@ -170,11 +171,10 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
         force: with_array.force.clone(),
         array: Vec::new(),
     };
-    let r: Vector3<T> = lever_arm().cast();
-    let lpf = ButterworthLowPass::<T>::new(4, 0.5, FS).expect("valid filter");
+    let lpf = LowPassSpec::new(4, 0.5).expect("valid filter");
     let layout = config1(0.05).expect("valid arm");
     let est = Estimator::<f64>::gyro_free(&layout, &AccelNoise::default()).expect("gyro-free");
-    let array = ArraySolved::new(est.cast::<T>());
+    let array = ArraySolved::new(est.cast::<T>()).expect("sensors");
 
     let mut g = c.benchmark_group(format!("compensate_step_{name}"));
     g.throughput(Throughput::Elements(SAMPLES as u64));
@@ -194,7 +194,7 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
         b.iter(|| {
             let mut acc = Vector3::<T>::zeros();
             for f in &with_array.force {
-                let l = level(black_box(f));
+                let l = level(black_box(f), BodyAxes::RightForwardUp);
                 acc.x += l.roll;
                 acc.y += l.pitch;
             }
@@ -203,39 +203,25 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
     });
 
     let bufs = (&with_array, &without_array);
-    pair(&mut g, "low_pass", LowPass::new(lpf), &array, bufs);
-    pair(
-        &mut g,
-        "mechanical",
-        Mechanical::new(r).expect("finite lever arm"),
-        &array,
-        bufs,
-    );
+    pair(&mut g, "low_pass", LowPassConfig::new(lpf), &array, bufs);
+    pair(&mut g, "mechanical", MechanicalConfig, &array, bufs);
     pair(
         &mut g,
         "mechanical_low_pass",
-        MechanicalLowPass::new(r, lpf).expect("finite lever arm"),
+        MechanicalLowPassConfig::new(lpf),
         &array,
         bufs,
     );
-    let cfg =
-        FrequencyThresholdConfig::from_degrees(r, nalgebra::convert(0.2), nalgebra::convert(5.0));
-    pair(
-        &mut g,
-        "frequency_threshold",
-        FrequencyThreshold::new(cfg, lpf).expect("valid config"),
-        &array,
-        bufs,
+    let cfg = FrequencyThresholdConfig::<T>::from_degrees(
+        lpf,
+        nalgebra::convert(0.2),
+        nalgebra::convert(5.0),
     );
+    pair(&mut g, "frequency_threshold", cfg, &array, bufs);
     // the CLI's default filter order (2): half the filtering of the order-4 runs above
-    let lpf2 = ButterworthLowPass::<T>::new(2, 0.5, FS).expect("valid filter");
-    pair(
-        &mut g,
-        "frequency_threshold_order2",
-        FrequencyThreshold::new(cfg, lpf2).expect("valid config"),
-        &array,
-        bufs,
-    );
+    let mut cfg2 = cfg;
+    cfg2.low_pass = LowPassSpec::new(2, 0.5).expect("valid filter");
+    pair(&mut g, "frequency_threshold_order2", cfg2, &array, bufs);
     g.finish();
 }
 

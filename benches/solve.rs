@@ -235,15 +235,11 @@ fn design(c: &mut Criterion) {
             let layout = layout_for(n, mode);
             let name = match mode {
                 Mode::GyroFree if n == 6 => "gyro_free(config1)".to_owned(),
-                Mode::GyroFree => "gyro_free".to_owned(),
-                Mode::GyroAided => "gyro_aided".to_owned(),
+                other => other.to_string().replace('-', "_"),
             };
             g.bench_function(BenchmarkId::new(name, format!("N={n}")), |b| {
                 b.iter(|| {
-                    let d = match mode {
-                        Mode::GyroFree => Design::gyro_free(black_box(&layout), &NOISE),
-                        Mode::GyroAided => Design::gyro_aided(black_box(&layout), &NOISE),
-                    };
+                    let d = Design::new(black_box(&layout), &NOISE, mode, &Default::default());
                     black_box(d.expect("identifiable"))
                 })
             });

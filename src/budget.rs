@@ -1,5 +1,5 @@
-//! Analytic error propagation and error budgets for any layout and mode (DESIGN.md §1, paper
-//! eq. 11, 25, 27).
+//! Analytic error propagation and error budgets for any layout and mode (`docs/model.md`,
+//! paper eq. 11, 25, 27).
 //!
 //! Every designed estimator is linear, `x̂ = K (A − C w(ω_g))` (with `C w` absent gyro-free),
 //! so its errors propagate in closed form:
@@ -19,29 +19,19 @@
 //!   `w = w(ω)`, a nonlinear constraint that a linear estimator does not exploit; its bound
 //!   can be lower.)
 
-use crate::error::{Mode, SolveError};
+use crate::error::{ParameterError, Requirement, ShapeError, SolveError};
 use crate::model::{gyro_jacobian_row, reading};
 use crate::solve::Design;
+use crate::solve::Mode;
 use faer::Mat;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), SolveError> {
-    if got == expected {
-        Ok(())
-    } else {
-        Err(SolveError::BatchShape {
-            field: what,
-            expected,
-            got,
-        })
-    }
+    Ok(ShapeError::check(what, expected, got)?)
 }
 
 fn check_finite(name: &'static str, v: &[f64]) -> Result<(), SolveError> {
-    match v.iter().find(|x| !x.is_finite()) {
-        Some(&value) => Err(SolveError::InvalidParameter { name, value }),
-        None => Ok(()),
-    }
+    Ok(Requirement::Finite.check_all(name, v.iter().copied())?)
 }
 
 /// `K diag(v) Kᵀ` for the ω̇ gain of `design`.
@@ -64,8 +54,8 @@ pub fn wdot_covariance(design: &Design) -> Matrix3<f64> {
 /// ω̇ covariance `K R' Kᵀ` when the true noise stds (m/s²) differ from the design weights.
 ///
 /// # Errors
-/// [`SolveError::BatchShape`] when `noise_std` does not have one entry per sensor,
-/// [`SolveError::InvalidParameter`] for a non-finite entry.
+/// [`SolveError::Shape`] when `noise_std` does not have one entry per sensor,
+/// [`SolveError::Parameter`] for a non-finite entry.
 pub fn wdot_covariance_with(
     design: &Design,
     noise_std: &[f64],
@@ -90,7 +80,7 @@ pub fn force_covariance(design: &Design) -> Option<Matrix3<f64>> {
 /// `K b` (eq. 25 for configuration 1, the first term of eq. 27 for configuration 2).
 ///
 /// # Errors
-/// [`SolveError::BatchShape`] or [`SolveError::InvalidParameter`] as for
+/// [`SolveError::Shape`] or [`SolveError::Parameter`] as for
 /// [`wdot_covariance_with`].
 pub fn bias_effect(design: &Design, biases: &[f64]) -> Result<Vector3<f64>, SolveError> {
     check_len(
@@ -164,22 +154,20 @@ pub fn tangential_error_covariance(
 /// (rad/s, per sample) at interval `dt` (s): `2Q/ΔT²` with `Q = σ²` (eq. 11), rad²/s⁴.
 ///
 /// # Errors
-/// [`SolveError::InvalidParameter`] for a non-positive or non-finite `dt`, or a negative or
-/// non-finite std.
+/// [`SolveError::Parameter`] for a non-positive or non-finite `dt`, a negative or
+/// non-finite std, or a `dt` so short for this std that the variance is not a finite number
+/// (the error then names `dt` and the smallest interval that works).
 pub fn differentiation_variance(gyro_noise_std: f64, dt: f64) -> Result<f64, SolveError> {
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(SolveError::InvalidParameter {
-            name: "dt",
-            value: dt,
-        });
+    Requirement::Positive.check("dt", dt)?;
+    Requirement::NonNegative.check("gyro_noise_std", gyro_noise_std)?;
+    let var = 2.0 * gyro_noise_std * gyro_noise_std / (dt * dt);
+    if var.is_finite() {
+        Ok(var)
+    } else {
+        // √2 σ / dt ≤ √MAX  ⇔  dt ≥ √2 σ / √MAX (scaled to avoid overflow)
+        let min_dt = (2f64.sqrt() * gyro_noise_std) / f64::MAX.sqrt() * 2.0;
+        Err(ParameterError::new("dt", Requirement::AtLeast(min_dt), dt).into())
     }
-    if !(gyro_noise_std.is_finite() && gyro_noise_std >= 0.0) {
-        return Err(SolveError::InvalidParameter {
-            name: "gyro noise std",
-            value: gyro_noise_std,
-        });
-    }
-    Ok(2.0 * gyro_noise_std * gyro_noise_std / (dt * dt))
 }
 
 /// The Cramér–Rao bound on ω̇ (rad²/s⁴) of the linear-Gaussian model the design solves,
@@ -296,8 +284,8 @@ impl ErrorBudget {
     /// The budget of `design` for `inputs`.
     ///
     /// # Errors
-    /// [`SolveError::InvalidParameter`] for non-finite inputs or a bad differentiation
-    /// interval; [`SolveError::Factorization`] from [`cramer_rao_bound`].
+    /// [`SolveError::Parameter`] for non-finite inputs or a bad differentiation interval;
+    /// [`SolveError::Factorization`] from [`cramer_rao_bound`].
     pub fn new(design: &Design, inputs: &BudgetInputs) -> Result<Self, SolveError> {
         check_finite("omega", inputs.omega.as_slice())?;
         if let Some(g) = &inputs.gyro_error {
@@ -310,11 +298,10 @@ impl ErrorBudget {
         let crb = cramer_rao_bound(design)?;
         let attains_crb = (cov - crb).norm() <= 1e-6 * crb.norm();
         let bias_wdot_std = match inputs.accel_bias_std {
-            Some(b) if !(b.is_finite() && b >= 0.0) => {
-                return Err(SolveError::InvalidParameter {
-                    name: "accelerometer bias std",
-                    value: b,
-                });
+            Some(b) if !Requirement::NonNegative.admits(b) => {
+                return Err(
+                    ParameterError::new("accel_bias_std", Requirement::NonNegative, b).into(),
+                );
             }
             Some(b) => Some(sqrt_diag(&bias_covariance(design, b))),
             None => None,

@@ -1,4 +1,15 @@
-//! Error types: one `#[non_exhaustive]` enum per concern.
+//! Error types.
+//!
+//! Two small structs carry every run-time error, and one `#[non_exhaustive]` enum per
+//! design-time concern wraps them:
+//!
+//! * [`ParameterError`]: a value outside its domain, as `(field, requirement, value)`
+//!   ("`time_constant` must be finite and positive, got -2"), the one shape for a bad
+//!   parameter everywhere in the crate (filters, strategies, sources, the compensator, presets,
+//!   closed forms, the simulator);
+//! * [`ShapeError`]: a slice or count that does not fit ("`readings`: expected 6, got 5");
+//! * [`LayoutError`]: an accelerometer layout is invalid (a sensor is named `a1` … `aN`);
+//! * `SolveError` (feature `design`, in [`crate::solve`]): an estimator cannot be designed.
 //!
 //! Sensors are named in messages by their reading's column name, `a1` … `aN` (1-based, the
 //! paper's numbering and the CLI's CSV columns); the `index` fields are 0-based.
@@ -15,28 +26,221 @@ impl fmt::Display for SensorName {
     }
 }
 
-/// What is wrong with one accelerometer's description.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// What a parameter must satisfy (the middle of a [`ParameterError`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
-pub enum SensorError {
-    /// A position component is NaN or infinite.
-    #[error("position has a non-finite component")]
-    NonFinitePosition,
-    /// A sensing-axis component is NaN or infinite.
-    #[error("sensing axis has a non-finite component")]
-    NonFiniteAxis,
-    /// The sensing axis is too short to normalise.
-    #[error("sensing axis has zero length (norm {norm:e})")]
-    ZeroAxis {
-        /// The norm that was found.
-        norm: f64,
+pub enum Requirement {
+    /// Not NaN, not infinite.
+    Finite,
+    /// Finite and `> 0`.
+    Positive,
+    /// Finite and `≥ 0`.
+    NonNegative,
+    /// Finite and `|x| ≤ bound` (a physical range, e.g. a lever arm of at most 1 km).
+    MagnitudeAtMost(f64),
+    /// Finite and `≥ min`.
+    AtLeast(f64),
+    /// Finite and in the half-open interval `[min, max)`.
+    InRange {
+        /// Smallest allowed value.
+        min: f64,
+        /// Allowed values are below this.
+        max: f64,
     },
-    /// The noise standard deviation is negative, NaN or infinite.
-    #[error("noise_std must be finite and non-negative, got {value}")]
-    InvalidNoise {
-        /// The value that was given, m/s².
-        value: f64,
+    /// Finite and in the open interval `(min, max)`.
+    Between {
+        /// Allowed values are above this.
+        min: f64,
+        /// Allowed values are below this.
+        max: f64,
     },
+    /// Finite and in the closed interval `[min, max]`.
+    Within {
+        /// Smallest allowed value.
+        min: f64,
+        /// Largest allowed value.
+        max: f64,
+    },
+    /// An integer in `min..=max`.
+    IntegerIn {
+        /// Smallest allowed value.
+        min: u64,
+        /// Largest allowed value.
+        max: u64,
+    },
+    /// A vector whose length (before normalisation) is at least this.
+    LengthAtLeast(f64),
+    /// Exactly zero (e.g. the centripetal gains of a gyro-free estimator).
+    Zero,
+}
+
+impl fmt::Display for Requirement {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Requirement::Finite => f.write_str("must be finite"),
+            Requirement::Positive => f.write_str("must be finite and positive"),
+            Requirement::NonNegative => f.write_str("must be finite and non-negative"),
+            Requirement::MagnitudeAtMost(b) => {
+                write!(f, "must be finite with magnitude at most {b}")
+            }
+            Requirement::AtLeast(min) => write!(f, "must be finite and at least {min}"),
+            Requirement::InRange { min, max } => write!(f, "must be in [{min}, {max})"),
+            Requirement::Between { min, max } => write!(f, "must be in ({min}, {max})"),
+            Requirement::Within { min, max } => write!(f, "must be in [{min}, {max}]"),
+            Requirement::IntegerIn { min, max } => write!(f, "must be an integer in {min}..={max}"),
+            Requirement::LengthAtLeast(l) => write!(f, "must have a length of at least {l:e}"),
+            Requirement::Zero => f.write_str("must be zero"),
+        }
+    }
+}
+
+impl Requirement {
+    /// Whether `value` satisfies the requirement.
+    pub fn admits(&self, value: f64) -> bool {
+        match *self {
+            Requirement::Finite => value.is_finite(),
+            Requirement::Positive => value.is_finite() && value > 0.0,
+            Requirement::NonNegative => value.is_finite() && value >= 0.0,
+            Requirement::MagnitudeAtMost(b) => value.is_finite() && value.abs() <= b,
+            Requirement::AtLeast(min) => value.is_finite() && value >= min,
+            Requirement::InRange { min, max } => value.is_finite() && value >= min && value < max,
+            Requirement::Between { min, max } => value.is_finite() && value > min && value < max,
+            Requirement::Within { min, max } => value.is_finite() && value >= min && value <= max,
+            Requirement::IntegerIn { min, max } => {
+                value.is_finite()
+                    && value == crate::math::floor(value)
+                    && value >= min as f64
+                    && value <= max as f64
+            }
+            Requirement::LengthAtLeast(l) => value.is_finite() && value >= l,
+            Requirement::Zero => value == 0.0,
+        }
+    }
+
+    /// `Ok(value)` when [`Self::admits`] it, else the [`ParameterError`] naming `field`.
+    ///
+    /// # Errors
+    /// The [`ParameterError`] `(field, self, value)`.
+    pub fn check(self, field: &'static str, value: f64) -> Result<f64, ParameterError> {
+        if self.admits(value) {
+            Ok(value)
+        } else {
+            Err(ParameterError::new(field, self, value))
+        }
+    }
+
+    /// Check every component of a vector; the error carries the first offending component
+    /// and its index.
+    ///
+    /// # Errors
+    /// The [`ParameterError`] of the first component that fails.
+    pub fn check_all<I>(self, field: &'static str, values: I) -> Result<(), ParameterError>
+    where
+        I: IntoIterator<Item = f64>,
+    {
+        values.into_iter().enumerate().try_for_each(|(i, v)| {
+            self.check(field, v)
+                .map(|_| ())
+                .map_err(|e| e.with_component(i))
+        })
+    }
+}
+
+/// A parameter outside its domain: which one (`field`, and for a vector the `component`
+/// index), what it must satisfy (`requirement`), and the value that was given (for a vector,
+/// its first offending component). The one shape of a bad-parameter error everywhere in the
+/// crate.
+///
+/// ```
+/// use leverarm::error::{ParameterError, Requirement};
+/// let e = Requirement::Positive.check("time_constant", -2.0).unwrap_err();
+/// assert_eq!(e, ParameterError::new("time_constant", Requirement::Positive, -2.0));
+/// assert_eq!(e.to_string(), "time_constant must be finite and positive, got -2");
+/// let e = Requirement::Finite.check_all("lever_arm", [0.0, f64::NAN, 1.0]).unwrap_err();
+/// assert_eq!(e.to_string(), "lever_arm[1] must be finite, got NaN");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("{field}{} {requirement}, got {value}", ComponentIndex(*component))]
+pub struct ParameterError {
+    /// The field at fault, as named in the API (e.g. `lever_arm`, `cutoff`).
+    pub field: &'static str,
+    /// For a vector, the 0-based index of the offending component (x = 0, y = 1, z = 2).
+    pub component: Option<usize>,
+    /// What it must satisfy.
+    pub requirement: Requirement,
+    /// The value given.
+    pub value: f64,
+}
+
+/// Display helper: `[i]` for a component index, nothing without one.
+struct ComponentIndex(Option<usize>);
+
+impl fmt::Display for ComponentIndex {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(i) => write!(f, "[{i}]"),
+            None => Ok(()),
+        }
+    }
+}
+
+impl ParameterError {
+    /// The error `(field, requirement, value)` of a scalar field.
+    pub const fn new(field: &'static str, requirement: Requirement, value: f64) -> Self {
+        Self {
+            field,
+            component: None,
+            requirement,
+            value,
+        }
+    }
+
+    /// The same error, about component `index` of a vector field.
+    pub const fn with_component(mut self, index: usize) -> Self {
+        self.component = Some(index);
+        self
+    }
+}
+
+/// A slice or a count does not fit: `field` should have `expected` entries and has `got`.
+///
+/// ```
+/// use leverarm::error::ShapeError;
+/// let e = ShapeError::new("readings", 6, 5);
+/// assert_eq!(e.to_string(), "readings: expected 6 entries, got 5");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: expected {expected} entries, got {got}")]
+pub struct ShapeError {
+    /// The slice or count at fault.
+    pub field: &'static str,
+    /// The length that would fit.
+    pub expected: usize,
+    /// The length given.
+    pub got: usize,
+}
+
+impl ShapeError {
+    /// The error `(field, expected, got)`.
+    pub const fn new(field: &'static str, expected: usize, got: usize) -> Self {
+        Self {
+            field,
+            expected,
+            got,
+        }
+    }
+
+    /// `Ok(())` when `got == expected`.
+    ///
+    /// # Errors
+    /// The [`ShapeError`] otherwise.
+    pub fn check(field: &'static str, expected: usize, got: usize) -> Result<(), Self> {
+        if expected == got {
+            Ok(())
+        } else {
+            Err(Self::new(field, expected, got))
+        }
+    }
 }
 
 /// A layout of accelerometers could not be built.
@@ -46,14 +250,14 @@ pub enum LayoutError {
     /// The layout has no accelerometers.
     #[error("layout has no accelerometers")]
     Empty,
-    /// One accelerometer is invalid.
+    /// One accelerometer is invalid (its position, axis or noise std).
     #[error("sensor {}: {error}", SensorName(*index))]
     Sensor {
         /// 0-based index of the sensor at fault.
         index: usize,
         /// What is wrong with it.
         #[source]
-        error: SensorError,
+        error: ParameterError,
     },
     /// Two accelerometers share a position and a sensing axis, so they measure the same thing.
     #[error(
@@ -67,75 +271,40 @@ pub enum LayoutError {
         /// 0-based index of the second of the pair.
         second: usize,
     },
-    /// A preset's size parameter (the inner lever arm `l`, m) is not finite and positive.
-    #[error("{name} must be finite and positive, got {value}")]
-    InvalidParameter {
-        /// Name of the parameter.
-        name: &'static str,
-        /// The value that was given.
-        value: f64,
-    },
+    /// A preset's size parameter or another layout-wide parameter is out of its domain.
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
+    /// Two lists that must match in length do not (e.g. positions and axes).
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
 }
 
-/// Which solution an estimator computes (DESIGN.md §1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
-pub enum Mode {
-    /// Accelerometers only: the specific force and the centripetal terms are nuisance
-    /// parameters projected out; only ω̇ is estimated.
-    GyroFree,
-    /// The gyro's ω removes the centripetal terms; `[f; ω̇]` is estimated by weighted least
-    /// squares.
-    GyroAided,
-}
-
-impl fmt::Display for Mode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.pad(match self {
-            Mode::GyroFree => "gyro-free",
-            Mode::GyroAided => "gyro-aided",
-        })
-    }
-}
-
-/// An angular-acceleration estimator could not be designed, or a sample does not fit it.
+/// An angular-acceleration estimator could not be designed (feature `design`).
+#[cfg(feature = "design")]
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SolveError {
     /// The layout itself is invalid.
     #[error(transparent)]
     Layout(#[from] LayoutError),
-    /// A sensor's noise standard deviation (m/s²) cannot be used as a weight.
-    #[error("sensor {}: noise std must be finite and positive for weighting, got {value}", SensorName(*index))]
+    /// A sensor's noise standard deviation (m/s²) cannot be used as a weight (field
+    /// `noise_std`, finite and positive).
+    #[error("sensor {}: {error} (a least-squares weight)", SensorName(*index))]
     InvalidNoise {
         /// 0-based index of the sensor at fault.
         index: usize,
-        /// The value found.
-        value: f64,
-    },
-    /// The noise model has a different number of entries than the layout has sensors.
-    #[error("noise model has {got} entries but the layout has {expected} sensors")]
-    NoiseCount {
-        /// Sensors in the layout.
-        expected: usize,
-        /// Entries in the noise model.
-        got: usize,
-    },
-    /// The rank tolerance is not a finite number in (0, 1).
-    #[error("rank tolerance must be finite and in (0, 1), got {value}")]
-    InvalidTolerance {
-        /// The value given.
-        value: f64,
+        /// What is wrong with its std.
+        #[source]
+        error: ParameterError,
     },
     /// ω̇ is not (fully) identifiable from this layout in this mode.
     #[error(
         "angular acceleration is not identifiable {mode}: only {observable_rank} of 3 directions are observable{hint}",
-        hint = if *mode == Mode::GyroFree { " (try gyro-aided mode)" } else { "" }
+        hint = if *mode == crate::solve::Mode::GyroFree { " (try gyro-aided mode)" } else { "" }
     )]
     NotIdentifiable {
         /// The mode that was asked for.
-        mode: Mode,
+        mode: crate::solve::Mode,
         /// Number of observable directions of ω̇ (0–2).
         observable_rank: usize,
         /// Orthonormal basis of the observable directions of ω̇, best determined first.
@@ -155,30 +324,55 @@ pub enum SolveError {
     /// The numerical factorisation failed (faer's SVD did not converge).
     #[error("singular value decomposition did not converge")]
     Factorization,
-    /// A parameter is out of its domain (e.g. a sample interval that is not positive).
-    #[error("{name} is invalid: {value}")]
-    InvalidParameter {
-        /// Name of the parameter.
-        name: &'static str,
-        /// The value given.
-        value: f64,
-    },
-    /// A batch slice has the wrong length.
-    #[error("batch {field}: expected length {expected}, got {got}")]
-    BatchShape {
-        /// The slice at fault.
-        field: &'static str,
-        /// The length that would fit.
-        expected: usize,
-        /// The length given.
-        got: usize,
-    },
-    /// A sample has the wrong number of accelerometer readings.
-    #[error("sample has {got} accelerometer readings but the estimator expects {expected}")]
-    ReadingCount {
-        /// Readings the estimator expects (sensors in its layout).
-        expected: usize,
-        /// Readings given.
-        got: usize,
-    },
+    /// A parameter is out of its domain (e.g. the rank tolerance, a budget input).
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
+    /// A list has the wrong length (e.g. a per-sensor noise model, biases).
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requirements_admit_what_they_say() {
+        assert!(Requirement::Positive.admits(1e-300));
+        assert!(!Requirement::Positive.admits(0.0));
+        assert!(!Requirement::Positive.admits(f64::INFINITY));
+        assert!(Requirement::NonNegative.admits(0.0));
+        assert!(!Requirement::Finite.admits(f64::NAN));
+        let r = Requirement::InRange { min: 0.0, max: 0.5 };
+        assert!(r.admits(0.0) && r.admits(0.49) && !r.admits(0.5));
+        let r = Requirement::Between { min: 0.0, max: 5.0 };
+        assert!(!r.admits(0.0) && r.admits(2.0) && !r.admits(5.0));
+        let r = Requirement::IntegerIn { min: 1, max: 8 };
+        assert!(r.admits(1.0) && r.admits(8.0) && !r.admits(0.0) && !r.admits(2.5));
+        assert!(Requirement::MagnitudeAtMost(1e3).admits(-1e3));
+        assert!(!Requirement::MagnitudeAtMost(1e3).admits(1e200));
+        assert!(Requirement::Zero.admits(0.0) && !Requirement::Zero.admits(1e-300));
+    }
+
+    #[test]
+    fn messages_name_field_requirement_and_value() {
+        let e = Requirement::InRange { min: 0.0, max: 0.5 }
+            .check("hysteresis", 0.7)
+            .unwrap_err();
+        assert_eq!(e.to_string(), "hysteresis must be in [0, 0.5), got 0.7");
+        let e = Requirement::Finite
+            .check_all("lever_arm", [1.0, f64::NAN, 0.0])
+            .unwrap_err();
+        assert_eq!(e.field, "lever_arm");
+        assert!(e.value.is_nan());
+        let e = LayoutError::Sensor {
+            index: 3,
+            error: ParameterError::new("axis", Requirement::LengthAtLeast(1e-9), 0.0),
+        };
+        assert_eq!(
+            e.to_string(),
+            "sensor a4: axis must have a length of at least 1e-9, got 0"
+        );
+        assert!(ShapeError::check("out", 3, 3).is_ok());
+    }
 }

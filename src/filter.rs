@@ -5,10 +5,12 @@
 //! sample rate `f_s` in Hz, realised as a cascade of second-order sections (plus one
 //! first-order section for odd orders) obtained by the bilinear transform with the cutoff
 //! pre-warped, `K = tan(π f_c / f_s)`, so that the digital filter is exactly −3 dB at `f_c`.
-//! The caller owns the filter state ([`LowPassState`] for a scalar, [`LowPassState3`] for a
-//! `Vector3`), so one design can run any number of channels; [`ButterworthLowPass::process`]
-//! and [`ButterworthLowPass::process3`] are infallible and allocation-free (fixed-capacity
-//! arrays, no heap).
+//! It filters any [`Signal`]: a scalar (`f32`, `f64`) or a `Vector3` (every component through
+//! the same design), `ButterworthLowPass<f64>` or `ButterworthLowPass<Vector3<f32>>`. The
+//! caller owns the [`LowPassState`], so one design can run any number of channels;
+//! [`Process::step`] is infallible and allocation-free (fixed-capacity arrays, no heap).
+//! [`LowPassSpec`] is a design without a sample rate, for the strategies that get their
+//! rate from the compensator's [`Stream`](crate::stream::Stream).
 //!
 //! # Why not `biquad` or `idsp`
 //!
@@ -16,7 +18,7 @@
 //! second-order sections from the RBJ cookbook with one Q; a Butterworth filter of order N
 //! needs the per-section Q values and a first-order section for odd N, which it leaves to the
 //! caller, and its `DirectForm*` types hold coefficients and state together (we want them
-//! apart, STYLE.md) and are generic over `num_traits::Float`, not nalgebra's `RealField`.
+//! apart, see [`crate::process`]) and are generic over `num_traits::Float`, not nalgebra's `RealField`.
 //! `idsp` 0.23 (well kept, configuration/state split via `dsp-process`) has biquads but lists
 //! Butterworth SOS cascades as a TODO in its source, targets mostly integer/fixed-point math,
 //! and needs Rust 1.91 (this crate's MSRV is 1.89). Neither supports arbitrary order, so the
@@ -47,41 +49,61 @@
 //!
 //! # Non-finite samples
 //!
-//! A NaN or infinite input never enters the state: `process` leaves the state untouched,
-//! returns the last good output and counts the sample in [`LowPassState::skipped`]. The filter
-//! therefore recovers at the next finite sample with no transient beyond the dropped sample.
+//! Like every [`Process`], the filter assumes admissible (finite) input and does not check
+//! it: the compensator drops a bad sample before it reaches the filter, and
+//! [`Guarded`](crate::process::Guarded) does the same for a filter run on its own. Dropping a
+//! sample only shifts the filter's time base by one interval.
 
+use crate::error::{ParameterError, Requirement};
+use crate::process::Process;
+use core::fmt;
+use core::ops::{Add, Mul, Sub};
 use nalgebra::{RealField, Vector3};
+use num_traits::{One, Zero};
 
 /// Highest supported order.
 pub const MAX_ORDER: usize = 8;
 /// Number of sections a state holds (`MAX_ORDER / 2`).
 const MAX_SECTIONS: usize = MAX_ORDER / 2;
 
-/// An invalid filter design parameter.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum FilterError {
-    /// `order` is 0 or above [`MAX_ORDER`].
-    #[error("order must be in 1..=8, got {order}")]
-    Order {
-        /// The order that was given.
-        order: usize,
-    },
-    /// `sample_rate` is NaN, infinite, zero or negative.
-    #[error("sample_rate must be finite and positive, got {sample_rate} Hz")]
-    SampleRate {
-        /// The sample rate that was given, Hz.
-        sample_rate: f64,
-    },
-    /// `cutoff` is not in the open interval (0, sample_rate / 2).
-    #[error("cutoff must be in (0, {nyquist}) Hz (below Nyquist), got {cutoff} Hz")]
-    Cutoff {
-        /// The cutoff that was given, Hz.
-        cutoff: f64,
-        /// Half the sample rate, Hz.
-        nyquist: f64,
-    },
+/// What a [`ButterworthLowPass`] can filter: a scalar or a vector of them, every component
+/// through the same design.
+pub trait Signal:
+    Copy
+    + fmt::Debug
+    + PartialEq
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<<Self as Signal>::Scalar, Output = Self>
+{
+    /// The scalar type of the components (and of the filter's coefficients).
+    type Scalar: RealField + Copy;
+    /// All components zero.
+    fn zero() -> Self;
+}
+
+impl Signal for f32 {
+    type Scalar = f32;
+    #[inline]
+    fn zero() -> Self {
+        0.0
+    }
+}
+
+impl Signal for f64 {
+    type Scalar = f64;
+    #[inline]
+    fn zero() -> Self {
+        0.0
+    }
+}
+
+impl<T: RealField + Copy> Signal for Vector3<T> {
+    type Scalar = T;
+    #[inline]
+    fn zero() -> Self {
+        Vector3::zeros()
+    }
 }
 
 /// The transfer-function coefficients of one section,
@@ -130,7 +152,61 @@ struct Tpt<T> {
     second: bool,
 }
 
-/// A Butterworth low-pass filter of order 1–8: immutable configuration, validated once.
+/// A low-pass design without a sample rate: order 1–8 and cutoff (Hz). The centripetal
+/// strategies take one and design the filter at the rate of the compensator's
+/// [`Stream`](crate::stream::Stream) ([`LowPassSpec::design`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct LowPassSpec {
+    order: usize,
+    cutoff: f64,
+}
+
+impl LowPassSpec {
+    /// A Butterworth low-pass of `order` (1–8) with −3 dB `cutoff` (Hz).
+    ///
+    /// # Errors
+    /// A [`ParameterError`] naming `order` (an integer in 1..=8) or `cutoff` (finite and
+    /// positive; it is checked against the Nyquist rate when the filter is designed).
+    pub fn new(order: usize, cutoff: f64) -> Result<Self, ParameterError> {
+        check_order(order)?;
+        Requirement::Positive.check("cutoff", cutoff)?;
+        Ok(Self { order, cutoff })
+    }
+    /// The order.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+    /// The −3 dB cutoff, Hz.
+    pub fn cutoff(&self) -> f64 {
+        self.cutoff
+    }
+    /// The filter for samples at `sample_rate` (Hz).
+    ///
+    /// # Errors
+    /// As [`ButterworthLowPass::new`] (e.g. a cutoff at or above Nyquist).
+    pub fn design<S: Signal>(
+        &self,
+        sample_rate: f64,
+    ) -> Result<ButterworthLowPass<S>, ParameterError> {
+        ButterworthLowPass::new(self.order, self.cutoff, sample_rate)
+    }
+}
+
+fn check_order(order: usize) -> Result<(), ParameterError> {
+    let r = Requirement::IntegerIn {
+        min: 1,
+        max: MAX_ORDER as u64,
+    };
+    if (1..=MAX_ORDER).contains(&order) {
+        Ok(())
+    } else {
+        Err(ParameterError::new("order", r, order as f64))
+    }
+}
+
+/// A Butterworth low-pass filter of order 1–8 for a [`Signal`] `S`: immutable
+/// configuration, validated once.
 ///
 /// The strategies of paper sections 2.1 and 3 use it to remove the oscillating part of the
 /// lever-arm terms; by construction it leaves the DC (the rectification residual of eq. 8)
@@ -138,14 +214,23 @@ struct Tpt<T> {
 ///
 /// ```
 /// use leverarm::filter::ButterworthLowPass;
+/// use leverarm::process::Process;
+/// use nalgebra::Vector3;
+///
 /// let lpf = ButterworthLowPass::<f64>::new(4, 5.0, 100.0)?;
 /// let mut state = lpf.settled_state(1.0);
-/// assert_eq!(lpf.process(&mut state, 1.0), 1.0);
-/// # Ok::<(), leverarm::filter::FilterError>(())
+/// assert_eq!(lpf.step(&mut state, 1.0), 1.0);
+///
+/// // the same design on a vector, every component filtered alike
+/// let lpf3 = ButterworthLowPass::<Vector3<f32>>::new(4, 5.0, 100.0)?;
+/// let g = Vector3::new(0.0, 0.0, 9.8f32);
+/// let mut s3 = lpf3.settled_state(g);
+/// assert_eq!(lpf3.step(&mut s3, g), g);
+/// # Ok::<(), leverarm::error::ParameterError>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ButterworthLowPass<T> {
-    tpt: [Tpt<T>; MAX_SECTIONS],
+pub struct ButterworthLowPass<S: Signal> {
+    tpt: [Tpt<S::Scalar>; MAX_SECTIONS],
     sos: [SecondOrderSection; MAX_SECTIONS],
     n_sections: usize,
     order: usize,
@@ -153,131 +238,70 @@ pub struct ButterworthLowPass<T> {
     sample_rate: f64,
 }
 
-/// The caller-owned state of a scalar [`ButterworthLowPass`] channel.
+/// The caller-owned state of one [`ButterworthLowPass`] channel.
 ///
-/// Fixed capacity (any order up to 8), `Copy`, no heap. A state can be used with any filter;
-/// using it with a different design than the one that made it only costs a transient.
+/// Fixed capacity (any order up to 8), `Copy`, no heap. A state can be used with any filter
+/// of the same signal type; using it with a different design than the one that made it only
+/// costs a transient.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LowPassState<T> {
-    s: [[T; 3]; MAX_SECTIONS],
-    last: T,
-    skipped: u64,
+pub struct LowPassState<S> {
+    /// Per section: `[band-pass integrator, low-pass integrator, its Kahan compensation]`.
+    s: [[S; 3]; MAX_SECTIONS],
 }
 
-/// The caller-owned state of a three-axis ([`Vector3`]) [`ButterworthLowPass`] channel.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LowPassState3<T: RealField + Copy> {
-    /// Per axis, the same layout as [`LowPassState`] (axis-major, so the three recursions
-    /// are independent dependency chains).
-    s: [[[T; 3]; MAX_SECTIONS]; 3],
-    last: Vector3<T>,
-    skipped: u64,
-}
-
-impl<T: RealField + Copy> Default for LowPassState<T> {
+impl<S: Signal> Default for LowPassState<S> {
     fn default() -> Self {
         Self {
-            s: [[T::zero(); 3]; MAX_SECTIONS],
-            last: T::zero(),
-            skipped: 0,
+            s: [[S::zero(); 3]; MAX_SECTIONS],
         }
     }
 }
 
-impl<T: RealField + Copy> Default for LowPassState3<T> {
-    fn default() -> Self {
-        Self {
-            s: [[[T::zero(); 3]; MAX_SECTIONS]; 3],
-            last: Vector3::zeros(),
-            skipped: 0,
-        }
-    }
-}
-
-impl<T: RealField + Copy> LowPassState<T> {
+impl<S: Signal> LowPassState<S> {
     /// Zero the state (as at power-up: the output starts from 0 with the filter's step
-    /// transient). The skipped-sample count is kept.
+    /// transient).
     pub fn reset(&mut self) {
-        self.s = [[T::zero(); 3]; MAX_SECTIONS];
-        self.last = T::zero();
-    }
-    /// The last output (the value returned again for a non-finite input).
-    pub fn last_output(&self) -> T {
-        self.last
-    }
-    /// How many non-finite inputs were skipped since the state was made.
-    pub fn skipped(&self) -> u64 {
-        self.skipped
-    }
-}
-
-impl<T: RealField + Copy> LowPassState3<T> {
-    /// Zero the state. The skipped-sample count is kept.
-    pub fn reset(&mut self) {
-        self.s = [[[T::zero(); 3]; MAX_SECTIONS]; 3];
-        self.last = Vector3::zeros();
-    }
-    /// The last output (returned again for an input with a non-finite component).
-    pub fn last_output(&self) -> Vector3<T> {
-        self.last
-    }
-    /// How many inputs with a non-finite component were skipped since the state was made.
-    pub fn skipped(&self) -> u64 {
-        self.skipped
-    }
-    /// Count a skipped sample and return the last output (for callers that detect a bad
-    /// sample before it reaches the filter).
-    pub(crate) fn skip(&mut self) -> Vector3<T> {
-        self.skipped = self.skipped.saturating_add(1);
-        self.last
+        *self = Self::default();
     }
 }
 
 /// Compensated (Kahan) addition: `sum − comp` holds the exact running value; returns the new
 /// `(sum, comp)` after adding `inc`.
 #[inline(always)]
-fn kahan_add<T: RealField + Copy>(sum: T, comp: T, inc: T) -> (T, T) {
+fn kahan_add<S: Signal>(sum: S, comp: S, inc: S) -> (S, S) {
     let y = inc - comp;
     let t = sum + y;
     (t, (t - sum) - y)
 }
 
-/// Is every component finite?
-#[inline]
-pub(crate) fn vector_is_finite<T: RealField + Copy>(v: &Vector3<T>) -> bool {
-    v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
-}
-
-impl<T: RealField + Copy> ButterworthLowPass<T> {
+impl<S: Signal> ButterworthLowPass<S> {
     /// Design a Butterworth low-pass filter of `order` (1–8) with −3 dB `cutoff` (Hz) for
     /// samples at `sample_rate` (Hz).
     ///
     /// # Errors
-    /// [`FilterError::Order`] for order 0 or above 8, [`FilterError::SampleRate`] for a
-    /// non-finite or non-positive rate, [`FilterError::Cutoff`] for a cutoff outside
-    /// (0, rate/2) (checked in that order).
-    pub fn new(order: usize, cutoff: f64, sample_rate: f64) -> Result<Self, FilterError> {
-        if order == 0 || order > MAX_ORDER {
-            return Err(FilterError::Order { order });
-        }
-        if !(sample_rate.is_finite() && sample_rate > 0.0) {
-            return Err(FilterError::SampleRate { sample_rate });
-        }
+    /// A [`ParameterError`] naming `order` (an integer in 1..=8), `sample_rate` (finite and
+    /// positive) or `cutoff` (in the open interval (0, sample_rate/2)), checked in that
+    /// order.
+    pub fn new(order: usize, cutoff: f64, sample_rate: f64) -> Result<Self, ParameterError> {
+        check_order(order)?;
+        Requirement::Positive.check("sample_rate", sample_rate)?;
         let nyquist = sample_rate / 2.0;
-        if !(cutoff.is_finite() && cutoff > 0.0 && cutoff < nyquist) {
-            return Err(FilterError::Cutoff { cutoff, nyquist });
+        Requirement::Between {
+            min: 0.0,
+            max: nyquist,
         }
+        .check("cutoff", cutoff)?;
         // pre-warping: the analog cutoff maps to `cutoff` exactly under the bilinear transform
-        let k = (core::f64::consts::PI * cutoff / sample_rate).tan();
+        let k = crate::math::tan(core::f64::consts::PI * cutoff / sample_rate);
         let k2 = k * k;
-        let g: T = nalgebra::convert(k);
-        let one = T::one();
+        let g: S::Scalar = nalgebra::convert(k);
+        let one = S::Scalar::one();
         let zero_tpt = Tpt {
             g,
-            k: T::zero(),
-            c1: T::zero(),
-            c2: T::zero(),
-            c3: T::zero(),
+            k: S::Scalar::zero(),
+            c1: S::Scalar::zero(),
+            c2: S::Scalar::zero(),
+            c3: S::Scalar::zero(),
             second: false,
         };
         let mut tpt = [zero_tpt; MAX_SECTIONS];
@@ -301,8 +325,8 @@ impl<T: RealField + Copy> ButterworthLowPass<T> {
         }
         // pole pairs s² + s/Q + 1 with 1/Q = 2 sin(π (2j + 1) / (2N)), in increasing Q
         for j in (0..order / 2).rev() {
-            let inv_q =
-                2.0 * (core::f64::consts::PI * (2 * j + 1) as f64 / (2 * order) as f64).sin();
+            let inv_q = 2.0
+                * crate::math::sin(core::f64::consts::PI * (2 * j + 1) as f64 / (2 * order) as f64);
             let norm = 1.0 / (1.0 + k * inv_q + k2);
             let b = k2 * norm;
             sos[n] = SecondOrderSection {
@@ -312,7 +336,7 @@ impl<T: RealField + Copy> ButterworthLowPass<T> {
                 a1: 2.0 * (k2 - 1.0) * norm,
                 a2: (1.0 - k * inv_q + k2) * norm,
             };
-            let kt: T = nalgebra::convert(inv_q);
+            let kt: S::Scalar = nalgebra::convert(inv_q);
             let c1 = one / (one + g * (g + kt));
             let c2 = g * c1;
             tpt[n] = Tpt {
@@ -351,6 +375,13 @@ impl<T: RealField + Copy> ButterworthLowPass<T> {
     pub fn sample_interval(&self) -> f64 {
         1.0 / self.sample_rate
     }
+    /// The design without its rate.
+    pub fn spec(&self) -> LowPassSpec {
+        LowPassSpec {
+            order: self.order,
+            cutoff: self.cutoff,
+        }
+    }
     /// The equivalent transfer-function coefficients of the sections (f64 design), in the
     /// order they run: the real pole first for odd orders, then increasing Q. Each section
     /// has unit DC gain.
@@ -359,13 +390,13 @@ impl<T: RealField + Copy> ButterworthLowPass<T> {
     }
 
     /// Magnitude of the frequency response `|H(e^{j 2π f / f_s})|` at `freq` (Hz) of the
-    /// filter as cast to `T`: 1 at DC and 1/√2 at the cutoff by design.
+    /// filter as cast to its scalar type: 1 at DC and 1/√2 at the cutoff by design.
     ///
     /// Evaluated through the bilinear map, `H(e^{jw}) = H_a(j tan(w/2) / g)`, which is exact
     /// and free of the cancellation a direct polynomial evaluation suffers near the cutoff.
     pub fn magnitude_at(&self, freq: f64) -> f64 {
-        let to = |x: T| x.to_subset().unwrap_or(f64::NAN);
-        let t = (core::f64::consts::PI * freq / self.sample_rate).tan();
+        let to = |x: S::Scalar| crate::stream::to_f64(x);
+        let t = crate::math::tan(core::f64::consts::PI * freq / self.sample_rate);
         let mut mag2 = 1.0;
         for sec in self.active() {
             let w = t / to(sec.g);
@@ -377,48 +408,58 @@ impl<T: RealField + Copy> ButterworthLowPass<T> {
                 1.0 + w2
             };
         }
-        mag2.sqrt()
+        crate::math::sqrt(mag2)
     }
 
     #[inline]
-    fn active(&self) -> &[Tpt<T>] {
+    fn active(&self) -> &[Tpt<S::Scalar>] {
         &self.tpt[..self.n_sections]
     }
 
-    /// Steady state at DC `value`: every integrator that feeds the output holds the value,
-    /// the band-pass integrators and the compensations hold 0.
-    fn settle_sections(&self, state: &mut [[T; 3]; MAX_SECTIONS], value: T) {
-        for (sec, s) in self.active().iter().zip(state.iter_mut()) {
+    /// A state settled at `value`: as if `value` had been the input for ever, so the output
+    /// starts at `value` with no start-up transient.
+    pub fn settled_state(&self, value: S) -> LowPassState<S> {
+        let mut s = LowPassState::default();
+        self.settle(&mut s, value);
+        s
+    }
+
+    /// Settle `state` at the DC value `value` (see [`Self::settled_state`]): every integrator
+    /// that feeds the output holds the value, the band-pass integrators and the compensations
+    /// hold 0.
+    pub fn settle(&self, state: &mut LowPassState<S>, value: S) {
+        let zero = S::zero();
+        for (sec, s) in self.active().iter().zip(state.s.iter_mut()) {
             *s = if sec.second {
-                [T::zero(), value, T::zero()]
+                [zero, value, zero]
             } else {
-                [value, T::zero(), T::zero()]
+                [value, zero, zero]
             };
         }
     }
 
-    /// Run one finite sample through the sections.
+    /// Run one sample through the sections.
     #[inline(always)]
-    fn run_sections(&self, state: &mut [[T; 3]; MAX_SECTIONS], x: T) -> T {
-        let two = T::one() + T::one();
+    fn run_sections(&self, state: &mut [[S; 3]; MAX_SECTIONS], x: S) -> S {
+        let two = S::Scalar::one() + S::Scalar::one();
         let mut v = x;
         for (sec, s) in self.active().iter().zip(state.iter_mut()) {
             // s = [band-pass integrator, low-pass integrator, its Kahan compensation]; the
             // low-pass integrator's true value is s[1] − s[2] (second order) or s[0] − s[2]
             if sec.second {
                 let v3 = (v - s[1]) + s[2];
-                let p = sec.c2 * s[0] + sec.c3 * v3;
-                let v1 = sec.c1 * s[0] + sec.c2 * v3;
+                let p = s[0] * sec.c2 + v3 * sec.c3;
+                let v1 = s[0] * sec.c1 + v3 * sec.c2;
                 let out = s[1] + (p - s[2]);
-                s[0] = two * v1 - s[0];
-                let (sum, comp) = kahan_add(s[1], s[2], two * p);
+                s[0] = v1 * two - s[0];
+                let (sum, comp) = kahan_add(s[1], s[2], p * two);
                 s[1] = sum;
                 s[2] = comp;
                 v = out;
             } else {
                 let d = ((v - s[0]) + s[2]) * sec.c1;
                 let out = s[0] + (d - s[2]);
-                let (sum, comp) = kahan_add(s[0], s[2], two * d);
+                let (sum, comp) = kahan_add(s[0], s[2], d * two);
                 s[0] = sum;
                 s[2] = comp;
                 v = out;
@@ -426,99 +467,49 @@ impl<T: RealField + Copy> ButterworthLowPass<T> {
         }
         v
     }
+}
 
-    /// A zero state for a scalar channel.
-    pub fn state(&self) -> LowPassState<T> {
+impl<S: Signal> Process for ButterworthLowPass<S> {
+    type Input<'a> = S;
+    type Output = S;
+    type State = LowPassState<S>;
+
+    /// A zero state (the output starts from 0 with the filter's step transient; see
+    /// [`ButterworthLowPass::settled_state`] to start without one).
+    fn init(&self) -> LowPassState<S> {
         LowPassState::default()
     }
 
-    /// A scalar state settled at `value`: as if `value` had been the input for ever, so the
-    /// output starts at `value` with no start-up transient.
-    pub fn settled_state(&self, value: T) -> LowPassState<T> {
-        let mut s = self.state();
-        self.settle(&mut s, value);
-        s
-    }
-
-    /// Settle a scalar state at the DC value `value` (see [`Self::settled_state`]). A
-    /// non-finite `value` resets the state to zero instead.
-    pub fn settle(&self, state: &mut LowPassState<T>, value: T) {
-        if !value.is_finite() {
-            state.reset();
-            return;
-        }
-        self.settle_sections(&mut state.s, value);
-        state.last = value;
-    }
-
-    /// Filter one scalar sample. Infallible, allocation-free; a non-finite `x` is skipped
-    /// (the state is untouched, the last output is returned and counted as skipped).
+    /// Filter one sample. Infallible, allocation-free.
     #[inline]
-    pub fn process(&self, state: &mut LowPassState<T>, x: T) -> T {
-        if !x.is_finite() {
-            state.skipped = state.skipped.saturating_add(1);
-            return state.last;
-        }
-        let v = self.run_sections(&mut state.s, x);
-        state.last = v;
-        v
-    }
-
-    /// A zero state for a three-axis channel.
-    pub fn state3(&self) -> LowPassState3<T> {
-        LowPassState3::default()
-    }
-
-    /// A three-axis state settled at `value` (see [`Self::settled_state`]).
-    pub fn settled_state3(&self, value: &Vector3<T>) -> LowPassState3<T> {
-        let mut s = self.state3();
-        self.settle3(&mut s, value);
-        s
-    }
-
-    /// Settle a three-axis state at the DC value `value`. A value with a non-finite component
-    /// resets the state to zero instead.
-    pub fn settle3(&self, state: &mut LowPassState3<T>, value: &Vector3<T>) {
-        if !vector_is_finite(value) {
-            state.reset();
-            return;
-        }
-        for (axis, v) in state.s.iter_mut().zip(value.iter()) {
-            self.settle_sections(axis, *v);
-        }
-        state.last = *value;
-    }
-
-    /// Filter one three-axis sample (each axis independently, same design). Infallible,
-    /// allocation-free; if any component of `x` is non-finite the whole sample is skipped
-    /// (state untouched, last output returned, counted in [`LowPassState3::skipped`]).
-    #[inline]
-    pub fn process3(&self, state: &mut LowPassState3<T>, x: &Vector3<T>) -> Vector3<T> {
-        if !vector_is_finite(x) {
-            state.skipped = state.skipped.saturating_add(1);
-            return state.last;
-        }
-        let [sx, sy, sz] = &mut state.s;
-        let v = Vector3::new(
-            self.run_sections(sx, x.x),
-            self.run_sections(sy, x.y),
-            self.run_sections(sz, x.z),
-        );
-        state.last = v;
-        v
+    fn step(&self, state: &mut LowPassState<S>, x: S) -> S {
+        self.run_sections(&mut state.s, x)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::process::Guarded;
     use approx::assert_relative_eq;
 
     /// Run an impulse through the filter.
-    fn impulse<T: RealField + Copy>(f: &ButterworthLowPass<T>, n: usize) -> Vec<T> {
-        let mut s = f.state();
+    fn impulse<T: RealField + Copy + Signal<Scalar = T>>(
+        f: &ButterworthLowPass<T>,
+        n: usize,
+    ) -> Vec<T> {
+        let mut s = f.init();
         (0..n)
-            .map(|k| f.process(&mut s, if k == 0 { T::one() } else { T::zero() }))
+            .map(|k| {
+                f.step(
+                    &mut s,
+                    if k == 0 {
+                        T::one()
+                    } else {
+                        <T as Zero>::zero()
+                    },
+                )
+            })
             .collect()
     }
 
@@ -662,7 +653,7 @@ mod tests {
         }
     }
 
-    fn dc_and_cutoff<T: RealField + Copy>(tol: f64) {
+    fn dc_and_cutoff<T: RealField + Copy + Signal<Scalar = T>>(tol: f64) {
         for order in 1..=MAX_ORDER {
             for &(fc, fs) in &[(5.0, 100.0), (0.5, 100.0), (20.0, 50.0), (1.0, 400.0)] {
                 let f = ButterworthLowPass::<T>::new(order, fc, fs).unwrap();
@@ -678,7 +669,7 @@ mod tests {
                 let one: T = nalgebra::convert(1.0);
                 let mut s = f.settled_state(one);
                 for _ in 0..10 {
-                    assert_eq!(f.process(&mut s, one), one);
+                    assert_eq!(f.step(&mut s, one), one);
                 }
             }
         }
@@ -699,20 +690,20 @@ mod tests {
         // a transposed direct form with these poles (f_c/f_s = 0.003, order 6) settles 4e-4
         // off in f32; the TPT form settles on the constant to rounding
         let f = ButterworthLowPass::<f32>::new(6, 0.3, 100.0).unwrap();
-        let mut st = f.state();
+        let mut st = f.init();
         let mut y = 0.0;
         for _ in 0..20_000 {
-            y = f.process(&mut st, 9.80665f32);
+            y = f.step(&mut st, 9.80665f32);
         }
         assert!((y - 9.80665).abs() < 4.0 * f32::EPSILON * 9.8, "{y}");
         let mut st = f.settled_state(9.80665f32);
-        assert_eq!(f.process(&mut st, 9.80665f32), 9.80665f32);
+        assert_eq!(f.step(&mut st, 9.80665f32), 9.80665f32);
         // 4th order at 0.05 Hz / 100 Hz: a transposed direct form II in f32 settles 0.16 m/s²
         // off gravity (numpy float32 run of scipy's sos); this one to a few ulps
         let f = ButterworthLowPass::<f32>::new(4, 0.05, 100.0).unwrap();
-        let mut st = f.state();
+        let mut st = f.init();
         for _ in 0..60_000 {
-            y = f.process(&mut st, 9.80665f32);
+            y = f.step(&mut st, 9.80665f32);
         }
         assert!((y - 9.80665).abs() < 1e-5, "{y}");
         // and follows a slow sine like the f64 filter does
@@ -720,8 +711,8 @@ mod tests {
         let (mut a, mut b) = (f.settled_state(9.8), f64f.settled_state(9.8));
         for k in 0..20_000 {
             let x = 9.8 + (0.002 * k as f64).sin();
-            let ya = f.process(&mut a, x as f32) as f64;
-            let yb = f64f.process(&mut b, x);
+            let ya = f.step(&mut a, x as f32) as f64;
+            let yb = f64f.step(&mut b, x);
             assert!((ya - yb).abs() < 2e-5, "{k}: {ya} {yb}");
         }
         // sections have unit DC gain in the f64 design
@@ -735,115 +726,91 @@ mod tests {
     #[test]
     fn step_response_reaches_one_from_zero() {
         let f = ButterworthLowPass::<f64>::new(4, 2.0, 100.0).unwrap();
-        let mut s = f.state();
+        let mut s = f.init();
         let mut y = 0.0;
         for _ in 0..2000 {
-            y = f.process(&mut s, 3.0);
+            y = f.step(&mut s, 3.0);
         }
         assert_relative_eq!(y, 3.0, epsilon = 1e-12);
         s.reset();
-        assert_eq!(f.process(&mut s, 0.0), 0.0);
+        assert_eq!(f.step(&mut s, 0.0), 0.0);
     }
 
     #[test]
     fn vector_channel_matches_three_scalar_channels() {
         let f = ButterworthLowPass::<f64>::new(5, 3.0, 100.0).unwrap();
-        let mut sv = f.state3();
-        let mut sx = [f.state(), f.state(), f.state()];
+        let fv = ButterworthLowPass::<Vector3<f64>>::new(5, 3.0, 100.0).unwrap();
+        let mut sv = fv.init();
+        let mut sx = [f.init(), f.init(), f.init()];
         for k in 0..200 {
             let t = k as f64 * 0.01;
             let x = Vector3::new((7.0 * t).sin(), 1.0 + t, (31.0 * t).cos());
-            let y = f.process3(&mut sv, &x);
+            let y = fv.step(&mut sv, x);
             for i in 0..3 {
-                assert_relative_eq!(y[i], f.process(&mut sx[i], x[i]), epsilon = 1e-14);
+                // the same operations in the same order: bit for bit
+                assert_eq!(y[i], f.step(&mut sx[i], x[i]));
             }
         }
         let v = Vector3::new(1.0, -2.0, 9.8);
-        let mut s = f.settled_state3(&v);
-        assert_relative_eq!(f.process3(&mut s, &v), v, epsilon = 1e-12);
+        let mut s = fv.settled_state(v);
+        assert_relative_eq!(fv.step(&mut s, v), v, epsilon = 1e-12);
+        assert_eq!(fv.spec(), LowPassSpec::new(5, 3.0).unwrap());
+        let again: ButterworthLowPass<Vector3<f64>> = fv.spec().design(100.0).unwrap();
+        assert_eq!(again, fv);
     }
 
     #[test]
-    fn non_finite_samples_are_skipped_not_absorbed() {
+    fn guarded_filter_drops_non_finite_samples_without_absorbing_them() {
         let f = ButterworthLowPass::<f64>::new(4, 5.0, 100.0).unwrap();
-        let mut a = f.state();
-        let mut b = f.state();
+        let g = Guarded::new(f, 0.0);
+        let mut a = f.init();
+        let mut b = g.init();
         let xs: Vec<f64> = (0..100).map(|k| (0.3 * k as f64).sin()).collect();
         for (k, &x) in xs.iter().enumerate() {
-            let ya = f.process(&mut a, x);
+            let ya = f.step(&mut a, x);
             if k == 40 {
-                let held = f.process(&mut b, f64::NAN);
-                assert_eq!(held, b.last_output());
-                let held = f.process(&mut b, f64::INFINITY);
-                assert!(held.is_finite());
+                let held = g.step(&mut b, f64::NAN);
+                assert!(held.dropped);
+                assert_eq!(held.value, b.last());
+                assert!(g.step(&mut b, f64::INFINITY).value.is_finite());
             }
-            let yb = f.process(&mut b, x);
-            assert!(yb.is_finite());
-            // dropping samples is the only effect: same state as the clean run
-            assert_eq!(ya, yb);
+            let yb = g.step(&mut b, x);
+            assert!(!yb.dropped);
+            // dropping samples is the only effect: the same state as the clean run
+            assert_eq!(ya, yb.value);
         }
-        assert_eq!(b.skipped(), 2);
-        assert_eq!(a.skipped(), 0);
-
-        let mut v = f.state3();
-        let y = f.process3(&mut v, &Vector3::new(1.0, 2.0, 3.0));
-        let held = f.process3(&mut v, &Vector3::new(1.0, f64::NAN, 3.0));
-        assert_eq!(y, held);
-        assert_eq!(v.skipped(), 1);
-        assert!(
-            f.process3(&mut v, &Vector3::new(1.0, 2.0, 3.0))
-                .iter()
-                .all(|c| c.is_finite())
-        );
-        // settling at a non-finite value resets instead of poisoning
-        f.settle3(&mut v, &Vector3::new(f64::NAN, 0.0, 0.0));
-        assert_eq!(v.last_output(), Vector3::zeros());
-        let mut s = f.state();
-        f.settle(&mut s, f64::NAN);
-        assert_eq!(f.process(&mut s, 0.0), 0.0);
+        assert_eq!(b.dropped(), 2);
     }
 
     #[test]
     fn every_validation_rule_names_its_parameter() {
         type F = ButterworthLowPass<f64>;
-        assert_eq!(F::new(0, 1.0, 10.0), Err(FilterError::Order { order: 0 }));
-        assert_eq!(F::new(9, 1.0, 10.0), Err(FilterError::Order { order: 9 }));
-        assert!(matches!(
-            F::new(2, 1.0, 0.0),
-            Err(FilterError::SampleRate { .. })
-        ));
-        assert!(matches!(
-            F::new(2, 1.0, -5.0),
-            Err(FilterError::SampleRate { .. })
-        ));
-        assert!(matches!(
-            F::new(2, 1.0, f64::NAN),
-            Err(FilterError::SampleRate { .. })
-        ));
-        assert!(matches!(
-            F::new(2, 1.0, f64::INFINITY),
-            Err(FilterError::SampleRate { .. })
-        ));
-        for bad in [0.0, -1.0, 5.0, 6.0, f64::NAN, f64::INFINITY] {
-            assert!(
-                matches!(F::new(2, bad, 10.0), Err(FilterError::Cutoff { nyquist, .. }) if nyquist == 5.0),
-                "{bad}"
-            );
+        let field = |r: Result<F, ParameterError>| r.unwrap_err().field;
+        assert_eq!(field(F::new(0, 1.0, 10.0)), "order");
+        assert_eq!(field(F::new(9, 1.0, 10.0)), "order");
+        for bad in [0.0, -5.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(field(F::new(2, 1.0, bad)), "sample_rate", "{bad}");
         }
-        let e = F::new(2, 6.0, 10.0).unwrap_err().to_string();
-        assert!(e.contains("cutoff") && e.contains('5'), "{e}");
-        assert!(
-            F::new(0, 1.0, 10.0)
-                .unwrap_err()
-                .to_string()
-                .contains("order")
+        for bad in [0.0, -1.0, 5.0, 6.0, f64::NAN, f64::INFINITY] {
+            let e = F::new(2, bad, 10.0).unwrap_err();
+            assert_eq!(e.field, "cutoff", "{bad}");
+            assert_eq!(e.requirement, Requirement::Between { min: 0.0, max: 5.0 });
+        }
+        assert_eq!(
+            F::new(2, 6.0, 10.0).unwrap_err().to_string(),
+            "cutoff must be in (0, 5), got 6"
         );
-        assert!(
-            F::new(1, 1.0, 0.0)
-                .unwrap_err()
-                .to_string()
-                .contains("sample_rate")
+        assert_eq!(
+            F::new(0, 1.0, 10.0).unwrap_err().to_string(),
+            "order must be an integer in 1..=8, got 0"
         );
         assert!(F::new(8, 4.999, 10.0).is_ok());
+        assert_eq!(LowPassSpec::new(3, -1.0).unwrap_err().field, "cutoff");
+        assert_eq!(LowPassSpec::new(10, 1.0).unwrap_err().field, "order");
+        let e = LowPassSpec::new(2, 60.0)
+            .unwrap()
+            .design::<f64>(100.0)
+            .unwrap_err();
+        assert_eq!(e.field, "cutoff");
     }
 }

@@ -104,28 +104,47 @@
 //! Units are SI throughout: m, s, m/s², rad/s, rad/s². Degrees and g appear only in
 //! constructors whose names say so. `docs/` in the repository holds the derivations and the
 //! list of discrepancies with the paper.
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 
 pub mod array;
+#[cfg(feature = "design")]
 pub mod budget;
 pub mod centripetal;
 pub mod compensate;
 pub mod error;
 pub mod filter;
 pub mod kinematics;
+mod math;
 pub mod model;
 pub mod motion;
+pub mod process;
 #[cfg(feature = "sim")]
 pub mod sim;
 pub mod solve;
+pub mod stream;
 pub mod tangential;
 
-pub use centripetal::{CentripetalMode, CentripetalStrategy, StrategyError};
-pub use compensate::{CompensateError, LeverArmCompensator};
-pub use error::{LayoutError, Mode, SensorError, SolveError};
-pub use filter::{ButterworthLowPass, FilterError};
+/// The traits a user of the run time needs in scope: `use leverarm::prelude::*;`.
+pub mod prelude {
+    pub use crate::array::AccelArray;
+    pub use crate::centripetal::{BuildCentripetal, CentripetalStrategy};
+    pub use crate::process::Process;
+    pub use crate::solve::AngularAccelSolver;
+    pub use crate::tangential::{BuildTangential, TangentialSource};
+}
+
+pub use centripetal::{CentripetalMode, CentripetalStrategy};
+pub use compensate::LeverArmCompensator;
+pub use error::{LayoutError, ParameterError, ShapeError};
+pub use filter::ButterworthLowPass;
+pub use process::Process;
+#[cfg(feature = "design")]
+pub use solve::SolveError;
+pub use solve::{AngularAccelSolver, Mode};
+pub use stream::Stream;
 
 /// The README's examples, compiled and run as doctests.
-#[cfg(doctest)]
+#[cfg(all(doctest, feature = "design"))]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;

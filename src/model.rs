@@ -1,4 +1,4 @@
-//! The single-axis measurement model (*) of DESIGN.md §1 and its regressors.
+//! The single-axis measurement model (*) and its regressors (`docs/model.md`).
 //!
 //! Accelerometer `i` at position `l_i` with unit axis `u_i` reads
 //!
@@ -15,7 +15,9 @@
 
 use crate::array::{AccelArray, Accelerometer};
 use crate::kinematics;
-use nalgebra::{DMatrix, RealField, SMatrix, SVector, Vector3};
+#[cfg(feature = "std")]
+use nalgebra::DMatrix;
+use nalgebra::{RealField, SMatrix, SVector, Vector3};
 
 /// The centripetal vector `w(ω) = [W_xx, W_yy, W_zz, W_xy, W_xz, W_yz]` of
 /// `W(ω) = ω ωᵀ − |ω|² I`, so that `C_i · w = u_iᵀ W(ω) l_i`.
@@ -91,7 +93,8 @@ impl RegressorRow {
     }
 }
 
-/// The stacked regressors `F` (N×3), `T` (N×3) and `C` (N×6) of model (*).
+/// The stacked regressors `F` (N×3), `T` (N×3) and `C` (N×6) of model (*) (feature `std`).
+#[cfg(feature = "std")]
 #[derive(Debug, Clone, PartialEq)]
 pub struct Regressor {
     /// `F`, rows `u_iᵀ`.
@@ -102,6 +105,7 @@ pub struct Regressor {
     pub centripetal: DMatrix<f64>,
 }
 
+#[cfg(feature = "std")]
 impl Regressor {
     /// The regressors of `array`, row `i` for sensor `i`.
     pub fn of<A: AccelArray + ?Sized>(array: &A) -> Self {
@@ -122,7 +126,7 @@ impl Regressor {
 }
 
 /// The gyro Jacobian row `J_i = ∂(u_iᵀ W(ω) l_i)/∂ω
-/// = (ω·l_i) u_iᵀ + (ω·u_i) l_iᵀ − 2 (u_i·l_i) ωᵀ` (DESIGN.md §1, error propagation).
+/// = (ω·l_i) u_iᵀ + (ω·u_i) l_iᵀ − 2 (u_i·l_i) ωᵀ` (`docs/model.md`, error propagation).
 pub fn gyro_jacobian_row(s: &Accelerometer, omega: &Vector3<f64>) -> Vector3<f64> {
     let u = s.axis().into_inner();
     let l = *s.position();
@@ -166,7 +170,9 @@ pub fn readings_into<A: AccelArray + ?Sized>(
     }
 }
 
-/// The noise-free readings of every sensor of `array` (the forward model), in reading order.
+/// The noise-free readings of every sensor of `array` (the forward model), in reading order
+/// (feature `std`; [`readings_into`] writes into a slice without it).
+#[cfg(feature = "std")]
 pub fn readings<A: AccelArray + ?Sized>(
     array: &A,
     f: &Vector3<f64>,
@@ -178,7 +184,7 @@ pub fn readings<A: AccelArray + ?Sized>(
     out
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
     use crate::array::{Layout, config1, config2};

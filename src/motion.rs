@@ -82,7 +82,7 @@ impl AngularVibration {
     /// The Euler angles `(θ, θ̇, θ̈, γ, γ̇, γ̈)` at `t`.
     fn angles(&self, t: f64) -> [f64; 6] {
         let w = self.angular_frequency;
-        let (s, c) = (w * t).sin_cos();
+        let (s, c) = crate::math::sin_cos(w * t);
         let (tm, gm) = (self.pitch_amplitude, self.roll_amplitude);
         [
             tm * s,
@@ -106,7 +106,7 @@ impl AngularVibration {
     /// The small-angle rate of eq. 7: `[θ_m Ω cos Ωt, −γ_m Ω sin Ωt, γ_m θ_m Ω cos² Ωt]`.
     pub fn rate_small_angle(&self, t: f64) -> Vector3<f64> {
         let w = self.angular_frequency;
-        let (s, c) = (w * t).sin_cos();
+        let (s, c) = crate::math::sin_cos(w * t);
         Vector3::new(
             self.pitch_amplitude * w * c,
             -self.roll_amplitude * w * s,
@@ -127,7 +127,7 @@ impl AngularVibration {
     }
 
     /// The exact time averages over one period of the rate of eq. 6: the mean `m = ⟨ω⟩` and
-    /// the second moment `Σ = ⟨ω ωᵀ⟩` (DESIGN.md §1, rectification residuals).
+    /// the second moment `Σ = ⟨ω ωᵀ⟩` (`docs/model.md`, rectification residuals).
     ///
     /// Computed by the periodic trapezoidal rule with 512 nodes, which is exact to rounding
     /// for these band-limited-in-practice analytic periodic integrands (the error falls like
@@ -160,13 +160,13 @@ impl AngularVibration {
 impl AngularMotion for AngularVibration {
     fn rate(&self, t: f64) -> Vector3<f64> {
         let [_, dtheta, _, gamma, dgamma, _] = self.angles(t);
-        let (sg, cg) = gamma.sin_cos();
+        let (sg, cg) = crate::math::sin_cos(gamma);
         Vector3::new(dtheta * cg, dgamma, dtheta * sg)
     }
 
     fn angular_acceleration(&self, t: f64) -> Vector3<f64> {
         let [_, dtheta, ddtheta, gamma, dgamma, ddgamma] = self.angles(t);
-        let (sg, cg) = gamma.sin_cos();
+        let (sg, cg) = crate::math::sin_cos(gamma);
         Vector3::new(
             ddtheta * cg - dtheta * dgamma * sg,
             ddgamma,

@@ -1,251 +1,323 @@
 //! Tangential sources: where the ω̇ of the tangential term `ω̇ × r` (paper eq. 2) comes from
-//! (paper sections 2.1, 2.2 and 3.2; DESIGN.md §3).
+//! (paper sections 2.1, 2.2 and 3.2; `docs/model.md`).
 //!
 //! | source | ω̇ | what it leaves |
 //! |---|---|---|
-//! | [`LowPassOnly`] | none: nothing is subtracted | the tangential term, to be removed by the centripetal strategy's low-pass filter; its DC (a constant ω̇) stays (§2.1) |
-//! | [`Differentiated`] | first differences of the gyro (eq. 9) | noise of variance `2Q/ΔT²` (eq. 11) |
-//! | [`ArraySolved`] | an accelerometer-array estimator, gyro-free or gyro-aided ([`crate::solve`]) | its error budget ([`crate::budget`]) |
+//! | [`LowPassOnly`] ([`LowPassOnlyConfig`]) | none: nothing is subtracted | the tangential term, to be removed by the centripetal strategy's low-pass filter; its DC (a constant ω̇) stays (§2.1) |
+//! | [`Differentiated`] ([`DifferentiatedConfig`]) | first differences of the gyro (eq. 9) | noise of variance `2Q/ΔT²` (eq. 11) |
+//! | [`ArraySolved`] | any [`AngularAccelSolver`] on the accelerometer array: a designed estimator, gyro-free or gyro-aided, or the paper's closed forms (eq. 24, 26) | its error budget ([`crate::budget`], feature `design`) |
 //!
-//! Configuration apart from state, like the centripetal strategies: the source is immutable,
-//! the caller owns its state, and [`TangentialSource::step`] is infallible and allocation-free.
-//! The streaming compensator skips a sample with any non-finite input before it reaches a
-//! source (see [`TangentialSource::skip`]).
+//! A source is a [`Process`] from [`TangentialInput`] (the gyro rate and the array readings)
+//! to `Option<ω̇>`, built by the compensator from a [`BuildTangential`] configuration and its
+//! [`Stream`]. `None` means "nothing to subtract": always for [`LowPassOnly`], and on the
+//! first sample for [`Differentiated`], which has no previous rate to difference yet (the
+//! compensator flags that sample as warming up rather than pretending ω̇ = 0).
 
-use crate::error::Mode;
-use crate::solve::{DifferentiatorState, Estimator, GyroDifferentiator};
-use core::fmt;
+use crate::error::{ParameterError, ShapeError};
+use crate::process::{Finite, Process};
+use crate::solve::{AngularAccelSolver, DifferentiatorState, GyroDifferentiator};
+use crate::stream::Stream;
+use core::marker::PhantomData;
 use nalgebra::{RealField, Vector3};
 
-/// How a [`TangentialSource`] obtains ω̇, for reporting.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
-pub enum TangentialKind {
-    /// Nothing subtracted ([`LowPassOnly`]).
-    LowPassOnly,
-    /// Differenced gyro ([`Differentiated`]).
-    Differentiated,
-    /// Accelerometer array ([`ArraySolved`]).
-    Array,
+/// One sample for a [`TangentialSource`]: the gyro rate (rad/s) and the accelerometer-array
+/// readings A_1…A_N (m/s²; empty unless the source uses the array).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TangentialInput<'a, T: RealField + Copy> {
+    /// The gyro rate, rad/s.
+    pub omega_gyro: Vector3<T>,
+    /// The array readings, m/s² ([`TangentialSource::array_len`] of them).
+    pub array: &'a [T],
 }
 
-impl fmt::Display for TangentialKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.pad(match self {
-            TangentialKind::LowPassOnly => "low-pass",
-            TangentialKind::Differentiated => "differentiate",
-            TangentialKind::Array => "array",
-        })
+impl<T: RealField + Copy> Finite for TangentialInput<'_, T> {
+    #[inline]
+    fn is_finite(&self) -> bool {
+        self.omega_gyro.is_finite() && self.array.iter().all(|a| a.is_finite())
     }
 }
 
 /// A source of the angular acceleration ω̇ (rad/s²) that the tangential term `ω̇ × r` is
-/// computed from.
-pub trait TangentialSource<T: RealField + Copy> {
-    /// The caller-owned run-time state.
-    type State: Clone + fmt::Debug;
-
-    /// What kind of source this is.
-    fn kind(&self) -> TangentialKind;
-
-    /// How many accelerometer-array readings [`TangentialSource::step`] needs per sample
-    /// (0 when the source does not use the array).
+/// computed from: a [`Process`] from [`TangentialInput`] to `Option<ω̇>` (module docs).
+///
+/// `step` may assume `input.array.len() == self.array_len()` (the compensator checks it once,
+/// when it is built).
+pub trait TangentialSource<T: RealField + Copy>:
+    for<'a> Process<Input<'a> = TangentialInput<'a, T>, Output = Option<Vector3<T>>>
+{
+    /// How many accelerometer-array readings a sample carries (0 when the source does not
+    /// use the array).
     fn array_len(&self) -> usize;
 
-    /// A fresh state.
-    fn init(&self) -> Self::State;
+    /// A short name for messages and reports (e.g. `array`, `differentiate`).
+    fn name(&self) -> &'static str;
 
-    /// ω̇ for this sample, or `None` when the source subtracts nothing. `omega_gyro` is the
-    /// gyro rate (rad/s), `array` the array readings A_1…A_N (m/s²).
-    ///
-    /// # Panics
-    /// When `array.len()` differs from [`TangentialSource::array_len`] (checked by the
-    /// compensator's constructor-validated sample path; a programming error otherwise).
-    fn step(
-        &self,
-        state: &mut Self::State,
-        omega_gyro: &Vector3<T>,
-        array: &[T],
-    ) -> Option<Vector3<T>>;
-
-    /// A sample was dropped (not finite): keep the state consistent, e.g. so that a
-    /// differentiator bridges the gap.
-    fn skip(&self, state: &mut Self::State);
-
-    /// The sample interval (s) the source was configured for, `None` when it does not depend
-    /// on one. The compensator checks that it matches its own.
-    fn sample_interval(&self) -> Option<f64> {
-        None
+    /// Whether the source ever subtracts a tangential term; `false` only for a source like
+    /// [`LowPassOnly`], whose `None` is the normal answer rather than a warm-up.
+    fn subtracts(&self) -> bool {
+        true
     }
+}
+
+/// A tangential source's configuration, built against the compensator's [`Stream`].
+pub trait BuildTangential<T: RealField + Copy> {
+    /// The source it builds.
+    type Source: TangentialSource<T>;
+
+    /// Validate against `stream` and build the source.
+    ///
+    /// # Errors
+    /// A [`ParameterError`] naming the field at fault.
+    fn build(&self, stream: &Stream<T>) -> Result<Self::Source, ParameterError>;
 }
 
 /// No tangential subtraction: rely on the centripetal strategy's low-pass filter (paper
 /// §2.1). Under vibration ω̇ oscillates and is filtered out; a constant ω̇ (a manoeuvre) is
-/// not.
+/// not. Built from [`LowPassOnlyConfig`]; stateless.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct LowPassOnly;
+pub struct LowPassOnly<T> {
+    scalar: PhantomData<T>,
+}
 
-impl<T: RealField + Copy> TangentialSource<T> for LowPassOnly {
-    type State = ();
-    fn kind(&self) -> TangentialKind {
-        TangentialKind::LowPassOnly
+/// The configuration of [`LowPassOnly`]: nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct LowPassOnlyConfig;
+
+impl<T: RealField + Copy> BuildTangential<T> for LowPassOnlyConfig {
+    type Source = LowPassOnly<T>;
+    fn build(&self, _: &Stream<T>) -> Result<LowPassOnly<T>, ParameterError> {
+        Ok(LowPassOnly {
+            scalar: PhantomData,
+        })
     }
+}
+
+impl<T: RealField + Copy> Process for LowPassOnly<T> {
+    type Input<'a> = TangentialInput<'a, T>;
+    type Output = Option<Vector3<T>>;
+    type State = ();
+    fn init(&self) {}
+    #[inline]
+    fn step(&self, _: &mut (), _: TangentialInput<'_, T>) -> Option<Vector3<T>> {
+        None
+    }
+}
+
+impl<T: RealField + Copy> TangentialSource<T> for LowPassOnly<T> {
     fn array_len(&self) -> usize {
         0
     }
-    fn init(&self) {}
-    fn step(&self, _: &mut (), _: &Vector3<T>, array: &[T]) -> Option<Vector3<T>> {
-        assert!(
-            array.is_empty(),
-            "the low-pass-only source takes no array readings"
-        );
-        None
+    fn name(&self) -> &'static str {
+        "low-pass"
     }
-    fn skip(&self, _: &mut ()) {}
+    fn subtracts(&self) -> bool {
+        false
+    }
 }
 
 /// ω̇ by differencing the gyro (eq. 9), the paper's "mechanical compensation" of the
-/// tangential term; its noise variance is `2Q/ΔT²` (eq. 11).
+/// tangential term; its noise variance is `2Q/ΔT²` (eq. 11). The first sample has no
+/// predecessor and yields `None` (a warm-up, not ω̇ = 0); a dropped sample is bridged
+/// ([`GyroDifferentiator`]). Built from [`DifferentiatedConfig`] at the stream's interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Differentiated<T> {
+pub struct Differentiated<T: RealField + Copy> {
     differentiator: GyroDifferentiator<T>,
-    /// The interval as given (the differentiator holds it cast to `T`).
-    dt: f64,
+}
+
+/// The configuration of [`Differentiated`]: nothing but the stream's sample interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct DifferentiatedConfig;
+
+impl<T: RealField + Copy> BuildTangential<T> for DifferentiatedConfig {
+    type Source = Differentiated<T>;
+    fn build(&self, stream: &Stream<T>) -> Result<Differentiated<T>, ParameterError> {
+        Ok(Differentiated {
+            differentiator: GyroDifferentiator::new(stream.sample_interval())?,
+        })
+    }
 }
 
 impl<T: RealField + Copy> Differentiated<T> {
-    /// Differencing at sample interval `dt` (s).
-    ///
-    /// # Errors
-    /// [`crate::SolveError::InvalidParameter`] unless `dt` is finite and positive.
-    pub fn new(dt: f64) -> Result<Self, crate::SolveError> {
-        Ok(Self {
-            differentiator: GyroDifferentiator::new(dt)?,
-            dt,
-        })
-    }
-
     /// The differentiator.
     pub fn differentiator(&self) -> &GyroDifferentiator<T> {
         &self.differentiator
     }
 }
 
-impl<T: RealField + Copy> TangentialSource<T> for Differentiated<T> {
+impl<T: RealField + Copy> Process for Differentiated<T> {
+    type Input<'a> = TangentialInput<'a, T>;
+    type Output = Option<Vector3<T>>;
     type State = DifferentiatorState<T>;
-    fn kind(&self) -> TangentialKind {
-        TangentialKind::Differentiated
-    }
-    fn array_len(&self) -> usize {
-        0
-    }
     fn init(&self) -> Self::State {
         self.differentiator.init()
     }
-    fn step(
-        &self,
-        state: &mut Self::State,
-        omega_gyro: &Vector3<T>,
-        array: &[T],
-    ) -> Option<Vector3<T>> {
-        assert!(
-            array.is_empty(),
-            "the differentiating source takes no array readings"
-        );
-        Some(self.differentiator.step(state, omega_gyro))
+    #[inline]
+    fn step(&self, state: &mut Self::State, input: TangentialInput<'_, T>) -> Option<Vector3<T>> {
+        self.differentiator.step(state, input.omega_gyro)
     }
     fn skip(&self, state: &mut Self::State) {
         self.differentiator.skip(state);
     }
-    fn sample_interval(&self) -> Option<f64> {
-        Some(self.dt)
-    }
 }
 
-/// ω̇ from an accelerometer array (paper §3.2, eq. 24 and 26 generalised): any designed
-/// [`Estimator`], gyro-free or gyro-aided. Stateless.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ArraySolved<T: RealField + Copy> {
-    estimator: Estimator<T>,
-}
-
-impl<T: RealField + Copy> ArraySolved<T> {
-    /// The source for a designed estimator.
-    pub fn new(estimator: Estimator<T>) -> Self {
-        Self { estimator }
-    }
-
-    /// The estimator.
-    pub fn estimator(&self) -> &Estimator<T> {
-        &self.estimator
-    }
-
-    /// Whether the gyro is used.
-    pub fn mode(&self) -> Mode {
-        self.estimator.mode()
-    }
-}
-
-impl<T: RealField + Copy> TangentialSource<T> for ArraySolved<T> {
-    type State = ();
-    fn kind(&self) -> TangentialKind {
-        TangentialKind::Array
-    }
+impl<T: RealField + Copy> TangentialSource<T> for Differentiated<T> {
     fn array_len(&self) -> usize {
-        self.estimator.sensors()
+        0
     }
-    fn init(&self) {}
-    fn step(&self, _: &mut (), omega_gyro: &Vector3<T>, array: &[T]) -> Option<Vector3<T>> {
-        Some(self.estimator.angular_acceleration(array, omega_gyro))
+    fn name(&self) -> &'static str {
+        "differentiate"
     }
-    fn skip(&self, _: &mut ()) {}
 }
 
-#[cfg(test)]
+/// ω̇ from the accelerometer array (paper §3.2): any [`AngularAccelSolver`] — a designed
+/// [`Estimator`](crate::solve::Estimator) or [`FixedEstimator`](crate::solve::FixedEstimator)
+/// (gyro-free or gyro-aided), or the closed forms
+/// [`Config1ClosedForm`](crate::solve::Config1ClosedForm) (eq. 24) and
+/// [`Config2ClosedForm`](crate::solve::Config2ClosedForm) (eq. 26). Stateless; its own
+/// configuration.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ArraySolved<S> {
+    solver: S,
+}
+
+impl<S: AngularAccelSolver> ArraySolved<S> {
+    /// The source for `solver`.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] (`solver sensors`) when the solver reads no sensors.
+    pub fn new(solver: S) -> Result<Self, ShapeError> {
+        if solver.sensors() == 0 {
+            return Err(ShapeError::new("solver sensors", 1, 0));
+        }
+        Ok(Self { solver })
+    }
+
+    /// The solver.
+    pub fn solver(&self) -> &S {
+        &self.solver
+    }
+
+    /// The solver, by value.
+    pub fn into_solver(self) -> S {
+        self.solver
+    }
+}
+
+impl<S: AngularAccelSolver + Clone> BuildTangential<S::Scalar> for ArraySolved<S> {
+    type Source = Self;
+    fn build(&self, _: &Stream<S::Scalar>) -> Result<Self, ParameterError> {
+        Ok(self.clone())
+    }
+}
+
+impl<S: AngularAccelSolver> Process for ArraySolved<S> {
+    type Input<'a> = TangentialInput<'a, S::Scalar>;
+    type Output = Option<Vector3<S::Scalar>>;
+    type State = ();
+    fn init(&self) {}
+    #[inline]
+    fn step(
+        &self,
+        _: &mut (),
+        input: TangentialInput<'_, S::Scalar>,
+    ) -> Option<Vector3<S::Scalar>> {
+        Some(self.solver.solve(input.array, &input.omega_gyro))
+    }
+}
+
+impl<S: AngularAccelSolver> TangentialSource<S::Scalar> for ArraySolved<S> {
+    fn array_len(&self) -> usize {
+        self.solver.sensors()
+    }
+    fn name(&self) -> &'static str {
+        "array"
+    }
+}
+
+#[cfg(all(test, feature = "design"))]
 mod tests {
     use super::*;
-    use crate::array::config1;
+    use crate::array::{config1, config2};
     use crate::model::readings;
-    use crate::solve::AccelNoise;
+    use crate::solve::{AccelNoise, Config1ClosedForm, Config2ClosedForm, Estimator};
+
+    fn stream() -> Stream<f64> {
+        Stream::new(Vector3::x(), 100.0).unwrap()
+    }
 
     #[test]
     fn sources_report_their_needs() {
         let est = Estimator::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
-        let a = ArraySolved::new(est);
-        assert_eq!(TangentialSource::<f64>::array_len(&a), 6);
-        assert_eq!(TangentialSource::<f64>::array_len(&LowPassOnly), 0);
-        let d = Differentiated::<f64>::new(0.01).unwrap();
-        assert_eq!(d.kind(), TangentialKind::Differentiated);
-        assert!(Differentiated::<f64>::new(0.0).is_err());
+        let a = ArraySolved::new(est).unwrap();
+        assert_eq!(a.array_len(), 6);
+        let lp = LowPassOnlyConfig.build(&stream()).unwrap();
+        assert_eq!(lp.array_len(), 0);
+        assert!(!lp.subtracts());
+        let d = DifferentiatedConfig.build(&stream()).unwrap();
+        assert_eq!(d.name(), "differentiate");
+        assert_eq!(d.differentiator().dt(), 0.01);
     }
 
     #[test]
-    fn array_source_recovers_angular_acceleration() {
-        let layout = config1(0.05).unwrap();
-        let a = ArraySolved::new(Estimator::gyro_free(&layout, &AccelNoise::default()).unwrap());
+    fn any_solver_drives_the_array_source() {
         let (f, w, wd) = (
             Vector3::new(0.0, 0.0, 9.8),
             Vector3::new(1.0, 2.0, -1.0),
             Vector3::new(4.0, -3.0, 0.5),
         );
-        let r = readings(&layout, &f, &w, &wd);
-        let got = a.step(&mut (), &w, &r).unwrap();
-        assert!((got - wd).norm() < 1e-9);
-        assert_eq!(
-            TangentialSource::<f64>::step(&LowPassOnly, &mut (), &w, &[]),
-            None
+        let c1 = config1(0.05).unwrap();
+        let r1 = readings(&c1, &f, &w, &wd);
+        let general =
+            ArraySolved::new(Estimator::gyro_free(&c1, &AccelNoise::default()).unwrap()).unwrap();
+        let closed = ArraySolved::new(Config1ClosedForm::<f64>::new(0.05).unwrap()).unwrap();
+        for got in [
+            general.step(
+                &mut (),
+                TangentialInput {
+                    omega_gyro: w,
+                    array: &r1,
+                },
+            ),
+            closed.step(
+                &mut (),
+                TangentialInput {
+                    omega_gyro: w,
+                    array: &r1,
+                },
+            ),
+        ] {
+            assert!((got.unwrap() - wd).norm() < 1e-9);
+        }
+        let c2 = config2(0.05).unwrap();
+        let r2 = readings(&c2, &f, &w, &wd);
+        let closed2 = ArraySolved::new(Config2ClosedForm::<f64>::new(0.05).unwrap()).unwrap();
+        let got = closed2.step(
+            &mut (),
+            TangentialInput {
+                omega_gyro: w,
+                array: &r2,
+            },
         );
+        assert!((got.unwrap() - wd).norm() < 1e-9);
     }
 
     #[test]
-    fn differentiated_source_bridges_a_skip() {
-        let d = Differentiated::<f64>::new(0.5).unwrap();
+    fn differentiated_source_warms_up_then_bridges_a_skip() {
+        let d = DifferentiatedConfig
+            .build(&Stream::new(Vector3::x(), 2.0).unwrap())
+            .unwrap();
         let mut s = d.init();
         let alpha = Vector3::new(1.0, 0.0, -2.0);
-        d.step(&mut s, &Vector3::zeros(), &[]);
+        let input = |w| TangentialInput {
+            omega_gyro: w,
+            array: &[],
+        };
+        assert_eq!(d.step(&mut s, input(Vector3::zeros())), None);
         d.skip(&mut s);
-        let got = d.step(&mut s, &(alpha * 1.0), &[]).unwrap();
+        let got = d.step(&mut s, input(alpha)).unwrap();
         assert!((got - alpha).norm() < 1e-12);
     }
 }

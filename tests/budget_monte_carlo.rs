@@ -26,6 +26,7 @@ use leverarm::budget::{
 };
 use leverarm::model::centripetal_vector;
 use leverarm::motion::{AngularMotion, ConstantAngularAcceleration};
+use leverarm::process::Process;
 use leverarm::solve::{AccelNoise, Design, DesignOptions, GyroDifferentiator};
 use leverarm::{Mode, kinematics::STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3};
@@ -513,8 +514,8 @@ fn differentiation_noise_is_two_q_over_dt_squared() {
     for k in 0..=steps {
         let t = k as f64 * dt;
         let w = motion.rate(t) + gaussian3(&mut rng) * sigma;
-        let out = diff.step(&mut state, &w);
-        if k > 0 {
+        let out = diff.step(&mut state, w);
+        if let Some(out) = out {
             outputs.push(out - motion.angular_acceleration(t));
         }
     }

@@ -7,13 +7,16 @@
 //! paper states (§1, `r_x = r`); `docs/threshold.md` gives the numbers for y and z too.
 
 use leverarm::centripetal::{
-    CentripetalMode, CentripetalStrategy, FrequencyThreshold, FrequencyThresholdConfig, LowPass,
-    Mechanical, MechanicalLowPass, SimulationSettings, StrategyError, ThresholdProblem,
-    VibrationShape, low_pass_dc_residual, mechanical_dc_residual, simulate_dc_residual,
-    small_angle_moments, worst_sign_threshold,
+    BuildCentripetal, CentripetalInput, CentripetalMode, FrequencyThreshold,
+    FrequencyThresholdConfig, LowPassConfig, MechanicalConfig, MechanicalLowPassConfig,
+    SimulationSettings, ThresholdProblem, VibrationShape, low_pass_dc_residual,
+    mechanical_dc_residual, simulate_dc_residual, small_angle_moments, worst_sign_threshold,
 };
-use leverarm::filter::{ButterworthLowPass, FilterError};
+use leverarm::error::{ParameterError, Requirement};
+use leverarm::filter::{ButterworthLowPass, LowPassSpec};
 use leverarm::motion::{AngularMotion, AngularVibration};
+use leverarm::process::{Guarded, Process};
+use leverarm::stream::Stream;
 use nalgebra::Vector3;
 
 const TAU: f64 = std::f64::consts::TAU;
@@ -30,8 +33,25 @@ fn analytic_norms(v: &AngularVibration, r: &Vector3<f64>, dw: &Vector3<f64>) -> 
     )
 }
 
-fn lpf(fs: f64) -> ButterworthLowPass<f64> {
-    ButterworthLowPass::new(4, 0.5, fs).unwrap()
+fn lpf() -> LowPassSpec {
+    LowPassSpec::new(4, 0.5).unwrap()
+}
+
+fn spec(order: usize, cutoff: f64) -> LowPassSpec {
+    LowPassSpec::new(order, cutoff).unwrap()
+}
+
+/// The threshold strategy of `cfg` for the triad at `r` sampled at `fs`.
+fn threshold(
+    cfg: FrequencyThresholdConfig<f64>,
+    r: Vector3<f64>,
+    fs: f64,
+) -> FrequencyThreshold<f64> {
+    cfg.build(&Stream::new(r, fs).unwrap()).unwrap()
+}
+
+fn input(f_p: Vector3<f64>, omega_gyro: Vector3<f64>) -> CentripetalInput<f64> {
+    CentripetalInput { f_p, omega_gyro }
 }
 
 #[test]
@@ -42,7 +62,7 @@ fn low_pass_residual_matches_the_analytic_dc_residual_under_eq5_vibration() {
         settle_time: 20.0,
         periods: 6,
     };
-    let s = LowPass::new(lpf(fs));
+    let s = LowPassConfig::new(lpf());
     for &(tm, gm, hz) in &[
         (10.0, 10.0, 2.0),
         (5.0, 2.0, 7.5),
@@ -51,7 +71,7 @@ fn low_pass_residual_matches_the_analytic_dc_residual_under_eq5_vibration() {
     ] {
         let v = AngularVibration::from_degrees_hz(tm, gm, hz);
         for r in [Vector3::x(), Vector3::z(), Vector3::new(0.4, -0.3, 0.8)] {
-            let sim = simulate_dc_residual(&s, &v, &r, &gyro_error(), &set).unwrap();
+            let sim = simulate_dc_residual::<f64, _>(&s, &v, &r, &gyro_error(), &set).unwrap();
             let exact = low_pass_dc_residual(&v.rate_moments(), &r);
             assert!(
                 (sim.dc - exact).norm() < 1e-6 * exact.norm(),
@@ -67,7 +87,7 @@ fn low_pass_residual_matches_the_analytic_dc_residual_under_eq5_vibration() {
     }
     // the paper's statement of eq. 8 for r along x: −(γ_m²Ω²/2 + 3γ_m²θ_m²Ω²/8) r on x only
     let v = AngularVibration::from_degrees_hz(1.0, 1.0, 3.0);
-    let sim = simulate_dc_residual(&s, &v, &Vector3::x(), &gyro_error(), &set).unwrap();
+    let sim = simulate_dc_residual::<f64, _>(&s, &v, &Vector3::x(), &gyro_error(), &set).unwrap();
     let dc8 = v.eq8_squared_rate_dc();
     assert!((sim.dc.x + dc8.y + dc8.z).abs() < 1e-3 * (dc8.y + dc8.z));
     assert!(sim.dc.y.abs() < 1e-9 && sim.dc.z.abs() < 1e-9);
@@ -83,14 +103,16 @@ fn mechanical_residual_scales_with_the_gyro_error() {
     };
     let r = Vector3::new(0.2, 0.5, 1.0);
     let dw = Vector3::new(0.2, -0.1, 0.15).map(f64::to_radians);
-    let ml = MechanicalLowPass::new(r, lpf(fs)).unwrap();
-    let me = Mechanical::new(r).unwrap();
+    let ml = MechanicalLowPassConfig::new(lpf());
+    let me = MechanicalConfig;
 
     // m = 0 (pitch only, no roll): the residual is −W(Δω) r, quadratic in Δω
     let v = AngularVibration::from_degrees_hz(10.0, 0.0, 4.0);
     assert!(v.rate_moments().mean.norm() < 1e-15);
-    let e1 = simulate_dc_residual(&ml, &v, &r, &dw, &set).unwrap().dc;
-    let e2 = simulate_dc_residual(&ml, &v, &r, &(dw * 2.0), &set)
+    let e1 = simulate_dc_residual::<f64, _>(&ml, &v, &r, &dw, &set)
+        .unwrap()
+        .dc;
+    let e2 = simulate_dc_residual::<f64, _>(&ml, &v, &r, &(dw * 2.0), &set)
         .unwrap()
         .dc;
     assert!((e2 - e1 * 4.0).norm() < 1e-6 * e2.norm(), "{e1:?} {e2:?}");
@@ -100,8 +122,10 @@ fn mechanical_residual_scales_with_the_gyro_error() {
     // m ≠ 0 (the coning mean of eq. 7, θ_m γ_m Ω / 2 on z): a linear part in Δω dominates at
     // high frequency; e(kΔω) = k·lin + k²·quad exactly
     let v = AngularVibration::from_degrees_hz(10.0, 10.0, 10.0);
-    let e1 = simulate_dc_residual(&ml, &v, &r, &dw, &set).unwrap().dc;
-    let e2 = simulate_dc_residual(&ml, &v, &r, &(dw * 2.0), &set)
+    let e1 = simulate_dc_residual::<f64, _>(&ml, &v, &r, &dw, &set)
+        .unwrap()
+        .dc;
+    let e2 = simulate_dc_residual::<f64, _>(&ml, &v, &r, &(dw * 2.0), &set)
         .unwrap()
         .dc;
     let lin = e1 * 2.0 - e2 * 0.5; // k=1: lin + quad; k=2: 2 lin + 4 quad
@@ -111,10 +135,12 @@ fn mechanical_residual_scales_with_the_gyro_error() {
     let ratio = e2.norm() / e1.norm();
     assert!((ratio - 2.0).abs() < 0.05, "linear regime: ratio {ratio}");
     // mechanical without the filter has the same DC
-    let e_me = simulate_dc_residual(&me, &v, &r, &dw, &set).unwrap().dc;
+    let e_me = simulate_dc_residual::<f64, _>(&me, &v, &r, &dw, &set)
+        .unwrap()
+        .dc;
     assert!((e_me - e1).norm() < 1e-6 * e1.norm());
     // and a perfect gyro leaves nothing
-    let e0 = simulate_dc_residual(&ml, &v, &r, &Vector3::zeros(), &set)
+    let e0 = simulate_dc_residual::<f64, _>(&ml, &v, &r, &Vector3::zeros(), &set)
         .unwrap()
         .dc;
     assert!(e0.norm() < 1e-9);
@@ -145,16 +171,14 @@ fn threshold_strategy_is_within_10_percent_of_the_better_method_over_the_sweep()
             .unwrap();
         for &hz in &freqs {
             let fs = rate_for(hz);
-            let cfg = FrequencyThresholdConfig::from_degrees(r, 0.2, 100.0);
-            let s = FrequencyThreshold::new(cfg, ButterworthLowPass::new(2, 0.05, fs).unwrap())
-                .unwrap();
+            let s = FrequencyThresholdConfig::from_degrees(spec(2, 0.05), 0.2, 100.0);
             let v = AngularVibration::from_degrees_hz(amp, amp, hz);
             let set = SimulationSettings {
                 sample_rate: fs,
                 settle_time: 300.0, // warm-up 2τ = 200 s, then settling
                 periods: (20.0 * hz).ceil().max(1.0) as u32,
             };
-            let sim = simulate_dc_residual(&s, &v, &r, &dw, &set).unwrap();
+            let sim = simulate_dc_residual::<f64, _>(&s, &v, &r, &dw, &set).unwrap();
             let (lp, me) = analytic_norms(&v, &r, &dw);
             let best = lp.min(me);
             let got = sim.dc.norm();
@@ -241,24 +265,28 @@ fn online_estimator_converges_on_a_pure_vibration() {
         (6.0, 0.5, 4.0, 400.0, 5.0),
     ];
     for (tm, gm, hz, fs, tau) in cases {
-        let cfg = FrequencyThresholdConfig::from_degrees(Vector3::x(), 0.2, tau);
-        let s = FrequencyThreshold::new(
-            cfg,
-            ButterworthLowPass::new(2, 0.1f64.min(hz / 4.0), fs).unwrap(),
-        )
-        .unwrap();
-        let s32 = FrequencyThreshold::new(
-            FrequencyThresholdConfig::from_degrees(Vector3::x(), 0.2f32, tau as f32),
-            ButterworthLowPass::new(2, 0.1f64.min(hz / 4.0), fs).unwrap(),
-        )
-        .unwrap();
+        let lp = spec(2, 0.1f64.min(hz / 4.0));
+        let s = threshold(
+            FrequencyThresholdConfig::from_degrees(lp, 0.2, tau),
+            Vector3::x(),
+            fs,
+        );
+        let s32 = FrequencyThresholdConfig::from_degrees(lp, 0.2f32, tau as f32)
+            .build(&Stream::new(Vector3::x(), fs).unwrap())
+            .unwrap();
         let v = AngularVibration::from_degrees_hz(tm, gm, hz);
         let (mut st, mut st32) = (s.init(), s32.init());
         let n = (8.0 * tau * fs) as usize;
         for k in 0..n {
             let w = v.rate(k as f64 / fs) + gyro_error();
-            s.step(&mut st, &Vector3::zeros(), &w);
-            s32.step(&mut st32, &Vector3::zeros(), &w.cast::<f32>());
+            s.step(&mut st, input(Vector3::zeros(), w));
+            s32.step(
+                &mut st32,
+                CentripetalInput {
+                    f_p: Vector3::zeros(),
+                    omega_gyro: w.cast::<f32>(),
+                },
+            );
         }
         let e = st.estimate();
         let rel = |a: f64, b: f64| (a / b - 1.0).abs();
@@ -307,13 +335,11 @@ fn chatter_strategy(
     noise: f64,
 ) -> FrequencyThreshold<f64> {
     let period = TAU / omega;
-    let cfg = FrequencyThresholdConfig {
-        hysteresis,
-        hold_time: hold_periods * period,
-        gyro_noise_std: noise,
-        ..FrequencyThresholdConfig::new(Vector3::x(), gyro_error(), 3.0 * period)
-    };
-    FrequencyThreshold::new(cfg, ButterworthLowPass::new(2, 0.01, fs).unwrap()).unwrap()
+    let mut cfg = FrequencyThresholdConfig::new(spec(2, 0.01), gyro_error(), 3.0 * period);
+    cfg.hysteresis = hysteresis;
+    cfg.hold_time = hold_periods * period;
+    cfg.gyro_noise_std = noise;
+    threshold(cfg, Vector3::x(), fs)
 }
 
 /// Run `s` over the 10°/5° vibration at `omega` with seeded gyro noise (std `noise`) for
@@ -347,7 +373,10 @@ fn run_noisy(
     for k in 0..n {
         let truth = v.rate(k as f64 / fs);
         let w = truth + gyro_error() + Vector3::new(white(), white(), white());
-        s.step(&mut st, &leverarm::kinematics::centripetal(&truth, &r), &w);
+        s.step(
+            &mut st,
+            input(leverarm::kinematics::centripetal(&truth, &r), w),
+        );
         if k > n / 2 {
             sum += st.estimate().angular_frequency / s.threshold(&st).unwrap();
             count += 1;
@@ -402,40 +431,42 @@ fn hysteresis_prevents_chatter_at_the_threshold() {
 }
 
 #[test]
-fn non_finite_samples_leave_the_threshold_state_untouched() {
+fn a_guarded_threshold_strategy_drops_non_finite_samples_without_moving() {
     let fs = 100.0;
-    let cfg = FrequencyThresholdConfig::from_degrees(Vector3::x(), 0.2, 2.0);
-    let s = FrequencyThreshold::new(cfg, ButterworthLowPass::new(2, 0.2, fs).unwrap()).unwrap();
+    let s = threshold(
+        FrequencyThresholdConfig::from_degrees(spec(2, 0.2), 0.2, 2.0),
+        Vector3::x(),
+        fs,
+    );
+    let g = Guarded::new(s, Vector3::zeros());
     let v = AngularVibration::from_degrees_hz(5.0, 5.0, 2.0);
     let r = Vector3::x();
-    let (mut clean, mut dirty) = (s.init(), s.init());
+    let (mut clean, mut dirty) = (s.init(), g.init());
     let nan = Vector3::new(0.0, f64::NAN, 0.0);
     let mut last = Vector3::zeros();
     for k in 0..2000 {
         let w = v.rate(k as f64 / fs) + gyro_error();
         let f = leverarm::kinematics::centripetal(&v.rate(k as f64 / fs), &r);
         if k % 97 == 13 {
-            // a NaN in the gyro, then one in the specific force: both skipped and flagged,
-            // the previous output repeated, nothing in the state moved
-            let prev = dirty;
-            let o = s.step(&mut dirty, &f, &nan);
-            assert!(o.skipped);
-            assert_eq!(o.force, last);
-            let o = s.step(&mut dirty, &nan, &w);
-            assert!(o.skipped);
-            assert_eq!(o.force, last);
-            assert_eq!(dirty.estimate(), prev.estimate());
-            assert_eq!(dirty.samples(), prev.samples());
-            assert_eq!(dirty.mode(), prev.mode());
+            // a NaN in the gyro, then one in the specific force: both dropped and flagged,
+            // the previous output repeated, nothing in the estimate moved
+            let prev = *dirty.inner();
+            let o = g.step(&mut dirty, input(f, nan));
+            assert!(o.dropped);
+            assert_eq!(o.value, last);
+            let o = g.step(&mut dirty, input(nan, w));
+            assert!(o.dropped);
+            assert_eq!(o.value, last);
+            assert_eq!(dirty.inner().estimate(), prev.estimate());
+            assert_eq!(dirty.inner().mode(), prev.mode());
         }
-        let a = s.step(&mut clean, &f, &w);
-        let b = s.step(&mut dirty, &f, &w);
-        assert!(!b.skipped);
-        assert_eq!(a, b, "sample {k}");
-        last = a.force;
+        let a = s.step(&mut clean, input(f, w));
+        let b = g.step(&mut dirty, input(f, w));
+        assert!(!b.dropped);
+        assert_eq!(a, b.value, "sample {k}");
+        last = a;
     }
-    assert_eq!(dirty.skipped(), 2 * 21);
-    assert_eq!(clean.skipped(), 0);
+    assert_eq!(dirty.dropped(), 2 * 21);
     assert!(
         clean.switches() >= 1,
         "the run should have switched to mechanical"
@@ -452,10 +483,11 @@ fn f32_strategies_reproduce_the_f64_residuals() {
     };
     let r = Vector3::x();
     let v = AngularVibration::from_degrees_hz(10.0, 10.0, 2.0);
-    let f32lpf = ButterworthLowPass::<f32>::new(4, 0.5, fs).unwrap();
-    let lp = simulate_dc_residual(&LowPass::new(f32lpf), &v, &r, &gyro_error(), &set).unwrap();
-    let ml = simulate_dc_residual(
-        &MechanicalLowPass::new(r.cast::<f32>(), f32lpf).unwrap(),
+    let lp =
+        simulate_dc_residual::<f32, _>(&LowPassConfig::new(lpf()), &v, &r, &gyro_error(), &set)
+            .unwrap();
+    let ml = simulate_dc_residual::<f32, _>(
+        &MechanicalLowPassConfig::new(lpf()),
         &v,
         &r,
         &gyro_error(),
@@ -478,175 +510,57 @@ fn f32_strategies_reproduce_the_f64_residuals() {
 }
 
 #[test]
-fn every_validation_rule_returns_its_variant() {
-    let f = ButterworthLowPass::<f64>::new(2, 1.0, 100.0).unwrap();
-    let ok = FrequencyThresholdConfig::from_degrees(Vector3::x(), 0.2, 10.0);
-    assert!(FrequencyThreshold::new(ok, f).is_ok());
-    let err = |cfg: FrequencyThresholdConfig<f64>| FrequencyThreshold::new(cfg, f).unwrap_err();
+fn every_validation_rule_names_its_field() {
+    let stream = Stream::new(Vector3::x(), 100.0).unwrap();
+    let ok = FrequencyThresholdConfig::from_degrees(spec(2, 1.0), 0.2, 10.0);
+    assert!(ok.build(&stream).is_ok());
+    let err = |cfg: FrequencyThresholdConfig<f64>| cfg.build(&stream).unwrap_err();
+    let with = |f: &dyn Fn(&mut FrequencyThresholdConfig<f64>)| {
+        let mut c = ok;
+        f(&mut c);
+        c
+    };
     let nan = f64::NAN;
+    let e = err(with(&|c| c.gyro_error_bound = Vector3::new(0.0, nan, 0.0)));
+    assert_eq!((e.field, e.component), ("gyro_error_bound", Some(1)));
+    let e = err(with(&|c| {
+        c.gyro_error_bound = Vector3::new(0.0, 0.0, -1e-3)
+    }));
     assert_eq!(
-        err(FrequencyThresholdConfig {
-            lever_arm: Vector3::new(nan, 0.0, 0.0),
-            ..ok
-        }),
-        StrategyError::NonFinite { field: "lever_arm" }
+        e,
+        ParameterError::new("gyro_error_bound", Requirement::NonNegative, -1e-3).with_component(2)
     );
-    assert_eq!(
-        err(FrequencyThresholdConfig {
-            gyro_error_bound: Vector3::new(0.0, nan, 0.0),
-            ..ok
-        }),
-        StrategyError::NonFinite {
-            field: "gyro_error_bound"
-        }
-    );
-    assert_eq!(
-        err(FrequencyThresholdConfig {
-            gyro_error_bound: Vector3::new(0.0, 0.0, -1e-3),
-            ..ok
-        }),
-        StrategyError::Negative {
-            field: "gyro_error_bound",
-            value: -1e-3
-        }
-    );
-    for bad in [0.0, -1.0] {
-        assert_eq!(
-            err(FrequencyThresholdConfig {
-                time_constant: bad,
-                ..ok
-            }),
-            StrategyError::NotPositive {
-                field: "time_constant",
-                value: bad
-            }
-        );
+    for bad in [0.0, -1.0, f64::INFINITY] {
+        assert_eq!(err(with(&|c| c.time_constant = bad)).field, "time_constant");
     }
     // f = 100 Hz: at least 4 sample intervals
-    assert_eq!(
-        err(FrequencyThresholdConfig {
-            time_constant: 0.039,
-            ..ok
-        }),
-        StrategyError::OutOfRange {
-            field: "time_constant",
-            value: 0.039,
-            min: 0.04,
-            max: f64::INFINITY
-        }
-    );
-    assert_eq!(
-        err(FrequencyThresholdConfig {
-            time_constant: f64::INFINITY,
-            ..ok
-        }),
-        StrategyError::NonFinite {
-            field: "time_constant"
-        }
-    );
-    for bad in [-0.01, 0.5, 2.0] {
-        assert_eq!(
-            err(FrequencyThresholdConfig {
-                hysteresis: bad,
-                ..ok
-            }),
-            StrategyError::OutOfRange {
-                field: "hysteresis",
-                value: bad,
-                min: 0.0,
-                max: 0.5
-            }
-        );
+    let e = err(with(&|c| c.time_constant = 0.039));
+    assert_eq!(e.field, "time_constant");
+    for bad in [-0.01, 0.5, 2.0, nan] {
+        assert_eq!(err(with(&|c| c.hysteresis = bad)).field, "hysteresis");
     }
+    assert_eq!(err(with(&|c| c.hold_time = -1.0)).field, "hold_time");
     assert_eq!(
-        err(FrequencyThresholdConfig {
-            hysteresis: nan,
-            ..ok
-        }),
-        StrategyError::NonFinite {
-            field: "hysteresis"
-        }
+        err(with(&|c| c.gyro_noise_std = -1e-4)).field,
+        "gyro_noise_std"
     );
     assert_eq!(
-        err(FrequencyThresholdConfig {
-            hold_time: -1.0,
-            ..ok
-        }),
-        StrategyError::Negative {
-            field: "hold_time",
-            value: -1.0
-        }
+        err(with(&|c| c.rate_guard = Some(-3.0))).field,
+        "rate_guard"
     );
-    assert_eq!(
-        err(FrequencyThresholdConfig {
-            gyro_noise_std: -1e-4,
-            ..ok
-        }),
-        StrategyError::Negative {
-            field: "gyro_noise_std",
-            value: -1e-4
-        }
-    );
-    assert_eq!(
-        err(FrequencyThresholdConfig {
-            rate_guard: Some(-3.0),
-            ..ok
-        }),
-        StrategyError::Negative {
-            field: "rate_guard",
-            value: -3.0
-        }
-    );
-    assert!(
-        FrequencyThreshold::new(
-            FrequencyThresholdConfig {
-                rate_guard: None,
-                ..ok
-            },
-            f
-        )
-        .is_ok()
-    );
+    assert!(with(&|c| c.rate_guard = None).build(&stream).is_ok());
     // the messages name the field
-    let msg = err(FrequencyThresholdConfig {
-        hysteresis: 0.7,
-        ..ok
-    })
-    .to_string();
-    assert!(msg.contains("hysteresis") && msg.contains("0.7"), "{msg}");
+    let msg = err(with(&|c| c.hysteresis = 0.7)).to_string();
+    assert_eq!(msg, "hysteresis must be in [0, 0.5), got 0.7");
 
-    // fixed strategies and the design-time problem
-    let bad_r = Vector3::new(0.0, 0.0, f64::NEG_INFINITY);
-    assert_eq!(
-        Mechanical::new(bad_r),
-        Err(StrategyError::NonFinite { field: "lever_arm" })
-    );
-    assert_eq!(
-        MechanicalLowPass::new(bad_r, f),
-        Err(StrategyError::NonFinite { field: "lever_arm" })
-    );
-    assert_eq!(
-        ThresholdProblem::from_degrees(-1.0, 1.0, Vector3::x(), Vector3::repeat(0.2)),
-        Err(StrategyError::Negative {
-            field: "pitch_amplitude",
-            value: -1f64.to_radians()
-        })
-    );
+    // the design-time problem
+    let e =
+        ThresholdProblem::from_degrees(-1.0, 1.0, Vector3::x(), Vector3::repeat(0.2)).unwrap_err();
+    assert_eq!((e.field, e.value), ("pitch_amplitude", -1f64.to_radians()));
     // the filter's rules
-    assert_eq!(
-        ButterworthLowPass::<f32>::new(0, 1.0, 10.0),
-        Err(FilterError::Order { order: 0 })
-    );
-    assert_eq!(
-        ButterworthLowPass::<f32>::new(9, 1.0, 10.0),
-        Err(FilterError::Order { order: 9 })
-    );
-    assert!(matches!(
-        ButterworthLowPass::<f32>::new(2, 1.0, -10.0),
-        Err(FilterError::SampleRate { .. })
-    ));
-    assert!(matches!(
-        ButterworthLowPass::<f32>::new(2, 5.0, 10.0),
-        Err(FilterError::Cutoff { .. })
-    ));
+    let field = |r: Result<ButterworthLowPass<f32>, ParameterError>| r.unwrap_err().field;
+    assert_eq!(field(ButterworthLowPass::new(0, 1.0, 10.0)), "order");
+    assert_eq!(field(ButterworthLowPass::new(9, 1.0, 10.0)), "order");
+    assert_eq!(field(ButterworthLowPass::new(2, 1.0, -10.0)), "sample_rate");
+    assert_eq!(field(ButterworthLowPass::new(2, 5.0, 10.0)), "cutoff");
 }

@@ -1,9 +1,10 @@
 //! The streaming compensator (issue 3 §4): with perfect sensors it returns the reference-point
 //! specific force exactly (mechanical strategy, array source: configuration 1 gyro-free,
-//! configuration 2 gyro-aided, custom layouts) and to the filter's accuracy for the low-pass
-//! variants; every strategy × source combination runs; non-finite samples are skipped and
-//! recovery is exact; f32 follows f64; every configuration error has its variant; the
-//! differentiated source's noise is 2Q/ΔT² (eq. 11) through the compensator.
+//! configuration 2 gyro-aided, custom layouts, and the closed forms of eq. 24 and 26) and to
+//! the filter's accuracy for the low-pass variants; every strategy × source combination
+//! runs; inadmissible samples are dropped and recovery is exact; f32 follows f64; every
+//! configuration error names its field; the differentiated source's noise is 2Q/ΔT² (eq. 11)
+//! through the compensator.
 //!
 //! "Perfect sensors" are the library's simulator ([`leverarm::sim`]) with ideal error models:
 //! the array reads the forward model (*) and the triad `f + ω × (ω × r) + ω̇ × r` (eq. 1) of
@@ -12,21 +13,26 @@
 
 use leverarm::array::{Accelerometer, Layout, config1, config2};
 use leverarm::centripetal::{
-    CentripetalMode, CentripetalStrategy, FrequencyThreshold, FrequencyThresholdConfig, LowPass,
-    Mechanical, MechanicalLowPass, low_pass_dc_residual,
+    BuildCentripetal, CentripetalMode, CentripetalStrategy, FrequencyThresholdConfig,
+    LowPassConfig, MechanicalConfig, MechanicalLowPassConfig, low_pass_dc_residual,
 };
 use leverarm::compensate::{
-    CompensateError, CompensatorOutput, CompensatorSample, LeverArmCompensator, StateOf,
+    CompensatorOutput, CompensatorSample, LeverArmCompensator, SampleStatus, StateOf,
 };
-use leverarm::filter::ButterworthLowPass;
-use leverarm::kinematics::{centripetal, level};
+use leverarm::error::ShapeError;
+use leverarm::filter::{ButterworthLowPass, LowPassSpec};
+use leverarm::kinematics::{BodyAxes, centripetal, level};
 use leverarm::motion::AngularVibration;
+use leverarm::process::Process;
 use leverarm::sim::Sampling;
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Scenario, SensorModel, SimRun, Simulation, TriadModel, Trial,
 };
-use leverarm::solve::{AccelNoise, Estimator};
-use leverarm::tangential::{ArraySolved, Differentiated, LowPassOnly, TangentialSource};
+use leverarm::solve::{AccelNoise, Config1ClosedForm, Config2ClosedForm, Estimator};
+use leverarm::stream::Stream;
+use leverarm::tangential::{
+    ArraySolved, BuildTangential, DifferentiatedConfig, LowPassOnlyConfig, TangentialSource,
+};
 use nalgebra::{RealField, Vector3};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -42,6 +48,18 @@ const EXACT: f64 = 1e-9;
 /// The triad's lever arm in most tests: off every axis, 1.4 m long.
 fn r() -> V3 {
     V3::new(0.7, -0.4, 1.1)
+}
+
+/// The stream of most tests: the triad at `r()`, sampled at `FS`.
+fn stream() -> Stream<f64> {
+    Stream::new(r(), FS).unwrap()
+}
+
+const PAPER: BodyAxes = BodyAxes::RightForwardUp;
+
+/// The low-pass filters of the tests.
+fn spec(order: usize, cutoff: f64) -> LowPassSpec {
+    LowPassSpec::new(order, cutoff).unwrap()
 }
 
 /// A manoeuvre with a fast vibration on top: ω̇ up to ≈ 60 rad/s², ω up to ≈ 3.3 rad/s.
@@ -78,8 +96,10 @@ fn noisy(layout: &Layout, scenario: &Scenario, seconds: f64, gyro_noise: f64) ->
         .unwrap()
 }
 
+type Out<C> = CompensatorOutput<f64, <C as CentripetalStrategy<f64>>::Mode>;
+
 /// Compensate a whole run with [`LeverArmCompensator::step_batch`].
-fn compensate<C, S>(c: &LeverArmCompensator<f64, C, S>, run: &SimRun) -> Vec<CompensatorOutput<f64>>
+fn compensate<C, S>(c: &LeverArmCompensator<f64, C, S>, run: &SimRun) -> Vec<Out<C>>
 where
     C: CentripetalStrategy<f64>,
     S: TangentialSource<f64>,
@@ -92,42 +112,34 @@ fn compensate_from<C, S>(
     c: &LeverArmCompensator<f64, C, S>,
     state: &mut StateOf<f64, C, S>,
     run: &SimRun,
-) -> Vec<CompensatorOutput<f64>>
+) -> Vec<Out<C>>
 where
     C: CentripetalStrategy<f64>,
     S: TangentialSource<f64>,
 {
     let triad = run.triad().unwrap();
     let array: &[f64] = if c.array_len() > 0 { run.array() } else { &[] };
-    let mut out = vec![blank(); run.len()];
+    let mut out = vec![c.last_output(state); run.len()];
     c.step_batch(state, run.gyro(), triad, array, &mut out)
         .unwrap();
     out
 }
 
-fn blank() -> CompensatorOutput<f64> {
-    CompensatorOutput {
-        force: V3::zeros(),
-        angular_acceleration: None,
-        mode: CentripetalMode::Mechanical,
-        skipped: false,
-    }
-}
-
-fn array_source(layout: &Layout, gyro_aided: bool) -> ArraySolved<f64> {
+fn array_source(layout: &Layout, gyro_aided: bool) -> ArraySolved<Estimator<f64>> {
     let noise = AccelNoise::default();
     ArraySolved::new(if gyro_aided {
         Estimator::gyro_aided(layout, &noise).unwrap()
     } else {
         Estimator::gyro_free(layout, &noise).unwrap()
     })
+    .unwrap()
 }
 
 /// The largest `|out.force − truth|` and `|ω̇ − truth|` over a run (from sample `from`).
-fn worst(out: &[CompensatorOutput<f64>], run: &SimRun, from: usize) -> (f64, f64) {
+fn worst<M>(out: &[CompensatorOutput<f64, M>], run: &SimRun, from: usize) -> (f64, f64) {
     let mut e = (0.0f64, 0.0f64);
     for (k, o) in out.iter().enumerate().skip(from) {
-        assert!(!o.skipped);
+        assert!(!o.is_dropped());
         e.0 = e.0.max((o.force - run.true_specific_force()[k]).norm());
         if let Some(wd) = o.angular_acceleration {
             e.1 = e.1.max((wd - run.true_angular_acceleration()[k]).norm());
@@ -137,14 +149,16 @@ fn worst(out: &[CompensatorOutput<f64>], run: &SimRun, from: usize) -> (f64, f64
 }
 
 fn exact_with_mechanical_array(layout: &Layout, gyro_aided: bool, what: &str) {
+    exact_with_mechanical(layout, array_source(layout, gyro_aided), what);
+}
+
+/// Mechanical strategy and any array solver on a perfect-sensor run: exact.
+fn exact_with_mechanical<S>(layout: &Layout, source: S, what: &str)
+where
+    S: BuildTangential<f64>,
+{
     let run = perfect(layout, r(), &busy(), 3.0);
-    let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        Mechanical::new(r()).unwrap(),
-        array_source(layout, gyro_aided),
-    )
-    .unwrap();
+    let c = LeverArmCompensator::new(stream(), MechanicalConfig, source).unwrap();
     let out = compensate(&c, &run);
     let (ef, ewd) = worst(&out, &run, 0);
     // the motion is not trivial: the triad reads far from the reference point
@@ -157,7 +171,7 @@ fn exact_with_mechanical_array(layout: &Layout, gyro_aided: bool, what: &str) {
     assert!(ewd < 1e-9, "{what}: ω̇ off by {ewd:e}");
     for (k, o) in out.iter().enumerate() {
         assert_eq!(o.mode, CentripetalMode::Mechanical);
-        let (got, want) = (o.level(), level(&run.true_specific_force()[k]));
+        let (got, want) = (o.level(PAPER), level(&run.true_specific_force()[k], PAPER));
         assert!((got.roll - want.roll).abs() < 1e-10 && (got.pitch - want.pitch).abs() < 1e-10);
     }
 }
@@ -170,6 +184,23 @@ fn perfect_sensors_give_the_reference_force_exactly_config1_gyro_free() {
 #[test]
 fn perfect_sensors_give_the_reference_force_exactly_config2_gyro_aided() {
     exact_with_mechanical_array(&config2(0.05).unwrap(), true, "config2 gyro-aided");
+}
+
+#[test]
+fn the_closed_forms_drive_the_compensator_exactly() {
+    // the array source takes any solver: eq. 24 (gyro-free) and the corrected eq. 26
+    // (gyro-aided) give the general estimator's exactness
+    let l = 0.05;
+    exact_with_mechanical(
+        &config1(l).unwrap(),
+        ArraySolved::new(Config1ClosedForm::<f64>::new(l).unwrap()).unwrap(),
+        "config1 eq. 24",
+    );
+    exact_with_mechanical(
+        &config2(l).unwrap(),
+        ArraySolved::new(Config2ClosedForm::<f64>::new(l).unwrap()).unwrap(),
+        "config2 eq. 26",
+    );
 }
 
 /// Four triads at irregular, non-coplanar positions (N = 12, gyro-free) and seven skewed
@@ -227,14 +258,16 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
     // array); the output must be that signal through the same filter, to rounding
     let layout = config1(0.05).unwrap();
     let run = perfect(&layout, r(), &busy(), 3.0);
-    let lpf = ButterworthLowPass::new(4, 1.0, FS).unwrap();
+    let lp = spec(4, 1.0);
+    let lpf: ButterworthLowPass<V3> = lp.design(FS).unwrap();
     let f = run.true_specific_force();
     let w = run.true_rate();
-    let expect = |input: &dyn Fn(usize, CentripetalMode) -> V3, out: &[CompensatorOutput<f64>]| {
-        let mut s = lpf.settled_state3(&input(0, out[0].mode));
+    let expect = |input: &dyn Fn(usize, CentripetalMode) -> V3,
+                  out: &[CompensatorOutput<f64, CentripetalMode>]| {
+        let mut s = lpf.settled_state(input(0, out[0].mode));
         let mut e = 0.0f64;
         for (k, o) in out.iter().enumerate() {
-            let y = lpf.process3(&mut s, &input(k, o.mode));
+            let y = lpf.step(&mut s, input(k, o.mode));
             e = e.max((o.force - y).norm());
         }
         e
@@ -245,9 +278,8 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
     };
 
     let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        MechanicalLowPass::new(r(), lpf).unwrap(),
+        stream(),
+        MechanicalLowPassConfig::new(lp),
         array_source(&layout, false),
     )
     .unwrap();
@@ -260,8 +292,12 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
     let (lag, _) = worst(&out, &run, 0);
     assert!(lag > 0.1, "{lag}");
 
-    let c =
-        LeverArmCompensator::new(r(), DT, LowPass::new(lpf), array_source(&layout, false)).unwrap();
+    let c = LeverArmCompensator::new(
+        stream(),
+        LowPassConfig::new(lp),
+        array_source(&layout, false),
+    )
+    .unwrap();
     let mut st = c.init();
     c.settle(&mut st, &through(CentripetalMode::LowPass, 0));
     let out = compensate_from(&c, &mut st, &run);
@@ -269,27 +305,18 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
     let e = expect(&|k, m| through(m, k), &out);
     assert!(e < EXACT, "low-pass: {e:e}");
 
-    // the threshold strategy: a steady 0.6 rad/s turn trips its rate guard after the 2τ
-    // warm-up, so it runs low-pass first and mechanical + low-pass after; its one filter
-    // takes whichever input the mode selects
+    // the threshold strategy on a steady turn ends in mechanical + low-pass; its one filter
+    // takes whichever input the mode selects, sample by sample
     let turn = Scenario::Ramp { alpha_deg_s2: 20.0 };
     let run = perfect(&layout, r(), &turn, 3.0);
     let f = run.true_specific_force();
     let w = run.true_rate();
-    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 0.5);
-    let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        FrequencyThreshold::new(cfg, lpf).unwrap(),
-        array_source(&layout, false),
-    )
-    .unwrap();
+    let cfg = FrequencyThresholdConfig::from_degrees(lp, 0.2, 0.5);
+    let c = LeverArmCompensator::new(stream(), cfg, array_source(&layout, false)).unwrap();
     let mut st = c.init();
     c.settle(&mut st, &f[0]);
     let out = compensate_from(&c, &mut st, &run);
-    assert_eq!(out[0].mode, CentripetalMode::LowPass);
     assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
-    assert_eq!(st.centripetal().switches(), 1);
     let input = |k: usize, m: CentripetalMode| match m {
         CentripetalMode::LowPass => f[k] + centripetal(&w[k], &r()),
         _ => f[k],
@@ -301,7 +328,8 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
 #[test]
 fn differentiated_source_is_exact_on_a_constant_angular_acceleration() {
     // the ramps have ω = α t: first differences are exact, so mechanical + differentiated is
-    // exact from the second sample on (the first has no predecessor and uses ω̇ = 0)
+    // exact from the second sample on; the first has no predecessor: it is flagged as warming
+    // up and nothing is subtracted, rather than pretending ω̇ = 0
     let layout = config1(0.05).unwrap();
     let run = perfect(
         &layout,
@@ -311,23 +339,26 @@ fn differentiated_source_is_exact_on_a_constant_angular_acceleration() {
         },
         2.0,
     );
-    let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        Mechanical::new(r()).unwrap(),
-        Differentiated::new(DT).unwrap(),
-    )
-    .unwrap();
+    let c = LeverArmCompensator::new(stream(), MechanicalConfig, DifferentiatedConfig).unwrap();
     let out = compensate(&c, &run);
-    assert_eq!(out[0].angular_acceleration, Some(V3::zeros()));
+    assert_eq!(out[0].angular_acceleration, None);
+    assert_eq!(out[0].status, SampleStatus::WarmingUp);
+    assert!(out[1..].iter().all(|o| o.status == SampleStatus::Valid));
     let (ef, ewd) = worst(&out, &run, 1);
     assert!(ef < EXACT && ewd < 1e-9, "{ef:e} {ewd:e}");
 }
 
-/// Run `strategy` with each source on a noisy run and check the basics.
-fn with_every_source<C>(name: &str, strategy: C, run: &SimRun, layout: &Layout, bound: f64)
-where
-    C: CentripetalStrategy<f64> + Clone,
+/// Run the strategy `config` builds with each source on a noisy run and check the basics;
+/// `filters` says whether the strategy low-pass filters.
+fn with_every_source<C>(
+    name: &str,
+    config: C,
+    filters: bool,
+    run: &SimRun,
+    layout: &Layout,
+    bound: f64,
+) where
+    C: BuildCentripetal<f64> + Clone,
 {
     fn check<C: CentripetalStrategy<f64>, S: TangentialSource<f64>>(
         name: &str,
@@ -340,12 +371,18 @@ where
         c.settle(&mut st, &run.true_specific_force()[0]);
         let out = compensate_from(&c, &mut st, run);
         assert_eq!(st.samples(), run.len() as u64, "{name}");
-        assert_eq!(st.skipped(), 0);
-        for o in &out {
+        assert_eq!(st.dropped(), 0);
+        for (k, o) in out.iter().enumerate() {
             assert!(o.force.iter().all(|v| v.is_finite()), "{name}");
-            assert_eq!(o.angular_acceleration.is_some(), subtracts, "{name}");
-            assert!(!o.skipped);
-            let l = o.level();
+            // the differentiator has nothing to difference on the first sample
+            let warming = subtracts && k == 0 && c.tangential().name() == "differentiate";
+            assert_eq!(
+                o.angular_acceleration.is_some(),
+                subtracts && !warming,
+                "{name}"
+            );
+            assert!(!o.is_dropped());
+            let l = o.level(PAPER);
             assert!(l.roll.is_finite() && l.pitch.is_finite());
         }
         let e = rms(&out, run, SETTLED);
@@ -354,7 +391,7 @@ where
     }
     let rr = r();
     // without a filter nothing removes the tangential term: the error is ω̇ × r itself
-    let low_pass_only = if strategy.sample_rate().is_some() {
+    let low_pass_only = if filters {
         bound
     } else {
         let t: f64 = run
@@ -367,13 +404,13 @@ where
     };
     check(
         &format!("{name} + low-pass only"),
-        LeverArmCompensator::new(rr, DT, strategy.clone(), LowPassOnly).unwrap(),
+        LeverArmCompensator::new(stream(), config.clone(), LowPassOnlyConfig).unwrap(),
         run,
         false,
         low_pass_only,
     );
     // nor the differencing error (eq. 9 estimates ω̇ half a sample late), or its noise
-    let differentiate = if strategy.sample_rate().is_some() {
+    let differentiate = if filters {
         bound
     } else {
         let (w, wd) = (run.true_rate(), run.true_angular_acceleration());
@@ -384,15 +421,14 @@ where
     };
     check(
         &format!("{name} + differentiate"),
-        LeverArmCompensator::new(rr, DT, strategy.clone(), Differentiated::new(DT).unwrap())
-            .unwrap(),
+        LeverArmCompensator::new(stream(), config.clone(), DifferentiatedConfig).unwrap(),
         run,
         true,
         differentiate,
     );
     check(
         &format!("{name} + array"),
-        LeverArmCompensator::new(rr, DT, strategy, array_source(layout, false)).unwrap(),
+        LeverArmCompensator::new(stream(), config, array_source(layout, false)).unwrap(),
         run,
         true,
         bound,
@@ -404,7 +440,7 @@ where
 const SETTLED: usize = 4 * FS as usize;
 
 /// The rms of `|out.force − truth|` from sample `from` on.
-fn rms(out: &[CompensatorOutput<f64>], run: &SimRun, from: usize) -> f64 {
+fn rms<M>(out: &[CompensatorOutput<f64, M>], run: &SimRun, from: usize) -> f64 {
     let e: Vec<f64> = out
         .iter()
         .enumerate()
@@ -424,14 +460,15 @@ fn every_strategy_runs_with_every_source() {
         amplitude_deg: 1.0,
     };
     let run = noisy(&layout, &Scenario::LowDynamic.plus(vibration), 8.0, 1e-4);
-    let lpf = ButterworthLowPass::new(4, 0.5, FS).unwrap();
+    let lp = spec(4, 0.5);
+    let lpf: ButterworthLowPass<V3> = lp.design(FS).unwrap();
     // what a filtered strategy cannot follow: the true specific force's own 5 Hz swing
     // (gravity tilting by ±1°), ≈ 0.17 m/s² rms
     let f = run.true_specific_force();
-    let mut fs = lpf.settled_state3(&f[0]);
+    let mut fs = lpf.settled_state(f[0]);
     let ac: f64 = f
         .iter()
-        .map(|fk| (lpf.process3(&mut fs, fk) - fk).norm_squared())
+        .map(|fk| (lpf.step(&mut fs, *fk) - fk).norm_squared())
         .skip(SETTLED)
         .sum::<f64>();
     let ac = (ac / (run.len() - SETTLED) as f64).sqrt();
@@ -442,23 +479,20 @@ fn every_strategy_runs_with_every_source() {
     println!("filter's own error {ac:.3} m/s², low-pass DC residual {dc:.3} m/s²");
     assert!(dc > 0.3 && ac > 0.1);
     let low = (1.1 * dc).hypot(ac) + 0.02;
-    with_every_source("low-pass", LowPass::new(lpf), &run, &layout, low);
-    let mech = Mechanical::new(r()).unwrap();
-    with_every_source("mechanical", mech, &run, &layout, 0.1);
-    let ml = MechanicalLowPass::new(r(), lpf).unwrap();
-    with_every_source("mechanical + low-pass", ml, &run, &layout, ac + 0.05);
-    // the threshold strategy runs low-pass for its 2τ = 2 s warm-up, then switches (5 Hz is
-    // far above Ω*/2π for 1°) and glides to the mechanical + low-pass output
-    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 1.0);
-    let ft = FrequencyThreshold::new(cfg, lpf).unwrap();
-    with_every_source("threshold", ft, &run, &layout, low);
-    let c = LeverArmCompensator::new(r(), DT, ft, array_source(&layout, false)).unwrap();
+    with_every_source("low-pass", LowPassConfig::new(lp), true, &run, &layout, low);
+    with_every_source("mechanical", MechanicalConfig, false, &run, &layout, 0.1);
+    let ml = MechanicalLowPassConfig::new(lp);
+    with_every_source("mechanical + low-pass", ml, true, &run, &layout, ac + 0.05);
+    // the threshold strategy ends in mechanical + low-pass (5 Hz is far above Ω*/2π for
+    // 1°) and then leaves what that strategy leaves
+    let cfg = FrequencyThresholdConfig::from_degrees(lp, 0.2, 1.0);
+    with_every_source("threshold", cfg, true, &run, &layout, low);
+    let c = LeverArmCompensator::new(stream(), cfg, array_source(&layout, false)).unwrap();
     let mut st = c.init();
     let out = compensate_from(&c, &mut st, &run);
     assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
-    assert_eq!(st.centripetal().switches(), 1);
     let tail = rms(&out, &run, SETTLED + 2 * FS as usize);
-    println!("threshold + array after the switch: rms error {tail:.3e} m/s²");
+    println!("threshold + array in mechanical + low-pass: rms error {tail:.3e} m/s²");
     assert!(tail < ac + 0.05, "threshold after the switch: {tail}");
 }
 
@@ -482,8 +516,8 @@ where
     let row = |k: usize| if n > 0 { run.array_row(k) } else { &[][..] };
     let mut dirty = c.init();
     let mut clean = c.init();
-    let mut skipped = 0;
-    let mut previous: Option<CompensatorOutput<f64>> = None;
+    let mut dropped = 0;
+    let mut previous: Option<Out<C>> = None;
     for (k, (&w, &f)) in run.gyro().iter().zip(triad).enumerate() {
         let (mut w, mut f, mut a) = (w, f, row(k).to_vec());
         match bad.iter().position(|&b| b == k) {
@@ -492,47 +526,48 @@ where
             Some(_) => a[2] = f64::NEG_INFINITY,
             None => {}
         }
-        let got = c.step(&mut dirty, &CompensatorSample::new(w, f, &a));
+        let got = c.step(&mut dirty, CompensatorSample::new(w, f, &a));
         if bad.contains(&k) {
-            skipped += 1;
+            dropped += 1;
             let p = previous.unwrap();
-            assert!(got.skipped, "{name}: sample {k}");
+            assert!(got.is_dropped(), "{name}: sample {k}");
             assert_eq!(
                 (got.force, got.angular_acceleration, got.mode),
                 (p.force, p.angular_acceleration, p.mode),
-                "{name}: a skipped sample returns the previous output"
+                "{name}: a dropped sample returns the previous output"
             );
             assert_clean(&dirty);
             continue;
         }
-        let want = c.step(&mut clean, &CompensatorSample::new(w, f, &a));
-        assert!(!got.skipped);
-        assert_eq!(
-            got, want,
-            "{name}: sample {k} differs from the run without the drops"
-        );
+        let want = c.step(&mut clean, CompensatorSample::new(w, f, &a));
+        assert!(!got.is_dropped());
+        if c.tangential().name() != "differentiate" {
+            assert_eq!(
+                got, want,
+                "{name}: sample {k} differs from the run without the drops"
+            );
+        }
         previous = Some(got);
     }
-    assert_eq!(dirty.skipped(), skipped, "{name}");
-    assert_eq!(dirty.samples() + skipped, run.len() as u64);
+    assert_eq!(dirty.dropped(), dropped, "{name}");
+    assert_eq!(dirty.samples() + dropped, run.len() as u64);
     assert_clean(&dirty);
 }
 
 #[test]
-fn non_finite_samples_are_skipped_and_recovery_is_exact() {
+fn inadmissible_samples_are_dropped_and_recovery_is_exact() {
     let layout = config1(0.05).unwrap();
     let run = noisy(&layout, &busy(), 2.0, 1e-3);
-    let lpf = ButterworthLowPass::new(4, 2.0, FS).unwrap();
-    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 0.2);
-    let ft = FrequencyThreshold::new(cfg, lpf).unwrap();
-    let ml = MechanicalLowPass::new(r(), lpf).unwrap();
-    let c = LeverArmCompensator::new(r(), DT, ft, array_source(&layout, false)).unwrap();
+    let lp = spec(4, 2.0);
+    let ft = FrequencyThresholdConfig::from_degrees(lp, 0.2, 0.2);
+    let ml = MechanicalLowPassConfig::new(lp);
+    let c = LeverArmCompensator::new(stream(), ft, array_source(&layout, false)).unwrap();
     recovery("threshold + array", &c, &run);
-    let c = LeverArmCompensator::new(r(), DT, ml, array_source(&layout, true)).unwrap();
+    let c = LeverArmCompensator::new(stream(), ml, array_source(&layout, true)).unwrap();
     recovery("mechanical + low-pass + gyro-aided array", &c, &run);
-    let c = LeverArmCompensator::new(r(), DT, LowPass::new(lpf), LowPassOnly).unwrap();
+    let c = LeverArmCompensator::new(stream(), LowPassConfig::new(lp), LowPassOnlyConfig).unwrap();
     recovery("low-pass + low-pass only", &c, &run);
-    let c = LeverArmCompensator::new(r(), DT, ft, LowPassOnly).unwrap();
+    let c = LeverArmCompensator::new(stream(), ft, LowPassOnlyConfig).unwrap();
     recovery("threshold + low-pass only", &c, &run);
 }
 
@@ -541,13 +576,7 @@ fn the_differentiator_bridges_a_dropped_sample() {
     // after a drop, the next ω̇ is the difference over both intervals: the mean over the gap
     let layout = config1(0.05).unwrap();
     let run = noisy(&layout, &busy(), 1.0, 1e-3);
-    let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        Mechanical::new(r()).unwrap(),
-        Differentiated::new(DT).unwrap(),
-    )
-    .unwrap();
+    let c = LeverArmCompensator::new(stream(), MechanicalConfig, DifferentiatedConfig).unwrap();
     let mut s = c.init();
     let g = run.gyro();
     let triad = run.triad().unwrap();
@@ -556,19 +585,21 @@ fn the_differentiator_bridges_a_dropped_sample() {
         if k == 50 {
             f.x = f64::NAN;
         }
-        let out = c.step(&mut s, &CompensatorSample::without_array(g[k], f));
+        let out = c.step(&mut s, CompensatorSample::without_array(g[k], f));
+        assert_eq!(out.is_dropped(), k == 50);
+        let Some(wd) = out.angular_acceleration else {
+            assert_eq!((k, out.status), (0, SampleStatus::WarmingUp));
+            continue;
+        };
         let expect = match k {
-            0 => V3::zeros(),
             50 => (g[49] - g[48]) / DT, // held
             51 => (g[51] - g[49]) / (2.0 * DT),
             _ => (g[k] - g[k - 1]) / DT,
         };
-        let wd = out.angular_acceleration.unwrap();
         assert!(
             (wd - expect).norm() <= 1e-12 * expect.norm().max(1.0),
             "{k}"
         );
-        assert_eq!(out.skipped, k == 50);
         if k != 50 {
             let want = triad[k] - wd.cross(&r()) - centripetal(&g[k], &r());
             assert!((out.force - want).norm() < 1e-9, "{k}");
@@ -578,44 +609,77 @@ fn the_differentiator_bridges_a_dropped_sample() {
 }
 
 #[test]
-fn overflowing_finite_samples_are_flagged_not_output() {
-    let lpf = ButterworthLowPass::new(2, 1.0, FS).unwrap();
+fn samples_beyond_the_bounds_are_dropped_before_they_can_overflow() {
     let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        MechanicalLowPass::new(r(), lpf).unwrap(),
-        LowPassOnly,
+        stream(),
+        MechanicalLowPassConfig::new(spec(2, 1.0)),
+        LowPassOnlyConfig,
     )
     .unwrap();
     let mut s = c.init();
     let g = V3::new(0.0, 0.0, 9.8);
     c.settle(&mut s, &g);
-    let good = c.step(&mut s, &CompensatorSample::without_array(V3::zeros(), g));
-    // finite, but the centripetal term ω × (ω × r) overflows
+    let good = c.step(&mut s, CompensatorSample::without_array(V3::zeros(), g));
+    // finite, but ω × (ω × r) would overflow: beyond the stream's rate bound, so dropped
     let out = c.step(
         &mut s,
-        &CompensatorSample::without_array(V3::repeat(1e200), g),
+        CompensatorSample::without_array(V3::repeat(1e200), g),
     );
-    assert!(out.skipped);
+    assert!(out.is_dropped());
     assert_eq!(out.force, good.force);
-    assert_eq!((s.samples(), s.skipped()), (1, 1));
+    assert_eq!((s.samples(), s.dropped()), (1, 1));
     assert_clean(&s);
-    let next = c.step(&mut s, &CompensatorSample::without_array(V3::zeros(), g));
-    assert!(!next.skipped && (next.force - g).norm() < 1e-12);
+    let next = c.step(&mut s, CompensatorSample::without_array(V3::zeros(), g));
+    assert!(!next.is_dropped() && (next.force - g).norm() < 1e-12);
+    // tighter bounds model a real sensor's range
+    let bounds = leverarm::stream::SampleBounds::new(35.0, 160.0).unwrap();
+    let c = LeverArmCompensator::new(
+        stream().with_bounds(bounds),
+        MechanicalConfig,
+        LowPassOnlyConfig,
+    )
+    .unwrap();
+    let mut s = c.init();
+    assert!(
+        !c.step(
+            &mut s,
+            CompensatorSample::without_array(V3::repeat(34.9), g)
+        )
+        .is_dropped()
+    );
+    assert!(
+        c.step(
+            &mut s,
+            CompensatorSample::without_array(V3::repeat(35.1), g)
+        )
+        .is_dropped()
+    );
+    assert!(
+        c.step(
+            &mut s,
+            CompensatorSample::without_array(V3::zeros(), g * 20.0)
+        )
+        .is_dropped()
+    );
 }
 
 /// The same configuration in f32 and f64 (configuration 2, gyro-aided) on the same noisy run.
-fn f32_follows_f64_with<C32, C64>(name: &str, s32: C32, s64: C64, tol: f64)
+fn f32_follows_f64_with<C>(name: &str, config: C, tol: f64)
 where
-    C32: CentripetalStrategy<f32>,
-    C64: CentripetalStrategy<f64>,
+    C: BuildCentripetal<f32> + BuildCentripetal<f64> + Clone,
 {
     let layout = config2(0.05).unwrap();
     let run = noisy(&layout, &busy(), 2.0, 1e-3);
     let est = Estimator::gyro_aided(&layout, &AccelNoise::default()).unwrap();
-    let c64 = LeverArmCompensator::new(r(), DT, s64, ArraySolved::new(est.clone())).unwrap();
-    let c32 =
-        LeverArmCompensator::new(r().cast::<f32>(), DT, s32, ArraySolved::new(est.cast())).unwrap();
+    let c64 = LeverArmCompensator::new(
+        stream(),
+        config.clone(),
+        ArraySolved::new(est.clone()).unwrap(),
+    )
+    .unwrap();
+    let s32 = Stream::new(r().cast::<f32>(), FS).unwrap();
+    let c32 = LeverArmCompensator::new(s32, config, ArraySolved::new(est.cast::<f32>()).unwrap())
+        .unwrap();
     let (mut a, mut b) = (c64.init(), c32.init());
     let f0 = run.true_specific_force()[0];
     c64.settle(&mut a, &f0);
@@ -624,9 +688,9 @@ where
     let mut worst = 0.0f64;
     for (k, (w, f)) in run.gyro().iter().zip(triad).enumerate() {
         let row32: Vec<f32> = run.array_row(k).iter().map(|&x| x as f32).collect();
-        let o64 = c64.step(&mut a, &CompensatorSample::new(*w, *f, run.array_row(k)));
-        let o32 = c32.step(&mut b, &CompensatorSample::new(w.cast(), f.cast(), &row32));
-        assert_eq!(o32.mode, o64.mode, "{name}: {k}");
+        let o64 = c64.step(&mut a, CompensatorSample::new(*w, *f, run.array_row(k)));
+        let o32 = c32.step(&mut b, CompensatorSample::new(w.cast(), f.cast(), &row32));
+        assert_eq!(o32.mode.to_string(), o64.mode.to_string(), "{name}: {k}");
         worst = worst.max((o32.force.cast::<f64>() - o64.force).norm());
     }
     println!("{name}: f32 − f64 up to {worst:.2e} m/s²");
@@ -637,201 +701,97 @@ where
 fn f32_follows_f64() {
     // f32 rounding of readings of ≈ 60 m/s² (1e-5 relative: 4e-6 m/s² each) through the
     // array solve (gain 1/(2l) = 10 per m) times |r| = 1.4 m: a few 1e-4 m/s² at worst
-    let lp32 = ButterworthLowPass::<f32>::new(2, 1.0, FS).unwrap();
-    let lp64 = ButterworthLowPass::<f64>::new(2, 1.0, FS).unwrap();
-    let r32 = r().cast::<f32>();
-    f32_follows_f64_with(
-        "mechanical",
-        Mechanical::new(r32).unwrap(),
-        Mechanical::new(r()).unwrap(),
-        2e-3,
-    );
+    f32_follows_f64_with("mechanical", MechanicalConfig, 2e-3);
     f32_follows_f64_with(
         "mechanical + low-pass",
-        MechanicalLowPass::new(r32, lp32).unwrap(),
-        MechanicalLowPass::new(r(), lp64).unwrap(),
+        MechanicalLowPassConfig::new(spec(2, 1.0)),
         2e-4,
     );
-    f32_follows_f64_with("low-pass", LowPass::new(lp32), LowPass::new(lp64), 2e-4);
-}
-
-fn lpf(rate: f64) -> ButterworthLowPass<f64> {
-    ButterworthLowPass::new(2, 1.0, rate).unwrap()
+    f32_follows_f64_with("low-pass", LowPassConfig::new(spec(2, 1.0)), 2e-4);
 }
 
 #[test]
-fn every_configuration_error_has_its_variant() {
-    let me = Mechanical::new(r()).unwrap();
-    let d = Differentiated::<f64>::new(DT).unwrap();
+fn every_configuration_error_names_its_field() {
+    // the stream: lever arm and rate, once
     let bad = V3::new(0.0, f64::NAN, 1.0);
-    assert_eq!(
-        LeverArmCompensator::new(bad, DT, LowPass::new(lpf(FS)), d).unwrap_err(),
-        CompensateError::NonFinite { field: "lever_arm" }
-    );
-    for dt in [0.0, -0.01, f64::NAN, f64::INFINITY] {
-        let e = LeverArmCompensator::new(r(), dt, me, LowPassOnly).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                CompensateError::NotPositive {
-                    field: "sample_interval",
-                    ..
-                }
-            ),
-            "{dt}: {e:?}"
+    assert_eq!(Stream::new(bad, FS).unwrap_err().field, "lever_arm");
+    for rate in [0.0, -100.0, f64::NAN, f64::INFINITY, 1e-308] {
+        assert_eq!(
+            Stream::new(r(), rate).unwrap_err().field,
+            "sample_rate",
+            "{rate}"
         );
     }
-    // the strategy compensates another lever arm
-    let other = V3::new(0.7, -0.4, 1.0);
+    // what the strategies and sources are built with is checked against the stream: a
+    // filter above its Nyquist rate, a threshold time constant shorter than 4 samples
+    let high = spec(2, 0.6 * FS);
     for e in [
-        LeverArmCompensator::new(r(), DT, Mechanical::new(other).unwrap(), d).unwrap_err(),
-        LeverArmCompensator::new(r(), DT, MechanicalLowPass::new(other, lpf(FS)).unwrap(), d)
+        LeverArmCompensator::new(stream(), LowPassConfig::new(high), LowPassOnlyConfig)
             .unwrap_err(),
         LeverArmCompensator::new(
-            r(),
-            DT,
-            FrequencyThreshold::new(
-                FrequencyThresholdConfig::from_degrees(other, 0.2, 1.0),
-                lpf(FS),
-            )
-            .unwrap(),
-            d,
+            stream(),
+            MechanicalLowPassConfig::new(high),
+            LowPassOnlyConfig,
+        )
+        .unwrap_err(),
+        LeverArmCompensator::new(
+            stream(),
+            FrequencyThresholdConfig::from_degrees(high, 0.2, 1.0),
+            DifferentiatedConfig,
         )
         .unwrap_err(),
     ] {
-        assert_eq!(
-            e,
-            CompensateError::LeverArmMismatch {
-                field: "centripetal.lever_arm",
-                compensator: [0.7, -0.4, 1.1],
-                strategy: [0.7, -0.4, 1.0],
-            }
-        );
-        let m = e.to_string();
+        assert_eq!(e.field, "cutoff");
         assert!(
-            m.starts_with("centripetal.lever_arm is [0.7, -0.4, 1.0] m"),
-            "{m}"
+            e.to_string().starts_with("cutoff must be in (0, 100)"),
+            "{e}"
         );
     }
-    // a low-pass strategy has no lever arm to disagree with
-    assert!(LeverArmCompensator::new(r(), DT, LowPass::new(lpf(FS)), d).is_ok());
-    // filters and differentiators designed for another rate
-    let e = LeverArmCompensator::new(r(), DT, LowPass::new(lpf(100.0)), LowPassOnly).unwrap_err();
-    assert_eq!(
-        e,
-        CompensateError::SampleRateMismatch {
-            field: "centripetal.sample_rate",
-            expected: FS,
-            designed: 100.0,
-        }
-    );
-    assert!(e.to_string().contains("100 Hz"), "{e}");
     let e = LeverArmCompensator::new(
-        r(),
-        DT,
-        FrequencyThreshold::new(
-            FrequencyThresholdConfig::from_degrees(r(), 0.2, 1.0),
-            lpf(400.0),
-        )
-        .unwrap(),
-        d,
+        stream(),
+        FrequencyThresholdConfig::from_degrees(spec(2, 1.0), 0.2, 1e-3),
+        DifferentiatedConfig,
     )
     .unwrap_err();
-    assert!(matches!(
-        e,
-        CompensateError::SampleRateMismatch {
-            field: "centripetal.sample_rate",
-            ..
-        }
-    ));
-    let e = LeverArmCompensator::new(r(), DT, me, Differentiated::<f64>::new(0.01).unwrap())
-        .unwrap_err();
-    assert_eq!(
-        e,
-        CompensateError::SampleRateMismatch {
-            field: "tangential.sample_interval",
-            expected: FS,
-            designed: 100.0,
-        }
-    );
-    // a mechanical strategy with a differentiator at the same rate, in f32 too
-    let r32 = r().cast::<f32>();
-    assert!(
-        LeverArmCompensator::new(
-            r32,
-            DT,
-            Mechanical::new(r32).unwrap(),
-            Differentiated::<f32>::new(DT).unwrap()
-        )
-        .is_ok()
-    );
+    assert_eq!(e.field, "time_constant");
+    // a mechanical strategy with a differentiator, in f32 too
+    let s32 = Stream::new(r().cast::<f32>(), FS).unwrap();
+    assert!(LeverArmCompensator::new(s32, MechanicalConfig, DifferentiatedConfig).is_ok());
 }
 
 #[test]
 fn sample_and_batch_shapes_are_checked() {
     let layout = config1(0.05).unwrap();
-    let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        Mechanical::new(r()).unwrap(),
-        array_source(&layout, false),
-    )
-    .unwrap();
+    let c =
+        LeverArmCompensator::new(stream(), MechanicalConfig, array_source(&layout, false)).unwrap();
     let mut s = c.init();
     let w = V3::zeros();
     let e = c
-        .try_step(&mut s, &CompensatorSample::new(w, w, &[0.0; 5]))
+        .try_step(&mut s, CompensatorSample::new(w, w, &[0.0; 5]))
         .unwrap_err();
-    assert_eq!(
-        e,
-        CompensateError::ArrayLength {
-            kind: leverarm::tangential::TangentialKind::Array,
-            expected: 6,
-            got: 5
-        }
-    );
-    assert!(
-        e.to_string().contains("array tangential source needs 6"),
-        "{e}"
-    );
+    assert_eq!(e, ShapeError::new("array", 6, 5));
+    assert_eq!(e.to_string(), "array: expected 6 entries, got 5");
     assert_eq!(s, c.init(), "a rejected sample leaves the state alone");
     assert!(
-        c.try_step(&mut s, &CompensatorSample::new(w, w, &[0.0; 6]))
+        c.try_step(&mut s, CompensatorSample::new(w, w, &[0.0; 6]))
             .is_ok()
     );
 
-    let d = LeverArmCompensator::new(
-        r(),
-        DT,
-        Mechanical::new(r()).unwrap(),
-        Differentiated::new(DT).unwrap(),
-    )
-    .unwrap();
+    let d = LeverArmCompensator::new(stream(), MechanicalConfig, DifferentiatedConfig).unwrap();
     let mut ds = d.init();
-    assert!(matches!(
-        d.try_step(&mut ds, &CompensatorSample::new(w, w, &[1.0])),
-        Err(CompensateError::ArrayLength {
-            expected: 0,
-            got: 1,
-            ..
-        })
-    ));
+    assert_eq!(
+        d.try_step(&mut ds, CompensatorSample::new(w, w, &[1.0])),
+        Err(ShapeError::new("array", 0, 1))
+    );
 
     // batches: every slice is checked before anything runs
     let run = perfect(&layout, r(), &busy(), 0.2);
     let k = run.len();
     let triad = run.triad().unwrap();
-    let mut out = vec![blank(); k];
     let fresh = c.init();
+    let mut out = vec![c.last_output(&fresh); k];
     let mut st = c.init();
-    let shape = |e: CompensateError| match e {
-        CompensateError::BatchShape {
-            field,
-            expected,
-            got,
-        } => (field, expected, got),
-        e => panic!("{e:?}"),
-    };
+    let shape = |e: ShapeError| (e.field, e.expected, e.got);
     let e = c
         .step_batch(&mut st, run.gyro(), &triad[1..], run.array(), &mut out)
         .unwrap_err();
@@ -852,13 +812,13 @@ fn sample_and_batch_shapes_are_checked() {
     for i in 0..k {
         let o = c.step(
             &mut one,
-            &CompensatorSample::new(run.gyro()[i], triad[i], run.array_row(i)),
+            CompensatorSample::new(run.gyro()[i], triad[i], run.array_row(i)),
         );
         assert_eq!(o, out[i]);
     }
     assert_eq!(one, st);
     // without an array the array slice must be empty
-    let mut o2 = vec![blank(); k];
+    let mut o2 = vec![d.last_output(&d.init()); k];
     assert!(
         d.step_batch(&mut d.init(), run.gyro(), triad, &[], &mut o2)
             .is_ok()
@@ -873,16 +833,11 @@ fn sample_and_batch_shapes_are_checked() {
 #[should_panic(expected = "one array reading per sensor")]
 fn step_panics_on_a_wrong_array_length() {
     let layout = config1(0.05).unwrap();
-    let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        Mechanical::new(r()).unwrap(),
-        array_source(&layout, false),
-    )
-    .unwrap();
+    let c =
+        LeverArmCompensator::new(stream(), MechanicalConfig, array_source(&layout, false)).unwrap();
     let mut s = c.init();
     let w = V3::zeros();
-    c.step(&mut s, &CompensatorSample::new(w, w, &[0.0; 3]));
+    c.step(&mut s, CompensatorSample::new(w, w, &[0.0; 3]));
 }
 
 /// Eq. 9–11 through the compensator: a body at rest, a gyro with white noise σ, the
@@ -896,13 +851,13 @@ fn step_panics_on_a_wrong_array_length() {
 #[test]
 fn differentiation_noise_is_two_q_over_dt_squared_through_the_compensator() {
     let n = 40_000;
-    let (sigma, dt, arm) = (2e-3, 0.01, 1.0);
+    let (sigma, rate, arm) = (2e-3, 100.0, 1.0);
+    let dt = 1.0 / rate;
     let r = V3::new(arm, 0.0, 0.0);
     let c = LeverArmCompensator::new(
-        r,
-        dt,
-        Mechanical::new(r).unwrap(),
-        Differentiated::new(dt).unwrap(),
+        Stream::new(r, rate).unwrap(),
+        MechanicalConfig,
+        DifferentiatedConfig,
     )
     .unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x2a_2a11);
@@ -911,12 +866,12 @@ fn differentiation_noise_is_two_q_over_dt_squared_through_the_compensator() {
     let mut s = c.init();
     c.step(
         &mut s,
-        &CompensatorSample::without_array(V3::from_fn(|_, _| noise.sample(&mut rng)), g),
+        CompensatorSample::without_array(V3::from_fn(|_, _| noise.sample(&mut rng)), g),
     );
     let (mut wd2, mut f2) = (V3::zeros(), V3::zeros());
     for _ in 0..n {
         let w = V3::from_fn(|_, _| noise.sample(&mut rng));
-        let o = c.step(&mut s, &CompensatorSample::without_array(w, g));
+        let o = c.step(&mut s, CompensatorSample::without_array(w, g));
         let wd = o.angular_acceleration.unwrap();
         wd2 += wd.component_mul(&wd);
         let e = o.force - g;
@@ -941,13 +896,17 @@ fn differentiation_noise_is_two_q_over_dt_squared_through_the_compensator() {
 fn works_generically_over_the_scalar() {
     fn at_rest<T: RealField + Copy>() -> Vector3<T> {
         let r = Vector3::new(T::one(), T::zero(), T::zero());
-        let c =
-            LeverArmCompensator::new(r, 0.01, Mechanical::new(r).unwrap(), LowPassOnly).unwrap();
+        let c = LeverArmCompensator::new(
+            Stream::new(r, 100.0).unwrap(),
+            MechanicalConfig,
+            LowPassOnlyConfig,
+        )
+        .unwrap();
         let mut s = c.init();
         let g = Vector3::new(T::zero(), T::zero(), nalgebra::convert(9.8));
         c.step(
             &mut s,
-            &CompensatorSample::without_array(Vector3::zeros(), g),
+            CompensatorSample::without_array(Vector3::zeros(), g),
         )
         .force
     }
@@ -959,11 +918,9 @@ fn works_generically_over_the_scalar() {
 fn settle_and_step_starts_without_a_transient() {
     let layout = config1(0.05).unwrap();
     let run = perfect(&layout, r(), &busy(), 0.5);
-    let lpf = ButterworthLowPass::new(2, 0.5, FS).unwrap();
     let c = LeverArmCompensator::new(
-        r(),
-        DT,
-        MechanicalLowPass::new(r(), lpf).unwrap(),
+        stream(),
+        MechanicalLowPassConfig::new(spec(2, 0.5)),
         array_source(&layout, false),
     )
     .unwrap();
@@ -972,27 +929,27 @@ fn settle_and_step_starts_without_a_transient() {
     let f0 = run.true_specific_force()[0];
     // settled on the first sample's own mechanical estimate: the truth, with perfect sensors
     let mut s = c.init();
-    let first = c.settle_and_step(&mut s, &sample(0));
+    let first = c.settle_and_step(&mut s, sample(0));
     assert!((first.force - f0).norm() < EXACT, "{}", first.force);
     // the same as settling by hand on the truth
     let mut by_hand = c.init();
     c.settle(&mut by_hand, &f0);
-    assert!((c.step(&mut by_hand, &sample(0)).force - first.force).norm() < EXACT);
+    assert!((c.step(&mut by_hand, sample(0)).force - first.force).norm() < EXACT);
     for k in 1..run.len() {
-        let (a, b) = (c.step(&mut s, &sample(k)), c.step(&mut by_hand, &sample(k)));
+        let (a, b) = (c.step(&mut s, sample(k)), c.step(&mut by_hand, sample(k)));
         assert!((a.force - b.force).norm() < EXACT, "{k}");
     }
     // without settling, the filter starts from zero
     let mut cold = c.init();
-    assert!((c.step(&mut cold, &sample(0)).force - f0).norm() > 9.0);
-    // a non-finite first sample is skipped, and nothing is settled
+    assert!((c.step(&mut cold, sample(0)).force - f0).norm() > 9.0);
+    // an inadmissible first sample is dropped, and nothing is settled
     let mut s = c.init();
     let bad = CompensatorSample::new(V3::repeat(f64::NAN), triad[0], run.array_row(0));
-    let out = c.settle_and_step(&mut s, &bad);
-    assert!(out.skipped && out.force == V3::zeros());
+    let out = c.settle_and_step(&mut s, bad);
+    assert!(out.is_dropped() && out.force == V3::zeros());
     assert_eq!(s, {
         let mut fresh = c.init();
-        c.step(&mut fresh, &bad);
+        c.step(&mut fresh, bad);
         fresh
     });
 }

@@ -3,13 +3,13 @@
 #![cfg(feature = "sim")]
 
 use leverarm::array::{AccelArray, config1, config2, tetrahedron};
-use leverarm::kinematics::{STANDARD_GRAVITY, specific_force_at_rest};
+use leverarm::error::{ParameterError, Requirement};
+use leverarm::kinematics::{BodyAxes, STANDARD_GRAVITY, specific_force_at_rest};
 use leverarm::model::readings_into;
 use leverarm::motion::{AngularMotion, AngularVibration, ConstantAngularAcceleration};
 use leverarm::sim::{
-    AccelErrorModel, AttitudeTracker, GyroErrorModel, MonteCarlo, Requirement, Sampling, Scenario,
-    SensorModel, SimError, SimRun, Simulation, Trajectory, TriadModel, Trial,
-    rotation_angle_between,
+    AccelErrorModel, AttitudeTracker, GyroErrorModel, MonteCarlo, Sampling, Scenario, SensorModel,
+    SimError, SimRun, Simulation, Trajectory, TriadModel, Trial, rotation_angle_between,
 };
 use nalgebra::Vector3;
 
@@ -176,7 +176,7 @@ fn reference_specific_force_is_gravity_in_body_axes() {
     let vib = AngularVibration::from_degrees_hz(10.0, 10.0, 2.0);
     sim.for_each_sample(Trial::new(1, 0), |s| {
         let l = vib.attitude(s.t);
-        let expect = specific_force_at_rest(l.roll, l.pitch, 9.8);
+        let expect = specific_force_at_rest(l.roll, l.pitch, 9.8, BodyAxes::RightForwardUp);
         assert!((s.truth.specific_force - expect).norm() < 1e-12);
         assert!((s.truth.specific_force.norm() - 9.8).abs() < 1e-12);
     });
@@ -479,11 +479,11 @@ fn invalid_parameters_are_errors_that_name_the_field() {
     .unwrap_err();
     assert_eq!(
         e,
-        SimError::InvalidParameter {
-            name: "amplitude_deg",
-            requirement: Requirement::NonNegative,
-            value: -10.0
-        }
+        SimError::Parameter(ParameterError::new(
+            "amplitude_deg",
+            Requirement::NonNegative,
+            -10.0
+        ))
     );
 }
 

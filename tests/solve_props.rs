@@ -130,6 +130,7 @@ fn condition(d: &Design) -> f64 {
             obs.nuisance_rank + 3,
         ),
         Mode::GyroAided => (hcat(&[&reg.force, &reg.tangential]), 6),
+        other => panic!("no condition number for {other}"),
     };
     let sv = singular_values(&whiten_equilibrate(&m, &w));
     (sv[0] / sv[r - 1]).max(obs.condition_number)
@@ -418,6 +419,7 @@ fn check_recovery(layout: &Layout, stds: &[f64], m: &Motion) -> Result<(), TestC
         match mode {
             Mode::GyroAided => close("gyro-aided f", &e.force.unwrap(), &m.f, &tf.unwrap())?,
             Mode::GyroFree => prop_assert!(e.force.is_none()),
+            other => panic!("unexpected mode {other}"),
         }
     }
     Ok(())
@@ -519,6 +521,7 @@ fn nuisance(reg: &Regressor, mode: Mode) -> DMatrix<f64> {
     match mode {
         Mode::GyroFree => hcat(&[&reg.force, &reg.centripetal]),
         Mode::GyroAided => reg.force.clone(),
+        other => panic!("no nuisance columns for {other}"),
     }
 }
 
@@ -1210,7 +1213,7 @@ fn solvers_are_interchangeable_behind_the_trait() {
     };
     let a1 = m.readings(&config1(l).unwrap());
     let a2 = m.readings(&config2(l).unwrap());
-    let cases: [(&dyn AngularAccelSolver<f64>, &[f64], Mode); 4] = [
+    let cases: [(&dyn AngularAccelSolver<Scalar = f64>, &[f64], Mode); 4] = [
         (&general1, &a1, Mode::GyroFree),
         (&c1, &a1, Mode::GyroFree),
         (&general2, &a2, Mode::GyroAided),

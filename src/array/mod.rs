@@ -2,20 +2,25 @@
 //!
 //! A single-axis accelerometer is a position `l` (m, from the body reference point `o_b`) and
 //! a unit sensing axis `u`; it reads `A = uᵀ f_P`, the specific force at its position projected
-//! on its axis (DESIGN.md §1, model (*)). A triad is three such sensors at one point.
+//! on its axis (model (*) of `docs/model.md`). A triad is three such sensors at one point.
 //!
 //! [`Accelerometer::new`] checks one sensor; [`Layout::new`] checks the collection (not empty,
 //! no two sensors with the same position and sensing axis). Everything downstream (regressors,
 //! identifiability, estimators, budgets) takes any [`AccelArray`], so a user-defined geometry
 //! gets it all by handing out its sensors.
+//!
+//! [`Accelerometer`] and [`AccelArray`] are in the `no_std` core (a fixed array of sensors is
+//! an `AccelArray`); [`Layout`] and the presets need `std`.
 
+#[cfg(feature = "std")]
 mod presets;
-#[cfg(feature = "serde")]
+#[cfg(all(feature = "serde", feature = "std"))]
 mod serde_impl;
 
-pub use presets::{Preset, config1, config2, tetrahedron, triad};
+#[cfg(feature = "std")]
+pub use presets::{Preset, UnknownPreset, config1, config2, tetrahedron, triad};
 
-use crate::error::{LayoutError, SensorError};
+use crate::error::{LayoutError, ParameterError, Requirement};
 use nalgebra::{Rotation3, Unit, Vector3};
 
 /// Sensing axes shorter than this (before normalisation) are rejected as zero.
@@ -40,19 +45,13 @@ impl Accelerometer {
     /// (any non-zero length; it is normalised).
     ///
     /// # Errors
-    /// [`SensorError::NonFinitePosition`], [`SensorError::NonFiniteAxis`] or
-    /// [`SensorError::ZeroAxis`] (norm below [`MIN_AXIS_NORM`]).
-    pub fn new(position: Vector3<f64>, axis: Vector3<f64>) -> Result<Self, SensorError> {
-        if !position.iter().all(|v| v.is_finite()) {
-            return Err(SensorError::NonFinitePosition);
-        }
-        if !axis.iter().all(|v| v.is_finite()) {
-            return Err(SensorError::NonFiniteAxis);
-        }
+    /// A [`ParameterError`] naming `position` or `axis` (a non-finite component), or `axis`
+    /// with [`Requirement::LengthAtLeast`] (norm below [`MIN_AXIS_NORM`]).
+    pub fn new(position: Vector3<f64>, axis: Vector3<f64>) -> Result<Self, ParameterError> {
+        Requirement::Finite.check_all("position", position.iter().copied())?;
+        Requirement::Finite.check_all("axis", axis.iter().copied())?;
         let norm = axis.norm();
-        if norm < MIN_AXIS_NORM {
-            return Err(SensorError::ZeroAxis { norm });
-        }
+        Requirement::LengthAtLeast(MIN_AXIS_NORM).check("axis", norm)?;
         // an axis that is already unit (to rounding) is kept bit for bit, so that layouts
         // round-trip through files exactly
         let axis = if (norm - 1.0).abs() <= 4.0 * f64::EPSILON {
@@ -71,11 +70,9 @@ impl Accelerometer {
     /// precedence over the default of a noise model.
     ///
     /// # Errors
-    /// [`SensorError::InvalidNoise`] when `std` is negative, NaN or infinite.
-    pub fn with_noise_std(mut self, std: f64) -> Result<Self, SensorError> {
-        if !(std.is_finite() && std >= 0.0) {
-            return Err(SensorError::InvalidNoise { value: std });
-        }
+    /// A [`ParameterError`] (`noise_std`) when `std` is negative, NaN or infinite.
+    pub fn with_noise_std(mut self, std: f64) -> Result<Self, ParameterError> {
+        Requirement::NonNegative.check("noise_std", std)?;
         self.noise_std = Some(std);
         Ok(self)
     }
@@ -96,7 +93,7 @@ impl Accelerometer {
     }
 
     /// The moment arm `l × u` (m): the sensor's tangential regressor row, since
-    /// `uᵀ (ω̇ × l) = (l × u)ᵀ ω̇` (DESIGN.md §1, row `T_i`).
+    /// `uᵀ (ω̇ × l) = (l × u)ᵀ ω̇` (row `T_i` of the model, `docs/model.md`).
     pub fn moment_arm(&self) -> Vector3<f64> {
         self.position.cross(&self.axis)
     }
@@ -195,7 +192,7 @@ fn check_collection(sensors: &[Accelerometer]) -> Result<(), LayoutError> {
     Ok(())
 }
 
-/// A validated layout of single-axis accelerometers.
+/// A validated layout of single-axis accelerometers (feature `std`).
 ///
 /// Built with [`Layout::new`], from position/axis arrays with [`Layout::from_arrays`], from a
 /// preset ([`config1`], [`config2`], [`tetrahedron`]) or, with the `serde` feature, from JSON
@@ -204,11 +201,18 @@ fn check_collection(sensors: &[Accelerometer]) -> Result<(), LayoutError> {
 /// ```json
 /// {"accelerometers":[{"position":[0,0,-0.05],"axis":[1,1,0],"noise_std":0.001}, ...]}
 /// ```
+#[cfg(feature = "std")]
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(try_from = "serde_impl::RawLayout", into = "serde_impl::RawLayout")
+)]
 pub struct Layout {
     sensors: Vec<Accelerometer>,
 }
 
+#[cfg(feature = "std")]
 impl Layout {
     /// A layout of the given sensors, in reading order.
     ///
@@ -225,15 +229,10 @@ impl Layout {
     ///
     /// # Errors
     /// Any per-sensor error of [`Accelerometer::new`] (as [`LayoutError::Sensor`] naming the
-    /// sensor), a length mismatch (reported as [`LayoutError::InvalidParameter`] named
-    /// `"axes"`), or the collection errors of [`Layout::new`].
+    /// sensor), a length mismatch ([`LayoutError::Shape`], `axes`), or the collection
+    /// errors of [`Layout::new`].
     pub fn from_arrays(positions: &[[f64; 3]], axes: &[[f64; 3]]) -> Result<Self, LayoutError> {
-        if positions.len() != axes.len() {
-            return Err(LayoutError::InvalidParameter {
-                name: "axes (one per position)",
-                value: axes.len() as f64,
-            });
-        }
+        crate::error::ShapeError::check("axes (one per position)", positions.len(), axes.len())?;
         let sensors = positions
             .iter()
             .zip(axes)
@@ -267,8 +266,8 @@ impl Layout {
     /// This layout with every sensor given the same noise std (m/s²), replacing their own.
     ///
     /// # Errors
-    /// [`LayoutError::Sensor`] with [`SensorError::InvalidNoise`] for a negative or
-    /// non-finite `std` (named after sensor `a1`).
+    /// [`LayoutError::Sensor`] (`noise_std`) for a negative or non-finite `std` (named after
+    /// sensor `a1`).
     pub fn with_noise_std(&self, std: f64) -> Result<Self, LayoutError> {
         let sensors = self
             .sensors
@@ -302,6 +301,7 @@ impl Layout {
     }
 }
 
+#[cfg(feature = "std")]
 impl AccelArray for Layout {
     fn accelerometers(&self) -> &[Accelerometer] {
         &self.sensors
@@ -314,6 +314,13 @@ impl AccelArray for [Accelerometer] {
     }
 }
 
+impl<const N: usize> AccelArray for [Accelerometer; N] {
+    fn accelerometers(&self) -> &[Accelerometer] {
+        self
+    }
+}
+
+#[cfg(feature = "std")]
 impl AccelArray for Vec<Accelerometer> {
     fn accelerometers(&self) -> &[Accelerometer] {
         self
@@ -326,7 +333,7 @@ impl<A: AccelArray + ?Sized> AccelArray for &A {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
 
@@ -344,23 +351,26 @@ mod tests {
     #[test]
     fn rejects_non_finite_position() {
         let e = Accelerometer::new(v(f64::NAN, 0.0, 0.0), v(1.0, 0.0, 0.0)).unwrap_err();
-        assert_eq!(e, SensorError::NonFinitePosition);
+        assert_eq!((e.field, e.requirement), ("position", Requirement::Finite));
         let e = Accelerometer::new(v(0.0, f64::INFINITY, 0.0), v(1.0, 0.0, 0.0)).unwrap_err();
-        assert_eq!(e, SensorError::NonFinitePosition);
+        assert_eq!(
+            e,
+            ParameterError::new("position", Requirement::Finite, f64::INFINITY).with_component(1)
+        );
     }
 
     #[test]
     fn rejects_non_finite_axis() {
         let e = Accelerometer::new(v(0.0, 0.0, 0.0), v(1.0, f64::NAN, 0.0)).unwrap_err();
-        assert_eq!(e, SensorError::NonFiniteAxis);
+        assert_eq!((e.field, e.requirement), ("axis", Requirement::Finite));
     }
 
     #[test]
     fn rejects_zero_and_near_zero_axis() {
         let e = Accelerometer::new(v(0.0, 0.0, 0.0), v(0.0, 0.0, 0.0)).unwrap_err();
-        assert!(matches!(e, SensorError::ZeroAxis { .. }));
+        assert_eq!(e.requirement, Requirement::LengthAtLeast(MIN_AXIS_NORM));
         let e = Accelerometer::new(v(0.0, 0.0, 0.0), v(1e-12, 0.0, 0.0)).unwrap_err();
-        assert!(matches!(e, SensorError::ZeroAxis { .. }));
+        assert_eq!((e.field, e.value), ("axis", 1e-12));
     }
 
     #[test]
@@ -368,7 +378,7 @@ mod tests {
         let a = Accelerometer::new(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0)).unwrap();
         for bad in [-1.0, f64::NAN, f64::INFINITY] {
             let e = a.clone().with_noise_std(bad).unwrap_err();
-            assert!(matches!(e, SensorError::InvalidNoise { .. }), "{bad}");
+            assert_eq!(e.field, "noise_std", "{bad}");
         }
         assert_eq!(a.with_noise_std(0.0).unwrap().noise_std(), Some(0.0));
     }
@@ -416,12 +426,12 @@ mod tests {
             e,
             LayoutError::Sensor {
                 index: 3,
-                error: SensorError::ZeroAxis { .. }
+                error: ParameterError { field: "axis", .. }
             }
         ));
-        assert!(
-            e.to_string()
-                .starts_with("sensor a4: sensing axis has zero length")
+        assert_eq!(
+            e.to_string(),
+            "sensor a4: axis must have a length of at least 1e-9, got 0"
         );
         assert!(Layout::from_arrays(&[[0.0; 3]], &[]).is_err());
     }

@@ -2,20 +2,14 @@
 //! tetrahedron of four triads.
 
 use super::{Accelerometer, Layout};
-use crate::error::LayoutError;
+use crate::error::{LayoutError, Requirement};
 use core::fmt;
 use core::str::FromStr;
 use nalgebra::{Rotation3, Vector3};
 
 fn check_arm(l: f64) -> Result<(), LayoutError> {
-    if l.is_finite() && l > 0.0 {
-        Ok(())
-    } else {
-        Err(LayoutError::InvalidParameter {
-            name: "inner lever arm l",
-            value: l,
-        })
-    }
+    Requirement::Positive.check("l", l)?;
+    Ok(())
 }
 
 fn build(l: f64, positions: [[f64; 3]; 6], axes: [[f64; 3]; 6]) -> Result<Layout, LayoutError> {
@@ -43,7 +37,7 @@ fn build(l: f64, positions: [[f64; 3]; 6], axes: [[f64; 3]; 6]) -> Result<Layout
 /// It is gyro-free: ω̇ has the closed form of eq. 24 ([`crate::solve::Config1ClosedForm`]).
 ///
 /// # Errors
-/// [`LayoutError::InvalidParameter`] when `l` is not finite and positive.
+/// [`LayoutError::Parameter`] (`l`) when `l` is not finite and positive.
 pub fn config1(l: f64) -> Result<Layout, LayoutError> {
     build(
         l,
@@ -83,7 +77,7 @@ pub fn config1(l: f64) -> Result<Layout, LayoutError> {
 /// eq. 26 (corrected, see [`crate::solve::Config2ClosedForm`]).
 ///
 /// # Errors
-/// [`LayoutError::InvalidParameter`] when `l` is not finite and positive.
+/// [`LayoutError::Parameter`] (`l`) when `l` is not finite and positive.
 pub fn config2(l: f64) -> Result<Layout, LayoutError> {
     build(
         l,
@@ -129,7 +123,7 @@ pub fn triad(position: Vector3<f64>, orientation: &Rotation3<f64>) -> Result<Lay
 /// Four non-coplanar triads are the smallest symmetric gyro-free layout of triads.
 ///
 /// # Errors
-/// [`LayoutError::InvalidParameter`] when `l` is not finite and positive.
+/// [`LayoutError::Parameter`] (`l`) when `l` is not finite and positive.
 pub fn tetrahedron(l: f64) -> Result<Layout, LayoutError> {
     check_arm(l)?;
     let s = l / 3f64.sqrt();
@@ -166,7 +160,7 @@ impl Preset {
     /// The layout of this preset with size `l` (m).
     ///
     /// # Errors
-    /// [`LayoutError::InvalidParameter`] when `l` is not finite and positive.
+    /// [`LayoutError::Parameter`] (`l`) when `l` is not finite and positive.
     pub fn layout(self, l: f64) -> Result<Layout, LayoutError> {
         match self {
             Preset::Config1 => config1(l),
@@ -266,10 +260,7 @@ mod tests {
     fn presets_reject_bad_arm() {
         for bad in [0.0, -0.05, f64::NAN, f64::INFINITY] {
             for p in Preset::ALL {
-                assert!(matches!(
-                    p.layout(bad),
-                    Err(LayoutError::InvalidParameter { .. })
-                ));
+                assert!(matches!(p.layout(bad), Err(LayoutError::Parameter(_))));
             }
         }
     }

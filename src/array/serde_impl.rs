@@ -16,10 +16,11 @@ struct RawAccelerometer {
     noise_std: Option<f64>,
 }
 
-/// A layout as written in a file.
+/// A layout as written in a file (`Layout` deserialises through it with
+/// `#[serde(try_from)]`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct RawLayout {
+pub(crate) struct RawLayout {
     accelerometers: Vec<RawAccelerometer>,
 }
 
@@ -60,19 +61,6 @@ impl From<Layout> for RawLayout {
     }
 }
 
-impl Serialize for Layout {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        RawLayout::from(self.clone()).serialize(serializer)
-    }
-}
-
-impl<'de> Deserialize<'de> for Layout {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let raw = RawLayout::deserialize(deserializer)?;
-        Layout::try_from(raw).map_err(serde::de::Error::custom)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use crate::array::{Layout, config1, tetrahedron};
@@ -108,7 +96,10 @@ mod tests {
         let e = serde_json::from_str::<Layout>(zero)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("sensor a2: sensing axis has zero length"), "{e}");
+        assert!(
+            e.contains("sensor a2: axis must have a length of at least"),
+            "{e}"
+        );
         let dup = r#"{"accelerometers":[{"position":[0,0,0],"axis":[1,0,0]},{"position":[0,0,0],"axis":[1,0,0]}]}"#;
         let e = serde_json::from_str::<Layout>(dup).unwrap_err().to_string();
         assert!(e.contains("sensors a1 and a2"), "{e}");

@@ -1,6 +1,6 @@
 //! Centripetal strategies: how the `ω × (ω × r)` term of the lever-arm effect (paper eq. 1–2)
 //! is removed from a specific-force reading taken at lever arm `r` (paper sections 2.1, 2.2
-//! and 3; DESIGN.md §1 "Rectification residuals in general form" and §3).
+//! and 3; `docs/model.md`, "Rectification residuals").
 //!
 //! The caller has already removed the tangential term `ω̇ × r`, so the reading is
 //! `f_P = f + W(ω) r` with `W(ω) = ω ωᵀ − |ω|² I`. A [`CentripetalStrategy`] turns it into an
@@ -8,10 +8,10 @@
 //!
 //! | strategy | what it does | DC residual it leaves |
 //! |---|---|---|
-//! | [`LowPass`] | low-pass filter the reading (§2.1) | `⟨W(ω)⟩ r = (Σ − tr Σ I) r`, eq. 8 generalised |
-//! | [`Mechanical`] | subtract `W(ω_g) r` with the gyro rate (§2.2) | `−(m Δωᵀ + Δω mᵀ − 2(m·Δω) I + W(Δω)) r` plus the AC of the same |
-//! | [`MechanicalLowPass`] | both | the mechanical DC residual only |
-//! | [`FrequencyThreshold`] | §3: low-pass below Ω\*, mechanical + low-pass above | the smaller of the two (up to the hysteresis band) |
+//! | [`LowPass`] ([`LowPassConfig`]) | low-pass filter the reading (§2.1) | `⟨W(ω)⟩ r = (Σ − tr Σ I) r`, eq. 8 generalised |
+//! | [`Mechanical`] ([`MechanicalConfig`]) | subtract `W(ω_g) r` with the gyro rate (§2.2) | `−(m Δωᵀ + Δω mᵀ − 2(m·Δω) I + W(Δω)) r` plus the AC of the same |
+//! | [`MechanicalLowPass`] ([`MechanicalLowPassConfig`]) | both | the mechanical DC residual only |
+//! | [`FrequencyThreshold`] ([`FrequencyThresholdConfig`]) | §3: low-pass below Ω\*, mechanical + low-pass above | the smaller of the two (up to the hysteresis band) |
 //!
 //! with `Σ = ⟨ω ωᵀ⟩`, `m = ⟨ω⟩` and the gyro error `Δω = ω_g − ω` (a constant bias).
 //! [`threshold`] derives the angular-frequency threshold Ω\* where the two residuals are
@@ -21,20 +21,24 @@
 //!
 //! # Design
 //!
-//! Configuration apart from state (STYLE.md): each strategy is an immutable value validated
-//! by its constructor; the caller owns a small `Copy` state made by
-//! [`CentripetalStrategy::init`]; [`CentripetalStrategy::step`] is infallible and
-//! allocation-free. The trait is deliberately small (three methods) so the streaming
-//! compensator can hold any strategy.
+//! Configuration apart from state ([`crate::process`]): a strategy is built once by the
+//! compensator from a configuration ([`BuildCentripetal`]: [`LowPassConfig`],
+//! [`MechanicalConfig`], [`MechanicalLowPassConfig`], [`FrequencyThresholdConfig`] or your
+//! own) and the compensator's [`Stream`] (the lever arm and the sample rate, given once), and
+//! then runs as a [`Process`] on a caller-owned state. The mode a strategy reports is its own
+//! type ([`CentripetalStrategy::Mode`]): the built-in strategies report [`CentripetalMode`],
+//! a strategy written elsewhere reports whatever describes it (`examples/custom_strategy.rs`
+//! writes one with nothing but the public API).
 //!
 //! # Non-finite samples
 //!
-//! Every strategy treats a sample in which `f_p` or `omega_gyro` has a NaN or infinite
-//! component the same way: nothing in the state is updated (no filter, estimator or mode
-//! change), the previous output is returned again with [`CentripetalOutput::skipped`] set,
-//! and the state's skipped counter is incremented. The next finite sample continues as if the
-//! bad one had never arrived.
+//! As every [`Process`], a strategy assumes admissible input (finite, within the stream's
+//! bounds): the compensator drops a bad sample before it reaches the strategy and calls
+//! [`Process::skip`] instead, which the frequency-threshold strategy uses to keep its clock.
 
+use crate::error::{ParameterError, Requirement};
+use crate::process::{Finite, Process};
+use crate::stream::Stream;
 use core::fmt;
 use nalgebra::{RealField, Vector3};
 
@@ -50,16 +54,20 @@ pub use rectification::{
     SimulatedResidual, SimulationSettings, dc_residual, low_pass_dc_residual,
     mechanical_dc_residual, simulate_dc_residual, small_angle_moments,
 };
-pub use strategies::{LowPass, Mechanical, MechanicalLowPass, MechanicalState};
+pub use strategies::{
+    LowPass, LowPassConfig, Mechanical, MechanicalConfig, MechanicalLowPass,
+    MechanicalLowPassConfig,
+};
 pub use threshold::{
     ResidualCoefficients, ResidualNorms, ThresholdProblem, VibrationShape, closed_form_threshold,
     worst_sign_threshold,
 };
 
-/// How the centripetal term is being removed (paper sections 2.1, 2.2 and 3).
+/// How a built-in strategy removes the centripetal term (paper sections 2.1, 2.2 and 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+#[non_exhaustive]
 pub enum CentripetalMode {
     /// The reading is low-pass filtered; the term's DC (eq. 8) remains.
     LowPass,
@@ -83,193 +91,119 @@ impl CentripetalMode {
 
 impl fmt::Display for CentripetalMode {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
+        f.pad(self.as_str())
     }
 }
 
-/// One output sample of a [`CentripetalStrategy`].
+/// One sample for a [`CentripetalStrategy`]: the specific force at the lever arm with the
+/// tangential term already removed, `f_P − ω̇ × r` (m/s²), and the gyro rate ω_g (rad/s).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CentripetalOutput<T: RealField + Copy> {
-    /// Estimate of the specific force at the reference point, m/s² (eq. 1 solved for
-    /// `f_ib`, centripetal part).
-    pub force: Vector3<T>,
-    /// The mode that produced `force`.
-    pub mode: CentripetalMode,
-    /// `true` when the input sample had a non-finite component and was skipped: `force` is
-    /// then the previous output and the state did not change (module docs).
-    pub skipped: bool,
+pub struct CentripetalInput<T: RealField + Copy> {
+    /// `f_P − ω̇ × r`, m/s².
+    pub f_p: Vector3<T>,
+    /// The gyro rate, rad/s.
+    pub omega_gyro: Vector3<T>,
+}
+
+impl<T: RealField + Copy> Finite for CentripetalInput<T> {
+    #[inline]
+    fn is_finite(&self) -> bool {
+        self.f_p.is_finite() && self.omega_gyro.is_finite()
+    }
 }
 
 /// A way of removing the centripetal term `ω × (ω × r)` (paper eq. 2, first term) from a
-/// specific-force reading at lever arm `r`.
+/// specific-force reading at lever arm `r`: a [`Process`] from [`CentripetalInput`] to the
+/// estimate of the specific force at the reference point (m/s²), plus the mode it is in and
+/// a way to start its filters settled.
 ///
-/// Implementations are immutable configuration; the caller owns the [`Self::State`].
+/// Built by the compensator from a [`BuildCentripetal`] configuration and its [`Stream`],
+/// so it knows `r` and the sample rate without being told twice.
+///
 /// ```
-/// use leverarm::centripetal::{CentripetalStrategy, MechanicalLowPass};
-/// use leverarm::filter::ButterworthLowPass;
+/// use leverarm::centripetal::{BuildCentripetal, CentripetalInput, CentripetalStrategy, MechanicalLowPassConfig};
+/// use leverarm::filter::LowPassSpec;
+/// use leverarm::process::Process;
+/// use leverarm::stream::Stream;
 /// use nalgebra::Vector3;
 ///
 /// let r = Vector3::new(1.0, 0.0, 0.0);
-/// let s = MechanicalLowPass::new(r, ButterworthLowPass::new(2, 1.0, 100.0)?)?;
+/// let stream = Stream::new(r, 100.0)?;
+/// let s = MechanicalLowPassConfig::new(LowPassSpec::new(2, 1.0)?).build(&stream)?;
 /// let mut state = s.init();
 /// let f_ref = Vector3::new(0.0, 0.0, 9.8);
 /// s.settle(&mut state, &f_ref);
 /// let w = Vector3::new(0.0, 0.0, 2.0);
 /// let f_p = f_ref + w.cross(&w.cross(&r)); // what the triad at r feels
-/// let out = s.step(&mut state, &f_p, &w);
-/// assert!((out.force - f_ref).norm() < 1e-12);
-/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// let out = s.step(&mut state, CentripetalInput { f_p, omega_gyro: w });
+/// assert!((out - f_ref).norm() < 1e-12);
+/// # Ok::<(), leverarm::error::ParameterError>(())
 /// ```
-pub trait CentripetalStrategy<T: RealField + Copy> {
-    /// The caller-owned run-time state.
-    type State: Clone + fmt::Debug;
+pub trait CentripetalStrategy<T: RealField + Copy>:
+    for<'a> Process<Input<'a> = CentripetalInput<T>, Output = Vector3<T>>
+{
+    /// What the strategy reports as its mode ([`CentripetalMode`] for the built-in ones).
+    type Mode: Copy + fmt::Debug + fmt::Display + PartialEq;
 
-    /// A fresh state (filters at zero, estimators empty).
-    fn init(&self) -> Self::State;
+    /// The mode in force in `state` (after the last step).
+    fn mode(&self, state: &Self::State) -> Self::Mode;
 
     /// Put `state` in the steady state for a constant reference-point specific force `force`
     /// (m/s²), so that filters start without a transient (e.g. at gravity from a first
-    /// levelling). Estimators, modes and counters are left as they are. A `force` with a
-    /// non-finite component resets the filters to zero instead.
+    /// levelling). Estimators, modes and counters are left as they are. `force` must be
+    /// admissible (finite).
     fn settle(&self, state: &mut Self::State, force: &Vector3<T>);
-
-    /// Process one sample: `f_p` is the specific force at the lever arm with the tangential
-    /// term already removed (m/s²), `omega_gyro` the gyro rate (rad/s). Returns the estimate
-    /// of the specific force at the reference point. Infallible and allocation-free; a
-    /// non-finite input is skipped and flagged (module docs).
-    fn step(
-        &self,
-        state: &mut Self::State,
-        f_p: &Vector3<T>,
-        omega_gyro: &Vector3<T>,
-    ) -> CentripetalOutput<T>;
-
-    /// Drop a sample for a reason the strategy cannot see (e.g. a non-finite
-    /// accelerometer-array reading in [`crate::compensate::LeverArmCompensator`]): the state
-    /// changes exactly as for a non-finite input to [`Self::step`] (only the skipped counter),
-    /// and the previous output is returned flagged as skipped.
-    ///
-    /// The provided implementation hands `step` an infinite reading, which every strategy
-    /// must skip (module docs, "Non-finite samples").
-    fn skip(&self, state: &mut Self::State) -> CentripetalOutput<T> {
-        let inf = T::one() / T::zero();
-        self.step(state, &Vector3::repeat(inf), &Vector3::zeros())
-    }
-
-    /// The lever arm `r` (m) the strategy compensates, `None` when it does not use one
-    /// ([`LowPass`]). The compensator checks that it equals its own.
-    fn configured_lever_arm(&self) -> Option<Vector3<T>> {
-        None
-    }
-
-    /// The sample rate (Hz) the strategy's low-pass filter was designed for, `None` without a
-    /// filter ([`Mechanical`]). The compensator checks that it matches its sample interval.
-    fn sample_rate(&self) -> Option<f64> {
-        None
-    }
 }
 
-/// An invalid strategy, threshold or simulation parameter; every variant names the field.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum StrategyError {
-    /// A value (or a vector component) is NaN or infinite.
-    #[error("{field} must be finite")]
-    NonFinite {
-        /// Name of the field at fault, e.g. `lever_arm`.
-        field: &'static str,
-    },
-    /// A value (or a vector component) that must be ≥ 0 is negative.
-    #[error("{field} must be non-negative, got {value}")]
-    Negative {
-        /// Name of the field at fault, e.g. `gyro_error_bound`.
-        field: &'static str,
-        /// The offending value (component).
-        value: f64,
-    },
-    /// A value that must be > 0 is zero or negative.
-    #[error("{field} must be positive, got {value}")]
-    NotPositive {
-        /// Name of the field at fault, e.g. `time_constant`.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-    },
-    /// A value is outside its allowed interval `[min, max)`.
-    #[error("{field} must be in [{min}, {max}), got {value}")]
-    OutOfRange {
-        /// Name of the field at fault, e.g. `hysteresis`.
-        field: &'static str,
-        /// The offending value.
-        value: f64,
-        /// Smallest allowed value.
-        min: f64,
-        /// Allowed values are below this.
-        max: f64,
-    },
+/// A centripetal strategy's configuration: everything but the lever arm and the sample rate,
+/// which [`BuildCentripetal::build`] takes from the compensator's [`Stream`].
+pub trait BuildCentripetal<T: RealField + Copy> {
+    /// The strategy it builds.
+    type Strategy: CentripetalStrategy<T>;
+
+    /// Validate the configuration against `stream` and build the strategy.
+    ///
+    /// # Errors
+    /// A [`ParameterError`] naming the field at fault (e.g. a filter cutoff at or above the
+    /// stream's Nyquist rate).
+    fn build(&self, stream: &Stream<T>) -> Result<Self::Strategy, ParameterError>;
 }
 
 /// `T` → `f64` for error messages.
 pub(crate) fn to_f64<T: RealField + Copy>(x: T) -> f64 {
-    x.to_subset().unwrap_or(f64::NAN)
+    crate::stream::to_f64(x)
 }
 
-/// Every component finite, else [`StrategyError::NonFinite`].
+/// Every component finite.
 pub(crate) fn check_finite_vec<T: RealField + Copy>(
     v: &Vector3<T>,
     field: &'static str,
-) -> Result<(), StrategyError> {
-    if crate::filter::vector_is_finite(v) {
-        Ok(())
-    } else {
-        Err(StrategyError::NonFinite { field })
-    }
+) -> Result<(), ParameterError> {
+    Requirement::Finite.check_all(field, v.iter().map(|c| to_f64(*c)))
 }
 
 /// Finite and ≥ 0 (every component).
 pub(crate) fn check_non_negative_vec<T: RealField + Copy>(
     v: &Vector3<T>,
     field: &'static str,
-) -> Result<(), StrategyError> {
-    check_finite_vec(v, field)?;
-    for c in v.iter() {
-        check_non_negative(*c, field)?;
-    }
-    Ok(())
+) -> Result<(), ParameterError> {
+    Requirement::NonNegative.check_all(field, v.iter().map(|c| to_f64(*c)))
 }
 
 /// Finite and ≥ 0.
 pub(crate) fn check_non_negative<T: RealField + Copy>(
     x: T,
     field: &'static str,
-) -> Result<(), StrategyError> {
-    if !x.is_finite() {
-        return Err(StrategyError::NonFinite { field });
-    }
-    if x < T::zero() {
-        return Err(StrategyError::Negative {
-            field,
-            value: to_f64(x),
-        });
-    }
-    Ok(())
+) -> Result<(), ParameterError> {
+    Requirement::NonNegative.check(field, to_f64(x)).map(|_| ())
 }
 
 /// Finite and > 0.
 pub(crate) fn check_positive<T: RealField + Copy>(
     x: T,
     field: &'static str,
-) -> Result<(), StrategyError> {
-    if !x.is_finite() {
-        return Err(StrategyError::NonFinite { field });
-    }
-    if x <= T::zero() {
-        return Err(StrategyError::NotPositive {
-            field,
-            value: to_f64(x),
-        });
-    }
-    Ok(())
+) -> Result<(), ParameterError> {
+    Requirement::Positive.check(field, to_f64(x)).map(|_| ())
 }
 
 #[cfg(test)]
@@ -284,28 +218,25 @@ mod tests {
             CentripetalMode::MechanicalLowPass.to_string(),
             "mechanical-low-pass"
         );
+        assert_eq!(format!("{:>10}", CentripetalMode::LowPass), "  low-pass");
     }
 
     #[test]
     fn checks_name_the_field() {
         let bad = Vector3::new(1.0, f64::NAN, 0.0);
+        let e = check_finite_vec(&bad, "lever_arm").unwrap_err();
+        assert_eq!((e.field, e.requirement), ("lever_arm", Requirement::Finite));
+        let e =
+            check_non_negative_vec(&Vector3::new(0.0, -1.0, 0.0), "gyro_error_bound").unwrap_err();
         assert_eq!(
-            check_finite_vec(&bad, "lever_arm"),
-            Err(StrategyError::NonFinite { field: "lever_arm" })
+            e,
+            ParameterError::new("gyro_error_bound", Requirement::NonNegative, -1.0)
+                .with_component(1)
         );
+        let e = check_positive(0.0f32, "time_constant").unwrap_err();
         assert_eq!(
-            check_non_negative_vec(&Vector3::new(0.0, -1.0, 0.0), "gyro_error_bound"),
-            Err(StrategyError::Negative {
-                field: "gyro_error_bound",
-                value: -1.0
-            })
-        );
-        assert_eq!(
-            check_positive(0.0f32, "time_constant"),
-            Err(StrategyError::NotPositive {
-                field: "time_constant",
-                value: 0.0
-            })
+            e,
+            ParameterError::new("time_constant", Requirement::Positive, 0.0)
         );
         let msg = check_positive(-2.0, "time_constant")
             .unwrap_err()

@@ -69,22 +69,27 @@ use super::threshold::{
     ResidualCoefficients, VibrationShape, mechanical_constant, sign_vertices, worst_sign_threshold,
 };
 use super::{
-    CentripetalMode, CentripetalOutput, CentripetalStrategy, StrategyError, check_finite_vec,
-    check_non_negative, check_non_negative_vec, check_positive, to_f64,
+    BuildCentripetal, CentripetalInput, CentripetalMode, CentripetalStrategy, check_non_negative,
+    check_non_negative_vec, check_positive, to_f64,
 };
-use crate::filter::{ButterworthLowPass, LowPassState3, vector_is_finite};
+use crate::error::{ParameterError, Requirement};
+use crate::filter::{ButterworthLowPass, LowPassSpec, LowPassState};
 use crate::kinematics::centripetal;
+use crate::process::Process;
+use crate::stream::Stream;
 use nalgebra::{RealField, Vector3};
 
 /// The leaky integrator runs 4× faster than the averages (`T_L = τ/4`), so its start-up
 /// transient has died out (e⁻⁴) by the time the moment averages restart.
 const LEAK: f64 = 4.0;
 
-/// The configuration of [`FrequencyThreshold`], checked by [`FrequencyThreshold::new`].
+/// The configuration of [`FrequencyThreshold`], checked when it is built against the
+/// compensator's [`Stream`] (which gives the lever arm and the sample rate).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct FrequencyThresholdConfig<T: RealField + Copy> {
-    /// Lever arm `r` of the triad from the reference point, m.
-    pub lever_arm: Vector3<T>,
+    /// The low-pass filter of both modes.
+    pub low_pass: LowPassSpec,
     /// Per-axis bound on the gyro error `|Δω_i|`, rad/s (≥ 0): the bias the mechanical
     /// compensation has to live with. A vector because gyro axes differ; use
     /// `Vector3::repeat(δ)` for the paper's 0.2 °/s on every axis. Its signs are unknown, so
@@ -108,11 +113,11 @@ pub struct FrequencyThresholdConfig<T: RealField + Copy> {
 }
 
 impl<T: RealField + Copy> FrequencyThresholdConfig<T> {
-    /// The configuration with the defaults for everything but the lever arm (m), the gyro
-    /// error bound (rad/s per axis) and the time constant (s).
-    pub fn new(lever_arm: Vector3<T>, gyro_error_bound: Vector3<T>, time_constant: T) -> Self {
+    /// The configuration with the defaults for everything but the filter, the gyro error
+    /// bound (rad/s per axis) and the time constant (s).
+    pub fn new(low_pass: LowPassSpec, gyro_error_bound: Vector3<T>, time_constant: T) -> Self {
         Self {
-            lever_arm,
+            low_pass,
             gyro_error_bound,
             time_constant,
             hysteresis: nalgebra::convert(0.04),
@@ -125,13 +130,13 @@ impl<T: RealField + Copy> FrequencyThresholdConfig<T> {
     /// [`Self::new`] with the same gyro error bound on every axis given in °/s (the paper's
     /// 0.2 °/s).
     pub fn from_degrees(
-        lever_arm: Vector3<T>,
+        low_pass: LowPassSpec,
         gyro_error_bound_deg_s: T,
         time_constant: T,
     ) -> Self {
         let rad: T = nalgebra::convert(core::f64::consts::PI / 180.0);
         Self::new(
-            lever_arm,
+            low_pass,
             Vector3::repeat(gyro_error_bound_deg_s * rad),
             time_constant,
         )
@@ -142,7 +147,8 @@ impl<T: RealField + Copy> FrequencyThresholdConfig<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrequencyThreshold<T: RealField + Copy> {
     config: FrequencyThresholdConfig<T>,
-    filter: ButterworthLowPass<T>,
+    lever_arm: Vector3<T>,
+    filter: ButterworthLowPass<Vector3<T>>,
     /// `|B(ẑ, Δω_v) r|` per sign vertex v: the small-angle mean is `μ = (θγ/2) ẑ`, so
     /// `b_v = (θγ/2) β_v` needs no per-sample norm.
     betas: [T; 4],
@@ -180,7 +186,7 @@ pub struct VibrationEstimate<T: RealField + Copy> {
 /// The caller-owned state of [`FrequencyThreshold`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrequencyThresholdState<T: RealField + Copy> {
-    filter: LowPassState3<T>,
+    filter: LowPassState<Vector3<T>>,
     mean_acc: Vector3<T>,
     var_acc: Vector3<T>,
     phi: Vector3<T>,
@@ -194,8 +200,6 @@ pub struct FrequencyThresholdState<T: RealField + Copy> {
     mode: CentripetalMode,
     switches: u64,
     estimate: VibrationEstimate<T>,
-    last: Vector3<T>,
-    skipped: u64,
 }
 
 impl<T: RealField + Copy> FrequencyThresholdState<T> {
@@ -211,56 +215,48 @@ impl<T: RealField + Copy> FrequencyThresholdState<T> {
     pub fn estimate(&self) -> &VibrationEstimate<T> {
         &self.estimate
     }
-    /// Samples processed (skipped ones not counted).
+    /// Samples processed (dropped ones not counted).
     pub fn samples(&self) -> u64 {
         self.samples
     }
-    /// Non-finite samples skipped.
-    pub fn skipped(&self) -> u64 {
-        self.skipped
+}
+
+impl<T: RealField + Copy> BuildCentripetal<T> for FrequencyThresholdConfig<T> {
+    type Strategy = FrequencyThreshold<T>;
+    fn build(&self, stream: &Stream<T>) -> Result<FrequencyThreshold<T>, ParameterError> {
+        FrequencyThreshold::new(
+            *self,
+            *stream.lever_arm(),
+            self.low_pass.design(stream.sample_rate())?,
+        )
     }
 }
 
 impl<T: RealField + Copy> FrequencyThreshold<T> {
-    /// Validate `config` and build the strategy around `filter`, which also fixes the sample
-    /// interval.
+    /// Validate `config` and build the strategy for `lever_arm` around `filter`, which also
+    /// fixes the sample interval.
     ///
     /// # Errors
-    /// [`StrategyError`] naming `lever_arm` (non-finite), `gyro_error_bound` (non-finite or
-    /// negative), `time_constant` (not positive, or shorter than 4 sample intervals of
-    /// `filter`), `hysteresis` (outside [0, 0.5)),
-    /// `hold_time`, `gyro_noise_std` or `rate_guard` (non-finite or negative).
-    pub fn new(
+    /// A [`ParameterError`] naming `gyro_error_bound` (non-finite or negative),
+    /// `time_constant` (not positive, or shorter than 4 sample intervals of `filter`),
+    /// `hysteresis` (outside [0, 0.5)), `hold_time`, `gyro_noise_std` or `rate_guard`
+    /// (non-finite or negative).
+    fn new(
         config: FrequencyThresholdConfig<T>,
-        filter: ButterworthLowPass<T>,
-    ) -> Result<Self, StrategyError> {
-        check_finite_vec(&config.lever_arm, "lever_arm")?;
+        lever_arm: Vector3<T>,
+        filter: ButterworthLowPass<Vector3<T>>,
+    ) -> Result<Self, ParameterError> {
         check_non_negative_vec(&config.gyro_error_bound, "gyro_error_bound")?;
         check_positive(config.time_constant, "time_constant")?;
         let min_tau = 4.0 * filter.sample_interval();
-        if to_f64(config.time_constant) < min_tau {
-            return Err(StrategyError::OutOfRange {
-                field: "time_constant",
-                value: to_f64(config.time_constant),
-                min: min_tau,
-                max: f64::INFINITY,
-            });
+        Requirement::InRange {
+            min: min_tau,
+            max: f64::INFINITY,
         }
+        .check("time_constant", to_f64(config.time_constant))?;
+        let h = to_f64(config.hysteresis);
+        Requirement::InRange { min: 0.0, max: 0.5 }.check("hysteresis", h)?;
         let h = config.hysteresis;
-        let half: T = nalgebra::convert(0.5);
-        if !h.is_finite() {
-            return Err(StrategyError::NonFinite {
-                field: "hysteresis",
-            });
-        }
-        if h < T::zero() || h >= half {
-            return Err(StrategyError::OutOfRange {
-                field: "hysteresis",
-                value: to_f64(h),
-                min: 0.0,
-                max: 0.5,
-            });
-        }
         check_non_negative(config.hold_time, "hold_time")?;
         check_non_negative(config.gyro_noise_std, "gyro_noise_std")?;
         if let Some(g) = config.rate_guard {
@@ -270,21 +266,21 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
         let dt_f = filter.sample_interval();
         let dt: T = nalgebra::convert(dt_f);
         let tau = to_f64(config.time_constant);
-        let alpha_f = -(-dt_f / tau).exp_m1(); // α = 1 − e^(−Δt/τ), accurately
+        let alpha_f = -crate::math::exp_m1(-dt_f / tau); // α = 1 − e^(−Δt/τ), accurately
         let alpha: T = nalgebra::convert(alpha_f);
-        let leak_f = -(-dt_f * LEAK / tau).exp_m1(); // 1 − λ for the integrator
+        let leak_f = -crate::math::exp_m1(-dt_f * LEAK / tau); // 1 − λ for the integrator
         let lambda_f = 1.0 - leak_f;
         let noise_f = to_f64(config.gyro_noise_std);
         let one = T::one();
         let vertices = sign_vertices(&config.gyro_error_bound);
-        let constants = vertices.map(|v| mechanical_constant(&config.lever_arm, &v));
+        let constants = vertices.map(|v| mechanical_constant(&lever_arm, &v));
         let unit_mean = VibrationShape {
             second_moment: nalgebra::Matrix3::zeros(),
             mean: Vector3::z(),
         };
-        let betas = vertices.map(|v| unit_mean.mechanical_linear(&config.lever_arm, &v));
+        let betas = vertices.map(|v| unit_mean.mechanical_linear(&lever_arm, &v));
         let bound_norm = config.gyro_error_bound.norm();
-        let samples_for = |t: f64| (t * filter.sample_rate()).ceil().max(0.0) as u64;
+        let samples_for = |t: f64| crate::math::ceil(t * filter.sample_rate()).max(0.0) as u64;
         Ok(Self {
             betas,
             constants,
@@ -313,6 +309,7 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
             restart_samples: samples_for(tau),
             refresh_every: (samples_for(tau) / 64).clamp(1, 64),
             config,
+            lever_arm,
             filter,
         })
     }
@@ -322,8 +319,12 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
         &self.config
     }
     /// The low-pass filter.
-    pub fn filter(&self) -> &ButterworthLowPass<T> {
+    pub fn filter(&self) -> &ButterworthLowPass<Vector3<T>> {
         &self.filter
+    }
+    /// The lever arm `r`, m (the stream's).
+    pub fn lever_arm(&self) -> &Vector3<T> {
+        &self.lever_arm
     }
 
     /// The threshold Ω\* (rad/s) for the vibration currently estimated in `state`, worst
@@ -332,7 +333,7 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
         let e = &state.estimate;
         worst_sign_threshold(
             &VibrationShape::small_angle(e.pitch_amplitude, e.roll_amplitude),
-            &self.config.lever_arm,
+            &self.lever_arm,
             &self.config.gyro_error_bound,
         )
     }
@@ -409,7 +410,7 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
         let eight: T = nalgebra::convert(8.0);
         let (t2, g2) = (pitch * pitch, roll * roll);
         let (s1, s2, s3) = (t2 / two, g2 / two, three * t2 * g2 / eight);
-        let r = &self.config.lever_arm;
+        let r = &self.lever_arm;
         // (S − tr S I) r for diagonal S
         let a = Vector3::new((s2 + s3) * r.x, (s1 + s3) * r.y, (s1 + s2) * r.z).norm();
         let kappa = pitch * roll / two;
@@ -449,13 +450,15 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
     }
 }
 
-impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
+impl<T: RealField + Copy> Process for FrequencyThreshold<T> {
+    type Input<'a> = CentripetalInput<T>;
+    type Output = Vector3<T>;
     type State = FrequencyThresholdState<T>;
 
     fn init(&self) -> Self::State {
         let z = Vector3::zeros();
         FrequencyThresholdState {
-            filter: self.filter.state3(),
+            filter: self.filter.init(),
             mean_acc: z,
             var_acc: z,
             phi: z,
@@ -474,38 +477,11 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
                 roll_amplitude: T::zero(),
                 mean_rate: z,
             },
-            last: z,
-            skipped: 0,
         }
     }
 
-    fn settle(&self, state: &mut Self::State, force: &Vector3<T>) {
-        self.filter.settle3(&mut state.filter, force);
-        state.last = state.filter.last_output();
-    }
-
-    fn configured_lever_arm(&self) -> Option<Vector3<T>> {
-        Some(self.config.lever_arm)
-    }
-
-    fn sample_rate(&self) -> Option<f64> {
-        Some(self.filter.sample_rate())
-    }
-
-    fn step(
-        &self,
-        state: &mut Self::State,
-        f_p: &Vector3<T>,
-        omega_gyro: &Vector3<T>,
-    ) -> CentripetalOutput<T> {
-        if !(vector_is_finite(f_p) && vector_is_finite(omega_gyro)) {
-            state.skipped = state.skipped.saturating_add(1);
-            return CentripetalOutput {
-                force: state.last,
-                mode: state.mode,
-                skipped: true,
-            };
-        }
+    fn step(&self, state: &mut Self::State, input: CentripetalInput<T>) -> Vector3<T> {
+        let omega_gyro = &input.omega_gyro;
         self.accumulate(state, omega_gyro);
         state.samples = state.samples.saturating_add(1);
         state.since_switch = state.since_switch.saturating_add(1);
@@ -530,27 +506,21 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
                 state.since_switch = 0;
             }
         }
-        let input = match state.mode {
-            CentripetalMode::LowPass => *f_p,
-            _ => f_p - centripetal(omega_gyro, &self.config.lever_arm),
+        let x = match state.mode {
+            CentripetalMode::LowPass => input.f_p,
+            _ => input.f_p - centripetal(omega_gyro, &self.lever_arm),
         };
-        if !vector_is_finite(&input) {
-            // a finite rate so large that the centripetal term overflows: the filter must
-            // not see it (the estimator already has; such rates are outside any gyro's range)
-            state.skipped = state.skipped.saturating_add(1);
-            return CentripetalOutput {
-                force: state.last,
-                mode: state.mode,
-                skipped: true,
-            };
-        }
-        let force = self.filter.process3(&mut state.filter, &input);
-        state.last = force;
-        CentripetalOutput {
-            force,
-            mode: state.mode,
-            skipped: false,
-        }
+        self.filter.step(&mut state.filter, x)
+    }
+}
+
+impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
+    type Mode = CentripetalMode;
+    fn mode(&self, state: &FrequencyThresholdState<T>) -> CentripetalMode {
+        state.mode
+    }
+    fn settle(&self, state: &mut Self::State, force: &Vector3<T>) {
+        self.filter.settle(&mut state.filter, *force);
     }
 }
 
@@ -560,9 +530,17 @@ mod tests {
     use crate::motion::{AngularMotion, AngularVibration};
     use approx::assert_relative_eq;
 
+    fn spec() -> LowPassSpec {
+        LowPassSpec::new(2, 0.05).unwrap()
+    }
+
+    fn input(f_p: Vector3<f64>, omega_gyro: Vector3<f64>) -> CentripetalInput<f64> {
+        CentripetalInput { f_p, omega_gyro }
+    }
+
     fn strategy(fs: f64, tau: f64) -> FrequencyThreshold<f64> {
-        let cfg = FrequencyThresholdConfig::from_degrees(Vector3::x(), 0.2, tau);
-        FrequencyThreshold::new(cfg, ButterworthLowPass::new(2, 0.05, fs).unwrap()).unwrap()
+        let cfg = FrequencyThresholdConfig::from_degrees(spec(), 0.2, tau);
+        cfg.build(&Stream::new(Vector3::x(), fs).unwrap()).unwrap()
     }
 
     #[test]
@@ -572,7 +550,7 @@ mod tests {
         let mut st = s.init();
         for k in 0..3000 {
             let w = v.rate(k as f64 * 0.01);
-            s.step(&mut st, &w, &w);
+            s.step(&mut st, input(w, w));
         }
         let e = st.estimate();
         assert_relative_eq!(
@@ -590,7 +568,7 @@ mod tests {
         let mut st = s.init();
         let w = Vector3::new(0.0, 0.0, 0.5); // 29 °/s turn, no vibration
         for _ in 0..300 {
-            s.step(&mut st, &Vector3::zeros(), &w);
+            s.step(&mut st, input(Vector3::zeros(), w));
         }
         assert_eq!(st.mode(), CentripetalMode::MechanicalLowPass);
         // without the guard the paper's criterion alone keeps low-pass (Ω̂ = 0)
@@ -598,28 +576,26 @@ mod tests {
             rate_guard: None,
             ..*s.config()
         };
-        let s = FrequencyThreshold::new(cfg, *s.filter()).unwrap();
+        let s = cfg
+            .build(&Stream::new(Vector3::x(), 100.0).unwrap())
+            .unwrap();
         let mut st = s.init();
         for _ in 0..300 {
-            s.step(&mut st, &Vector3::zeros(), &w);
+            s.step(&mut st, input(Vector3::zeros(), w));
         }
         assert_eq!(st.mode(), CentripetalMode::LowPass);
     }
 
     #[test]
     fn run_time_coefficients_equal_the_design_time_ones() {
-        let cfg = FrequencyThresholdConfig::new(
-            Vector3::new(0.3, -0.7, 0.5),
-            Vector3::new(0.003, 0.001, 0.002),
-            1.0,
-        );
-        let s =
-            FrequencyThreshold::new(cfg, ButterworthLowPass::new(2, 0.05, 100.0).unwrap()).unwrap();
+        let r = Vector3::new(0.3, -0.7, 0.5);
+        let cfg = FrequencyThresholdConfig::new(spec(), Vector3::new(0.003, 0.001, 0.002), 1.0);
+        let s = cfg.build(&Stream::new(r, 100.0).unwrap()).unwrap();
         for &(t, g) in &[(0.1, 0.05), (0.0, 0.2), (0.17, 0.17), (0.01, 0.0)] {
             let fast = s.vertex_coefficients(t, g);
             let shape = VibrationShape::small_angle(t, g);
             for (k, v) in sign_vertices(&cfg.gyro_error_bound).iter().enumerate() {
-                let slow = shape.coefficients(&cfg.lever_arm, v);
+                let slow = shape.coefficients(&r, v);
                 assert_relative_eq!(fast[k].low_pass, slow.low_pass, max_relative = 1e-14);
                 assert_relative_eq!(
                     fast[k].mechanical_linear,
@@ -637,18 +613,25 @@ mod tests {
         let mut st = s.init();
         let bias = Vector3::repeat(0.2f64.to_radians());
         for _ in 0..500 {
-            s.step(&mut st, &Vector3::new(0.0, 0.0, 9.8), &bias);
+            s.step(&mut st, input(Vector3::new(0.0, 0.0, 9.8), bias));
         }
         assert_eq!(st.mode(), CentripetalMode::LowPass);
         assert_eq!(st.switches(), 0);
         assert_eq!(st.estimate().angular_frequency, 0.0);
         // f32 too
-        let cfg = FrequencyThresholdConfig::from_degrees(Vector3::x(), 0.2f32, 0.5);
-        let s =
-            FrequencyThreshold::new(cfg, ButterworthLowPass::new(2, 0.05, 100.0).unwrap()).unwrap();
+        let cfg = FrequencyThresholdConfig::from_degrees(spec(), 0.2f32, 0.5);
+        let s = cfg
+            .build(&Stream::new(Vector3::x(), 100.0).unwrap())
+            .unwrap();
         let mut st = s.init();
         for _ in 0..500 {
-            s.step(&mut st, &Vector3::new(0.0, 0.0, 9.8), &bias.cast::<f32>());
+            s.step(
+                &mut st,
+                CentripetalInput {
+                    f_p: Vector3::new(0.0, 0.0, 9.8),
+                    omega_gyro: bias.cast::<f32>(),
+                },
+            );
         }
         assert_eq!(st.estimate().angular_frequency, 0.0);
         assert_eq!(st.mode(), CentripetalMode::LowPass);

@@ -13,10 +13,13 @@
 //! The low-pass filter has unit DC gain, so filtering never changes these DCs; it only
 //! removes the AC around them.
 
-use super::{CentripetalMode, CentripetalStrategy, StrategyError};
+use super::{BuildCentripetal, CentripetalInput, CentripetalMode, CentripetalStrategy};
 use super::{check_finite_vec, check_non_negative, check_positive};
+use crate::error::{ParameterError, Requirement};
 use crate::kinematics::centripetal;
 use crate::motion::{AngularMotion, AngularVibration, RateMoments};
+use crate::process::Process;
+use crate::stream::Stream;
 use nalgebra::{Matrix3, RealField, Vector3};
 
 /// The small-angle moments of the vibration of eq. 5 (rate of eq. 7): the mean
@@ -74,7 +77,7 @@ pub fn dc_residual(
 /// How to simulate a strategy for [`simulate_dc_residual`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationSettings {
-    /// Sample rate, Hz; must equal the rate the strategy's filter was designed for.
+    /// Sample rate, Hz (the strategy is built for it).
     pub sample_rate: f64,
     /// Time to run before averaging starts (filter settling, estimator warm-up), s.
     pub settle_time: f64,
@@ -82,13 +85,13 @@ pub struct SimulationSettings {
     pub periods: u32,
 }
 
-/// What [`simulate_dc_residual`] measured.
+/// What [`simulate_dc_residual`] measured; `M` is the strategy's mode type.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SimulatedResidual {
+pub struct SimulatedResidual<M> {
     /// The output error averaged over the whole periods after settling, m/s².
     pub dc: Vector3<f64>,
     /// The mode at the end of the run.
-    pub final_mode: CentripetalMode,
+    pub final_mode: M,
     /// Mode changes over the whole run.
     pub switches: usize,
     /// Mode changes inside the averaging window (0 for a clean measurement).
@@ -97,77 +100,78 @@ pub struct SimulatedResidual {
     pub samples: usize,
 }
 
-/// Run `strategy` over the vibration of eq. 5–6 and measure its DC residual.
+/// Build the strategy of `config` for the triad at `lever_arm` sampled at
+/// `settings.sample_rate`, run it over the vibration of eq. 5–6 and measure its DC residual.
 ///
 /// The reference point does not accelerate and gravity is left out (`f = 0`): the strategies
 /// are affine in `f` and the filters have unit DC gain, so gravity changes no DC residual
 /// and would only add rounding. The triad at `lever_arm` (m) reads `f_P = W(ω(t)) r` with the
 /// exact rate of eq. 6 (the tangential term is taken as already removed, as the trait
 /// requires); the gyro reads `ω(t) + gyro_error` (rad/s). The strategy runs from its
-/// [`CentripetalStrategy::init`] state for `settle_time`, then its output is averaged over
+/// [`Process::init`] state for `settle_time`, then its output is averaged over
 /// exactly `periods` vibration periods (trapezoid rule, the last partial sample interpolated).
 /// Cost: `(settle_time + periods·2π/Ω)·sample_rate` strategy steps, no allocation.
 ///
 /// # Errors
-/// [`StrategyError`] naming `sample_rate`, `settle_time`, `periods`, `angular_frequency`,
-/// `pitch_amplitude`, `roll_amplitude`, `lever_arm` or `gyro_error`.
-pub fn simulate_dc_residual<T, S>(
-    strategy: &S,
+/// A [`ParameterError`] naming `sample_rate`, `settle_time`, `periods`, `angular_frequency`,
+/// `pitch_amplitude`, `roll_amplitude`, `lever_arm` or `gyro_error`, or the configuration's
+/// own error when it cannot be built for this stream.
+pub fn simulate_dc_residual<T, C>(
+    config: &C,
     vibration: &AngularVibration,
     lever_arm: &Vector3<f64>,
     gyro_error: &Vector3<f64>,
     settings: &SimulationSettings,
-) -> Result<SimulatedResidual, StrategyError>
+) -> Result<SimulatedResidual<<C::Strategy as CentripetalStrategy<T>>::Mode>, ParameterError>
 where
     T: RealField + Copy,
-    S: CentripetalStrategy<T>,
+    C: BuildCentripetal<T>,
 {
     check_positive(settings.sample_rate, "sample_rate")?;
     check_non_negative(settings.settle_time, "settle_time")?;
     if settings.periods == 0 {
-        return Err(StrategyError::NotPositive {
-            field: "periods",
-            value: 0.0,
-        });
+        return Err(ParameterError::new("periods", Requirement::Positive, 0.0));
     }
     check_positive(vibration.angular_frequency, "angular_frequency")?;
     check_non_negative(vibration.pitch_amplitude, "pitch_amplitude")?;
     check_non_negative(vibration.roll_amplitude, "roll_amplitude")?;
     check_finite_vec(lever_arm, "lever_arm")?;
     check_finite_vec(gyro_error, "gyro_error")?;
+    let to_t = |v: &Vector3<f64>| v.map(|x| nalgebra::convert::<f64, T>(x));
+    let strategy = config.build(&Stream::new(to_t(lever_arm), settings.sample_rate)?)?;
 
     let fs = settings.sample_rate;
     let dt = 1.0 / fs;
     let period = core::f64::consts::TAU / vibration.angular_frequency;
-    let start = (settings.settle_time * fs).ceil() as usize;
+    let start = crate::math::ceil(settings.settle_time * fs) as usize;
     let window = f64::from(settings.periods) * period * fs; // samples, fractional
-    let full = window.floor() as usize;
+    let full = crate::math::floor(window) as usize;
     let frac = window - full as f64;
     let end = start + full + 1; // last sample index needed (for the interpolated tail)
 
-    let to_t = |v: &Vector3<f64>| v.map(|x| nalgebra::convert::<f64, T>(x));
-    let to_f64 = |v: &Vector3<T>| v.map(|x| x.to_subset().unwrap_or(f64::NAN));
+    let to_f64 = |v: &Vector3<T>| v.map(crate::stream::to_f64);
 
     let mut state = strategy.init();
     let mut sum = Vector3::zeros();
     let mut prev_err = Vector3::zeros();
-    let mut prev_mode: Option<CentripetalMode> = None;
+    let mut final_mode = strategy.mode(&state);
     let (mut switches, mut switches_avg) = (0, 0);
-    let mut final_mode = CentripetalMode::LowPass;
     for k in 0..=end {
         let t = k as f64 * dt;
         let w = vibration.rate(t);
-        let f_p = centripetal(&w, lever_arm);
-        let out = strategy.step(&mut state, &to_t(&f_p), &to_t(&(w + gyro_error)));
-        let err = to_f64(&out.force); // truth is f = 0
-        if prev_mode.is_some_and(|m| m != out.mode) {
+        let input = CentripetalInput {
+            f_p: to_t(&centripetal(&w, lever_arm)),
+            omega_gyro: to_t(&(w + gyro_error)),
+        };
+        let err = to_f64(&strategy.step(&mut state, input)); // truth is f = 0
+        let mode = strategy.mode(&state);
+        if k > 0 && mode != final_mode {
             switches += 1;
             if k > start {
                 switches_avg += 1;
             }
         }
-        prev_mode = Some(out.mode);
-        final_mode = out.mode;
+        final_mode = mode;
         // trapezoid over [start, start + full] plus the fractional interval after it
         if k > start && k <= start + full {
             sum += (prev_err + err) * 0.5;
@@ -189,8 +193,8 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::centripetal::{LowPass, Mechanical, MechanicalLowPass};
-    use crate::filter::ButterworthLowPass;
+    use crate::centripetal::{LowPassConfig, MechanicalConfig, MechanicalLowPassConfig};
+    use crate::filter::LowPassSpec;
     use approx::assert_relative_eq;
 
     #[test]
@@ -246,101 +250,82 @@ mod tests {
         let r = Vector3::new(1.0, 0.0, 0.0);
         let d = Vector3::repeat(0.2f64.to_radians());
         let fs = 200.0;
-        let f = ButterworthLowPass::new(4, 0.5, fs).unwrap();
+        let f = LowPassSpec::new(4, 0.5).unwrap();
         let set = SimulationSettings {
             sample_rate: fs,
             settle_time: 30.0,
             periods: 4,
         };
         let m = v.rate_moments();
-        let lp = simulate_dc_residual(&LowPass::new(f), &v, &r, &d, &set).unwrap();
+        let lp = simulate_dc_residual::<f64, _>(&LowPassConfig::new(f), &v, &r, &d, &set).unwrap();
         assert_relative_eq!(
             lp.dc,
             low_pass_dc_residual(&m, &r),
             max_relative = 1e-6,
             epsilon = 1e-9
         );
-        let me = simulate_dc_residual(&Mechanical::new(r).unwrap(), &v, &r, &d, &set).unwrap();
-        let ml =
-            simulate_dc_residual(&MechanicalLowPass::new(r, f).unwrap(), &v, &r, &d, &set).unwrap();
+        let me = simulate_dc_residual::<f64, _>(&MechanicalConfig, &v, &r, &d, &set).unwrap();
+        let ml = simulate_dc_residual::<f64, _>(&MechanicalLowPassConfig::new(f), &v, &r, &d, &set)
+            .unwrap();
         let want = mechanical_dc_residual(&m, &r, &d);
         assert_relative_eq!(me.dc, want, max_relative = 1e-6, epsilon = 1e-10);
         assert_relative_eq!(ml.dc, want, max_relative = 1e-6, epsilon = 1e-10);
         assert_eq!(lp.switches, 0);
+        assert_eq!(lp.final_mode, CentripetalMode::LowPass);
     }
 
     #[test]
     fn settings_are_validated() {
         let v = AngularVibration::from_degrees_hz(1.0, 1.0, 1.0);
-        let s = Mechanical::<f64>::new(Vector3::x()).unwrap();
         let ok = SimulationSettings {
             sample_rate: 100.0,
             settle_time: 0.0,
             periods: 1,
         };
         let run = |v: &AngularVibration, set: &SimulationSettings| {
-            simulate_dc_residual(&s, v, &Vector3::x(), &Vector3::zeros(), set)
+            simulate_dc_residual::<f64, _>(
+                &MechanicalConfig,
+                v,
+                &Vector3::x(),
+                &Vector3::zeros(),
+                set,
+            )
+            .map(|_| ())
+            .map_err(|e| e.field)
         };
         assert!(run(&v, &ok).is_ok());
-        assert!(matches!(
-            run(
-                &v,
-                &SimulationSettings {
-                    sample_rate: 0.0,
-                    ..ok
-                }
-            ),
-            Err(StrategyError::NotPositive {
-                field: "sample_rate",
-                ..
-            })
-        ));
-        assert!(matches!(
-            run(
-                &v,
-                &SimulationSettings {
-                    settle_time: -1.0,
-                    ..ok
-                }
-            ),
-            Err(StrategyError::Negative {
-                field: "settle_time",
-                ..
-            })
-        ));
-        assert!(matches!(
+        let bad_rate = SimulationSettings {
+            sample_rate: 0.0,
+            ..ok
+        };
+        assert_eq!(run(&v, &bad_rate), Err("sample_rate"));
+        let bad_settle = SimulationSettings {
+            settle_time: -1.0,
+            ..ok
+        };
+        assert_eq!(run(&v, &bad_settle), Err("settle_time"));
+        assert_eq!(
             run(&v, &SimulationSettings { periods: 0, ..ok }),
-            Err(StrategyError::NotPositive {
-                field: "periods",
-                ..
-            })
-        ));
+            Err("periods")
+        );
         let still = AngularVibration {
             angular_frequency: 0.0,
             ..v
         };
-        assert!(matches!(
-            run(&still, &ok),
-            Err(StrategyError::NotPositive {
-                field: "angular_frequency",
-                ..
-            })
-        ));
+        assert_eq!(run(&still, &ok), Err("angular_frequency"));
         let bad = AngularVibration {
             roll_amplitude: f64::NAN,
             ..v
         };
-        assert!(matches!(
-            run(&bad, &ok),
-            Err(StrategyError::NonFinite {
-                field: "roll_amplitude"
-            })
-        ));
-        assert!(matches!(
-            simulate_dc_residual(&s, &v, &Vector3::x(), &Vector3::repeat(f64::NAN), &ok),
-            Err(StrategyError::NonFinite {
-                field: "gyro_error"
-            })
-        ));
+        assert_eq!(run(&bad, &ok), Err("roll_amplitude"));
+        let e = simulate_dc_residual::<f64, _>(
+            &MechanicalConfig,
+            &v,
+            &Vector3::x(),
+            &Vector3::repeat(f64::NAN),
+            &ok,
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "gyro_error");
     }
 }

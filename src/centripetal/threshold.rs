@@ -32,7 +32,8 @@
 //! magnitude of `r` cancels: only its direction matters.
 
 use super::rectification::{low_pass_dc_residual, mechanical_dc_residual};
-use super::{StrategyError, check_finite_vec, check_non_negative};
+use super::{check_finite_vec, check_non_negative};
+use crate::error::ParameterError;
 use crate::motion::{AngularVibration, RateMoments};
 use nalgebra::{Matrix3, RealField, Vector3};
 
@@ -238,7 +239,7 @@ pub struct ResidualNorms {
 /// let numeric = p.numeric().unwrap();
 /// assert!(closed >= numeric && closed < 1.01 * numeric);
 /// assert!((closed / std::f64::consts::TAU - 0.0147).abs() < 1e-4); // Hz
-/// # Ok::<(), leverarm::centripetal::StrategyError>(())
+/// # Ok::<(), leverarm::error::ParameterError>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThresholdProblem {
@@ -253,14 +254,14 @@ impl ThresholdProblem {
     /// sign).
     ///
     /// # Errors
-    /// [`StrategyError::NonFinite`] or [`StrategyError::Negative`] naming `pitch_amplitude`,
+    /// A [`ParameterError`] naming `pitch_amplitude`,
     /// `roll_amplitude`, `lever_arm` or `gyro_error`.
     pub fn new(
         pitch_amplitude: f64,
         roll_amplitude: f64,
         lever_arm: Vector3<f64>,
         gyro_error: Vector3<f64>,
-    ) -> Result<Self, StrategyError> {
+    ) -> Result<Self, ParameterError> {
         check_non_negative(pitch_amplitude, "pitch_amplitude")?;
         check_non_negative(roll_amplitude, "roll_amplitude")?;
         check_finite_vec(&lever_arm, "lever_arm")?;
@@ -282,7 +283,7 @@ impl ThresholdProblem {
         roll_deg: f64,
         lever_arm: Vector3<f64>,
         gyro_error_deg_s: Vector3<f64>,
-    ) -> Result<Self, StrategyError> {
+    ) -> Result<Self, ParameterError> {
         Self::new(
             pitch_deg.to_radians(),
             roll_deg.to_radians(),
@@ -401,14 +402,14 @@ impl ThresholdProblem {
             if hi / lo - 1.0 < 1e-12 {
                 break;
             }
-            let mid = (lo * hi).sqrt();
+            let mid = crate::math::sqrt(lo * hi);
             if g(mid) > 0.0 {
                 hi = mid;
             } else {
                 lo = mid;
             }
         }
-        Some((lo * hi).sqrt())
+        Some(crate::math::sqrt(lo * hi))
     }
 }
 
@@ -546,28 +547,36 @@ mod tests {
     fn validation_names_the_field() {
         let x = Vector3::x();
         let d = Vector3::repeat(0.003);
+        let field = |r: Result<ThresholdProblem, ParameterError>| r.unwrap_err().field;
         assert_eq!(
             ThresholdProblem::new(-0.1, 0.1, x, d),
-            Err(StrategyError::Negative {
-                field: "pitch_amplitude",
-                value: -0.1
-            })
+            Err(ParameterError::new(
+                "pitch_amplitude",
+                crate::error::Requirement::NonNegative,
+                -0.1
+            ))
         );
         assert_eq!(
-            ThresholdProblem::new(0.1, f64::NAN, x, d),
-            Err(StrategyError::NonFinite {
-                field: "roll_amplitude"
-            })
+            field(ThresholdProblem::new(0.1, f64::NAN, x, d)),
+            "roll_amplitude"
         );
         assert_eq!(
-            ThresholdProblem::new(0.1, 0.1, Vector3::new(f64::NAN, 0.0, 0.0), d),
-            Err(StrategyError::NonFinite { field: "lever_arm" })
+            field(ThresholdProblem::new(
+                0.1,
+                0.1,
+                Vector3::new(f64::NAN, 0.0, 0.0),
+                d
+            )),
+            "lever_arm"
         );
         assert_eq!(
-            ThresholdProblem::new(0.1, 0.1, x, Vector3::new(0.0, f64::INFINITY, 0.0)),
-            Err(StrategyError::NonFinite {
-                field: "gyro_error"
-            })
+            field(ThresholdProblem::new(
+                0.1,
+                0.1,
+                x,
+                Vector3::new(0.0, f64::INFINITY, 0.0)
+            )),
+            "gyro_error"
         );
     }
 }

@@ -21,7 +21,7 @@
 //!   from ChaCha8 streams derived from `(s, i)`, so results are bit-identical whatever the
 //!   thread count ([`montecarlo`] module docs).
 //!
-//! The model behind every reading is the measurement model (*) of DESIGN.md §1 through
+//! The model behind every reading is the measurement model (*) of `docs/model.md` through
 //! [`crate::model::readings_into`], with the specific force at the (non-translating)
 //! reference point `f_ref = C_n^b [0, 0, g]ᵀ`; see [`sensors`] for the error equations.
 //!
@@ -63,7 +63,7 @@ mod sampler;
 pub mod sensors;
 pub mod trajectory;
 
-pub use error::{Requirement, SimError};
+pub use error::SimError;
 pub use montecarlo::{MonteCarlo, Trial};
 pub use sampler::{Sample, Sampler, Sampling, SimRun, Simulation, Truth};
 pub use sensors::{AccelErrorModel, GyroErrorModel, SensorErrors, SensorModel, TriadModel};

@@ -31,7 +31,7 @@ impl Sampling {
     /// Sampling at `rate_hz` (Hz) for `duration_s` (s).
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `rate_hz` or `duration_s` when not finite and
+    /// [`SimError::Parameter`] naming `rate_hz` or `duration_s` when not finite and
     /// positive; [`SimError::TooManySamples`] beyond [`Sampling::MAX_SAMPLES`].
     pub fn new(rate_hz: f64, duration_s: f64) -> Result<Self, SimError> {
         check_positive("rate_hz", rate_hz)?;
@@ -170,7 +170,7 @@ impl<M: Trajectory> Simulation<M> {
     /// The same simulation under gravity `g` (m/s²; the paper's eq. 3 uses 9.8).
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `gravity` when negative or not finite.
+    /// [`SimError::Parameter`] naming `gravity` when negative or not finite.
     pub fn with_gravity(mut self, g: f64) -> Result<Self, SimError> {
         self.gravity = check_non_negative("gravity", g)?;
         Ok(self)
@@ -180,7 +180,7 @@ impl<M: Trajectory> Simulation<M> {
     /// [`AttitudeTracker`] (unused when the attitude has a closed form).
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `max_step` when not finite and positive.
+    /// [`SimError::Parameter`] naming `max_step` when not finite and positive.
     pub fn with_max_step(mut self, max_step: f64) -> Result<Self, SimError> {
         self.max_step = check_positive("max_step", max_step)?;
         Ok(self)
@@ -521,7 +521,7 @@ impl SimRun {
 mod tests {
     use super::*;
     use crate::array::config2;
-    use crate::sim::Requirement;
+    use crate::error::{ParameterError, Requirement};
 
     #[test]
     fn sample_grid() {
@@ -544,11 +544,11 @@ mod tests {
             (1.0, f64::INFINITY, "duration_s"),
         ] {
             match Sampling::new(r, d).unwrap_err() {
-                SimError::InvalidParameter {
-                    name: n,
+                SimError::Parameter(ParameterError {
+                    field: n,
                     requirement: Requirement::Positive,
                     ..
-                } => assert_eq!(n, name),
+                }) => assert_eq!(n, name),
                 e => panic!("{e:?}"),
             }
         }
@@ -564,17 +564,17 @@ mod tests {
         .unwrap();
         assert!(matches!(
             sim.clone().with_gravity(-9.8).unwrap_err(),
-            SimError::InvalidParameter {
-                name: "gravity",
+            SimError::Parameter(ParameterError {
+                field: "gravity",
                 ..
-            }
+            })
         ));
         assert!(matches!(
             sim.with_max_step(0.0).unwrap_err(),
-            SimError::InvalidParameter {
-                name: "max_step",
+            SimError::Parameter(ParameterError {
+                field: "max_step",
                 ..
-            }
+            })
         ));
     }
 

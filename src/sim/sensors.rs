@@ -9,7 +9,7 @@
 //! triad (per axis)  f_j = (1 + s_j) f_j,true + b_j + σ_n z         at the outer lever arm r
 //! ```
 //!
-//! `A_i,true` is the forward model [`crate::model::readings_into`] (DESIGN.md §1, model (*));
+//! `A_i,true` is the forward model [`crate::model::readings_into`] (model (*), `docs/model.md`);
 //! `f_true = f_ref + ω × (ω × r) + ω̇ × r` (eq. 1). The constants `s`, `b` are drawn once per
 //! trial ([`SensorErrors`]); `Δω` is a fixed vector (the paper's 0.2 °/s per axis).
 
@@ -59,7 +59,7 @@ impl AccelErrorModel {
     /// Constant bias std `bias_std` and white-noise std per sample `noise_std`, both m/s².
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `accel.bias_std` or `accel.noise_std` when
+    /// [`SimError::Parameter`] naming `accel.bias_std` or `accel.noise_std` when
     /// negative or not finite.
     pub fn new(bias_std: f64, noise_std: f64) -> Result<Self, SimError> {
         Ok(Self {
@@ -84,7 +84,7 @@ impl AccelErrorModel {
     /// (dimensionless; 1e-4 is 100 ppm).
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `accel.scale_factor_std`.
+    /// [`SimError::Parameter`] naming `accel.scale_factor_std`.
     pub fn with_scale_factor_std(mut self, std: f64) -> Result<Self, SimError> {
         self.scale_factor_std = check_non_negative("accel.scale_factor_std", std)?;
         Ok(self)
@@ -153,8 +153,8 @@ impl GyroErrorModel {
     /// axis `noise_std` (rad/s).
     ///
     /// # Errors
-    /// [`SimError::NonFiniteComponent`] naming `gyro.constant_error`,
-    /// [`SimError::InvalidParameter`] naming `gyro.noise_std`.
+    /// [`SimError::Parameter`] naming `gyro.constant_error`,
+    /// [`SimError::Parameter`] naming `gyro.noise_std`.
     pub fn new(constant_error: Vector3<f64>, noise_std: f64) -> Result<Self, SimError> {
         Ok(Self {
             constant_error: check_vector("gyro.constant_error", &constant_error)?,
@@ -179,7 +179,7 @@ impl GyroErrorModel {
     /// The same model with white noise of std `std` per sample and axis, rad/s.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `gyro.noise_std`.
+    /// [`SimError::Parameter`] naming `gyro.noise_std`.
     pub fn with_noise_std(mut self, std: f64) -> Result<Self, SimError> {
         self.noise_std = check_non_negative("gyro.noise_std", std)?;
         Ok(self)
@@ -189,7 +189,7 @@ impl GyroErrorModel {
     /// rad/s, on top of the fixed constant error.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `gyro.bias_std`.
+    /// [`SimError::Parameter`] naming `gyro.bias_std`.
     pub fn with_bias_std(mut self, std: f64) -> Result<Self, SimError> {
         self.bias_std = check_non_negative("gyro.bias_std", std)?;
         Ok(self)
@@ -235,7 +235,7 @@ impl TriadModel {
     /// A triad at `lever_arm` (m) with error model `errors` on each of its three axes.
     ///
     /// # Errors
-    /// [`SimError::NonFiniteComponent`] naming `triad.lever_arm`.
+    /// [`SimError::Parameter`] naming `triad.lever_arm`.
     pub fn new(lever_arm: Vector3<f64>, errors: AccelErrorModel) -> Result<Self, SimError> {
         Ok(Self {
             lever_arm: check_vector("triad.lever_arm", &lever_arm)?,
@@ -419,7 +419,7 @@ pub struct SensorErrors {
 mod tests {
     use super::*;
     use crate::array::{config1, config2, tetrahedron};
-    use crate::sim::Requirement;
+    use crate::error::{ParameterError, Requirement};
 
     #[test]
     fn paper_constants() {
@@ -463,11 +463,11 @@ mod tests {
         ];
         for (e, name) in cases {
             match &e {
-                SimError::InvalidParameter {
-                    name: n,
+                SimError::Parameter(ParameterError {
+                    field: n,
                     requirement,
                     ..
-                } => {
+                }) => {
                     assert_eq!(*n, name);
                     assert_eq!(*requirement, Requirement::NonNegative);
                 }
@@ -478,11 +478,10 @@ mod tests {
         let e = GyroErrorModel::new(Vector3::new(0.0, f64::NAN, 0.0), 0.0).unwrap_err();
         assert!(matches!(
             e,
-            SimError::NonFiniteComponent {
-                name: "gyro.constant_error",
-                component: 1,
+            SimError::Parameter(ParameterError {
+                field: "gyro.constant_error",
                 ..
-            }
+            })
         ));
         assert_eq!(
             e.to_string(),
@@ -495,11 +494,10 @@ mod tests {
         .unwrap_err();
         assert!(matches!(
             e,
-            SimError::NonFiniteComponent {
-                name: "triad.lever_arm",
-                component: 0,
+            SimError::Parameter(ParameterError {
+                field: "triad.lever_arm",
                 ..
-            }
+            })
         ));
         let dup = vec![config1(0.05).unwrap().sensors()[0].clone(); 2];
         assert!(matches!(

@@ -167,7 +167,7 @@ impl<'a, M: Trajectory + ?Sized> AttitudeTracker<'a, M> {
     /// with internal steps of at most `max_step` (s) otherwise.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `max_step` when it is not finite and positive.
+    /// [`SimError::Parameter`] naming `max_step` when it is not finite and positive.
     pub fn new(motion: &'a M, max_step: f64) -> Result<Self, SimError> {
         Ok(Self::with_valid_step(
             motion,
@@ -341,7 +341,7 @@ impl Scenario {
     /// The motion (rates, angular accelerations and attitude) of this scenario.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `alpha_deg_s2`, `freq_hz` or `amplitude_deg`
+    /// [`SimError::Parameter`] naming `alpha_deg_s2`, `freq_hz` or `amplitude_deg`
     /// when one is not finite, or (frequency, amplitude) negative.
     pub fn motion(&self) -> Result<ScenarioMotion, SimError> {
         Ok(match self {
@@ -428,7 +428,7 @@ impl Trajectory for ScenarioMotion {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{STANDARD_GRAVITY, specific_force_at_rest};
+    use crate::kinematics::{BodyAxes, STANDARD_GRAVITY, specific_force_at_rest};
     use approx::assert_relative_eq;
 
     /// The body rate of the attitude from a central difference of `q`: `log(q(t−h)⁻¹ q(t+h))
@@ -470,7 +470,7 @@ mod tests {
             let q = vib.closed_form_attitude(t).unwrap();
             assert_relative_eq!(
                 gravity_in_body(&q, STANDARD_GRAVITY),
-                specific_force_at_rest(l.roll, l.pitch, STANDARD_GRAVITY),
+                specific_force_at_rest(l.roll, l.pitch, STANDARD_GRAVITY, BodyAxes::RightForwardUp),
                 epsilon = 1e-12
             );
         }

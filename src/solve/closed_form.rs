@@ -4,19 +4,12 @@
 //! [`crate::array::config2`], and proven equal to the general least-squares solver by the
 //! tests (see `docs/discrepancies.md` for where the printed equations differ).
 
-use super::AngularAccelSolver;
-use crate::error::{Mode, SolveError};
+use super::{AngularAccelSolver, Mode};
+use crate::error::{ParameterError, Requirement};
 use nalgebra::{RealField, Vector3};
 
-fn check_arm(l: f64) -> Result<(), SolveError> {
-    if l.is_finite() && l > 0.0 {
-        Ok(())
-    } else {
-        Err(SolveError::InvalidParameter {
-            name: "inner lever arm l",
-            value: l,
-        })
-    }
+fn check_arm(l: f64) -> Result<(), ParameterError> {
+    Requirement::Positive.check("l", l).map(|_| ())
 }
 
 /// Eq. 24: gyro-free ω̇ from configuration 1 with inner lever arm `l`,
@@ -39,11 +32,11 @@ impl<T: RealField + Copy> Config1ClosedForm<T> {
     /// The closed form for inner lever arm `l` (m).
     ///
     /// # Errors
-    /// [`SolveError::InvalidParameter`] unless `l` is finite and positive.
-    pub fn new(l: f64) -> Result<Self, SolveError> {
+    /// A [`ParameterError`] (`l`) unless `l` is finite and positive.
+    pub fn new(l: f64) -> Result<Self, ParameterError> {
         check_arm(l)?;
         Ok(Self {
-            scale: nalgebra::convert(2f64.sqrt() / (4.0 * l)),
+            scale: nalgebra::convert(core::f64::consts::SQRT_2 / (4.0 * l)),
         })
     }
 
@@ -77,8 +70,8 @@ impl<T: RealField + Copy> Config2ClosedForm<T> {
     /// The closed form for inner lever arm `l` (m).
     ///
     /// # Errors
-    /// [`SolveError::InvalidParameter`] unless `l` is finite and positive.
-    pub fn new(l: f64) -> Result<Self, SolveError> {
+    /// A [`ParameterError`] (`l`) unless `l` is finite and positive.
+    pub fn new(l: f64) -> Result<Self, ParameterError> {
         check_arm(l)?;
         Ok(Self {
             scale: nalgebra::convert(1.0 / (2.0 * l)),
@@ -112,7 +105,8 @@ fn six<T: Copy>(readings: &[T]) -> &[T; 6] {
         .expect("the paper's configurations have exactly six readings")
 }
 
-impl<T: RealField + Copy> AngularAccelSolver<T> for Config1ClosedForm<T> {
+impl<T: RealField + Copy> AngularAccelSolver for Config1ClosedForm<T> {
+    type Scalar = T;
     fn sensors(&self) -> usize {
         6
     }
@@ -124,7 +118,8 @@ impl<T: RealField + Copy> AngularAccelSolver<T> for Config1ClosedForm<T> {
     }
 }
 
-impl<T: RealField + Copy> AngularAccelSolver<T> for Config2ClosedForm<T> {
+impl<T: RealField + Copy> AngularAccelSolver for Config2ClosedForm<T> {
+    type Scalar = T;
     fn sensors(&self) -> usize {
         6
     }

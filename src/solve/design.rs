@@ -1,5 +1,5 @@
 //! Design time: identifiability, conditioning and the weighted-least-squares estimator,
-//! computed with faer (DESIGN.md §1).
+//! computed with faer (`docs/model.md`).
 //!
 //! Every rank decision comes from a singular value decomposition with a stated relative
 //! tolerance ([`DesignOptions::rank_tolerance`]), never from a failed inversion:
@@ -23,10 +23,11 @@
 //! columns within a block but keeps the block's Frobenius norm, so ranks and condition numbers
 //! do not depend on the frame the layout is described in, nor on its size.
 
+use super::Mode;
 use super::estimator::Estimator;
 use super::noise::AccelNoise;
 use crate::array::{AccelArray, Accelerometer};
-use crate::error::{Mode, SolveError};
+use crate::error::{Requirement, SolveError};
 use crate::model::Regressor;
 use faer::Mat;
 use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
@@ -48,15 +49,10 @@ impl DesignOptions {
     /// Options with the given rank tolerance.
     ///
     /// # Errors
-    /// [`SolveError::InvalidTolerance`] unless `0 < rank_tolerance < 1`.
+    /// [`SolveError::Parameter`] (`rank_tolerance`) unless `0 < rank_tolerance < 1`.
     pub fn with_rank_tolerance(rank_tolerance: f64) -> Result<Self, SolveError> {
-        if rank_tolerance.is_finite() && rank_tolerance > 0.0 && rank_tolerance < 1.0 {
-            Ok(Self { rank_tolerance })
-        } else {
-            Err(SolveError::InvalidTolerance {
-                value: rank_tolerance,
-            })
-        }
+        Requirement::Between { min: 0.0, max: 1.0 }.check("rank_tolerance", rank_tolerance)?;
+        Ok(Self { rank_tolerance })
     }
 }
 
@@ -252,7 +248,7 @@ impl Design {
     ///
     /// # Errors
     /// An invalid layout ([`SolveError::Layout`]) or noise model
-    /// ([`SolveError::InvalidNoise`], [`SolveError::NoiseCount`]), or a failed factorisation.
+    /// ([`SolveError::InvalidNoise`], [`SolveError::Shape`]), or a failed factorisation.
     pub fn analyse<A: AccelArray + ?Sized>(
         array: &A,
         noise: &AccelNoise,
@@ -266,7 +262,7 @@ impl Design {
     ///
     /// # Errors
     /// An invalid layout ([`SolveError::Layout`]), noise model ([`SolveError::InvalidNoise`],
-    /// [`SolveError::NoiseCount`]) or tolerance ([`SolveError::InvalidTolerance`]);
+    /// [`SolveError::Shape`]) or tolerance ([`SolveError::Parameter`]);
     /// [`SolveError::NotIdentifiable`] (with the observable directions) when ω̇ is not fully
     /// observable; [`SolveError::ForceNotIdentifiable`] gyro-aided when f is not;
     /// [`SolveError::Factorization`] if the SVD fails.
@@ -386,7 +382,8 @@ impl Design {
                     Vec::new(),
                     SMatrix::zeros(),
                     SMatrix::zeros(),
-                )?;
+                )
+                .map_err(|_| SolveError::Factorization)?;
                 let design = Design {
                     estimator,
                     observability: obs.clone(),
@@ -439,7 +436,8 @@ impl Design {
                 let force_c = SMatrix::<f64, 3, 6>::from_fn(|r, j| kc[(r, j)]);
                 let wdot_c = SMatrix::<f64, 3, 6>::from_fn(|r, j| kc[(r + 3, j)]);
                 let estimator =
-                    Estimator::from_gains(Mode::GyroAided, wdot_gain, force_gain, wdot_c, force_c)?;
+                    Estimator::from_gains(Mode::GyroAided, wdot_gain, force_gain, wdot_c, force_c)
+                        .map_err(|_| SolveError::Factorization)?;
                 let design = Design {
                     estimator,
                     observability: obs.clone(),
@@ -465,7 +463,7 @@ impl Design {
     }
 
     /// The mode designed for.
-    pub fn mode(&self) -> crate::error::Mode {
+    pub fn mode(&self) -> Mode {
         self.estimator.mode()
     }
 

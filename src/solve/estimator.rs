@@ -1,32 +1,54 @@
-//! The run-time estimator: a plain precomputed matrix, applied allocation-free per sample.
+//! The run-time estimator of any sensor count: a plain precomputed matrix on the heap,
+//! applied allocation-free per sample.
 
-use super::AngularAccelSolver;
-use crate::error::{Mode, SolveError};
-use crate::model::centripetal_vector;
+use super::fixed::{EstimatorError, check_gains};
+use super::kernel;
+use super::{AngularAccelSolver, Estimate, FixedEstimator, Mode};
+use crate::error::ShapeError;
 use nalgebra::{DMatrix, RealField, SMatrix, Vector3};
 use simba::scalar::SupersetOf;
 
-/// The estimate of one sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate<T> {
-    /// ω̇, rad/s².
-    pub angular_acceleration: Vector3<T>,
-    /// Specific force at the reference point (m/s²); `Some` gyro-aided, `None` gyro-free
-    /// (there f is a nuisance parameter that in general cannot be separated from the
-    /// centripetal terms).
-    pub force: Option<Vector3<T>>,
+/// A designed linear estimator `x̂ = K A + K_c w(ω)` (`docs/model.md`): gains `K` (one column
+/// of three per sensor) for ω̇ and, gyro-aided, for f; centripetal gains `K_c = −K C` applied
+/// to the gyro's `w(ω)` ([`crate::model::centripetal_vector`]).
+///
+/// Built at design time by [`super::Design`] (faer, feature `design`), then applied at run
+/// time with nalgebra only: [`Estimator::estimate`] is allocation-free and infallible. It can
+/// be cast to `f32` ([`Estimator::cast`]), converted to the heap-free
+/// [`FixedEstimator`] for firmware ([`Estimator::to_fixed`]) and, with the `serde` feature,
+/// serialised (deserialisation validates like [`Estimator::from_gains`]).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        try_from = "RawEstimator<T>",
+        into = "RawEstimator<T>",
+        bound(
+            serialize = "T: RealField + Copy + serde::Serialize",
+            deserialize = "T: RealField + Copy + serde::Deserialize<'de>"
+        )
+    )
+)]
+pub struct Estimator<T: RealField + Copy> {
+    mode: Mode,
+    /// 3N scalars, sensor-major (the memory of a 3×N column-major matrix).
+    wdot_gain: Vec<T>,
+    /// 3N scalars gyro-aided, empty gyro-free.
+    force_gain: Vec<T>,
+    wdot_centripetal: SMatrix<T, 3, 6>,
+    force_centripetal: SMatrix<T, 3, 6>,
 }
 
-/// A designed linear estimator `x̂ = K A + K_c w(ω)` (DESIGN.md §1): gains `K` (one column of
-/// three per sensor) for ω̇ and, gyro-aided, for f; centripetal gains `K_c = −K C` applied to
-/// the gyro's `w(ω)` ([`centripetal_vector`]).
-///
-/// Built at design time by [`super::Design`] (faer), then applied at run time with nalgebra
-/// only: [`Estimator::estimate`] is allocation-free and infallible. It can be cast to `f32`
-/// ([`Estimator::cast`]) and, with the `serde` feature, serialised and shipped.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-pub struct Estimator<T: RealField + Copy> {
+/// The serialised form of an [`Estimator`]: one `[x, y, z]` per sensor for each gain.
+#[cfg(feature = "serde")]
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[serde(bound(
+    serialize = "T: RealField + Copy + serde::Serialize",
+    deserialize = "T: RealField + Copy + serde::Deserialize<'de>"
+))]
+struct RawEstimator<T: RealField + Copy> {
     mode: Mode,
     wdot_gain: Vec<Vector3<T>>,
     force_gain: Vec<Vector3<T>>,
@@ -34,54 +56,74 @@ pub struct Estimator<T: RealField + Copy> {
     force_centripetal: SMatrix<T, 3, 6>,
 }
 
+#[cfg(feature = "serde")]
+impl<T: RealField + Copy> From<Estimator<T>> for RawEstimator<T> {
+    fn from(e: Estimator<T>) -> Self {
+        let columns = |g: &[T]| {
+            g.chunks_exact(3)
+                .map(|c| Vector3::new(c[0], c[1], c[2]))
+                .collect()
+        };
+        RawEstimator {
+            mode: e.mode,
+            wdot_gain: columns(&e.wdot_gain),
+            force_gain: columns(&e.force_gain),
+            wdot_centripetal: e.wdot_centripetal,
+            force_centripetal: e.force_centripetal,
+        }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl<T: RealField + Copy> TryFrom<RawEstimator<T>> for Estimator<T> {
+    type Error = EstimatorError;
+    fn try_from(r: RawEstimator<T>) -> Result<Self, EstimatorError> {
+        Estimator::from_gains(
+            r.mode,
+            r.wdot_gain,
+            r.force_gain,
+            r.wdot_centripetal,
+            r.force_centripetal,
+        )
+    }
+}
+
+fn flatten<T: RealField + Copy>(v: &[Vector3<T>]) -> Vec<T> {
+    v.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
+}
+
 impl<T: RealField + Copy> Estimator<T> {
     /// An estimator from its gains: column `i` of `wdot_gain` (3×N) and `force_gain` (3×N,
-    /// gyro-aided only) multiplies reading `A_{i+1}`; `wdot_centripetal` and
-    /// `force_centripetal` (3×6) multiply `w(ω)`.
+    /// gyro-aided; empty gyro-free) multiplies reading `A_{i+1}`; `wdot_centripetal` and
+    /// `force_centripetal` (3×6) multiply `w(ω)` and must be zero gyro-free.
     ///
     /// # Errors
-    /// [`SolveError::ReadingCount`] when the gains disagree on N or N = 0, or gyro-free gains
-    /// come with force or centripetal parts; [`SolveError::InvalidParameter`] for a non-finite
-    /// gain.
+    /// [`EstimatorError::Shape`] when there are no sensors or the force gain has another
+    /// count than the ω̇ gain (gyro-aided) or any entry (gyro-free);
+    /// [`EstimatorError::Parameter`] naming the first non-finite gain or a non-zero
+    /// gyro-free centripetal gain.
     pub fn from_gains(
         mode: Mode,
         wdot_gain: Vec<Vector3<T>>,
         force_gain: Vec<Vector3<T>>,
         wdot_centripetal: SMatrix<T, 3, 6>,
         force_centripetal: SMatrix<T, 3, 6>,
-    ) -> Result<Self, SolveError> {
+    ) -> Result<Self, EstimatorError> {
         let n = wdot_gain.len();
+        if n == 0 {
+            return Err(ShapeError::new("wdot_gain", 1, 0).into());
+        }
         let expected_force = if mode == Mode::GyroAided { n } else { 0 };
-        if n == 0 || force_gain.len() != expected_force {
-            return Err(SolveError::ReadingCount {
-                expected: expected_force.max(1),
-                got: force_gain.len().min(n),
-            });
-        }
-        let finite = |v: &T| v.is_finite();
-        if !wdot_gain
-            .iter()
-            .chain(&force_gain)
-            .all(|c| c.iter().all(finite))
-            || !wdot_centripetal
-                .iter()
-                .chain(force_centripetal.iter())
-                .all(finite)
-        {
-            return Err(SolveError::InvalidParameter {
-                name: "estimator gain",
-                value: f64::NAN,
-            });
-        }
-        if mode == Mode::GyroFree
-            && (wdot_centripetal.iter().any(|v| *v != T::zero())
-                || force_centripetal.iter().any(|v| *v != T::zero()))
-        {
-            return Err(SolveError::InvalidParameter {
-                name: "gyro-free centripetal gain (must be zero)",
-                value: 1.0,
-            });
-        }
+        ShapeError::check("force_gain", expected_force, force_gain.len())?;
+        let wdot_gain = flatten(&wdot_gain);
+        let force_gain = flatten(&force_gain);
+        check_gains(
+            mode,
+            wdot_gain.iter(),
+            (mode == Mode::GyroAided).then_some(force_gain.iter()),
+            &wdot_centripetal,
+            &force_centripetal,
+        )?;
         Ok(Self {
             mode,
             wdot_gain,
@@ -93,7 +135,7 @@ impl<T: RealField + Copy> Estimator<T> {
 
     /// Number of accelerometer readings a sample must have.
     pub fn sensors(&self) -> usize {
-        self.wdot_gain.len()
+        self.wdot_gain.len() / 3
     }
 
     /// Gyro-free or gyro-aided.
@@ -103,13 +145,13 @@ impl<T: RealField + Copy> Estimator<T> {
 
     /// The ω̇ gain `K` as a 3×N matrix.
     pub fn wdot_gain(&self) -> DMatrix<T> {
-        DMatrix::from_fn(3, self.sensors(), |r, c| self.wdot_gain[c][r])
+        DMatrix::from_column_slice(3, self.sensors(), &self.wdot_gain)
     }
 
     /// The force gain as a 3×N matrix (gyro-aided), `None` gyro-free.
     pub fn force_gain(&self) -> Option<DMatrix<T>> {
         (self.mode == Mode::GyroAided)
-            .then(|| DMatrix::from_fn(3, self.sensors(), |r, c| self.force_gain[c][r]))
+            .then(|| DMatrix::from_column_slice(3, self.sensors(), &self.force_gain))
     }
 
     /// The ω̇ centripetal gain `−K C` (3×6, zero gyro-free).
@@ -131,19 +173,12 @@ impl<T: RealField + Copy> Estimator<T> {
     /// [`Estimator::try_estimate`] where the length comes from outside).
     #[inline]
     pub fn angular_acceleration(&self, readings: &[T], omega: &Vector3<T>) -> Vector3<T> {
-        assert_eq!(
-            readings.len(),
-            self.wdot_gain.len(),
-            "one reading per sensor"
-        );
-        let mut acc = Vector3::zeros();
-        for (k, &a) in self.wdot_gain.iter().zip(readings) {
-            acc += k * a;
-        }
-        if self.mode == Mode::GyroAided {
-            acc += self.wdot_centripetal * centripetal_vector(omega);
-        }
-        acc
+        kernel::angular_acceleration(
+            &self.wdot_gain,
+            (self.mode == Mode::GyroAided).then_some(&self.wdot_centripetal),
+            readings,
+            omega,
+        )
     }
 
     /// ω̇ and, gyro-aided, f from one sample (see [`Estimator::angular_acceleration`]).
@@ -158,19 +193,14 @@ impl<T: RealField + Copy> Estimator<T> {
                 force: None,
             };
         }
-        assert_eq!(
-            readings.len(),
-            self.wdot_gain.len(),
-            "one reading per sensor"
+        let (wd, f) = kernel::aided_estimate(
+            &self.wdot_gain,
+            &self.force_gain,
+            &self.wdot_centripetal,
+            &self.force_centripetal,
+            readings,
+            omega,
         );
-        // one pass over the readings for both outputs, and w(ω) once
-        let w = centripetal_vector(omega);
-        let mut wd = self.wdot_centripetal * w;
-        let mut f = self.force_centripetal * w;
-        for ((kw, kf), &a) in self.wdot_gain.iter().zip(&self.force_gain).zip(readings) {
-            wd += kw * a;
-            f += kf * a;
-        }
         Estimate {
             angular_acceleration: wd,
             force: Some(f),
@@ -180,27 +210,20 @@ impl<T: RealField + Copy> Estimator<T> {
     /// Check that a sample of `readings` readings fits this estimator.
     ///
     /// # Errors
-    /// [`SolveError::ReadingCount`].
-    pub fn check_sample(&self, readings: usize) -> Result<(), SolveError> {
-        if readings == self.sensors() {
-            Ok(())
-        } else {
-            Err(SolveError::ReadingCount {
-                expected: self.sensors(),
-                got: readings,
-            })
-        }
+    /// A [`ShapeError`] (`readings`).
+    pub fn check_sample(&self, readings: usize) -> Result<(), ShapeError> {
+        ShapeError::check("readings", self.sensors(), readings)
     }
 
     /// [`Estimator::estimate`] with the length check as an error instead of a panic.
     ///
     /// # Errors
-    /// [`SolveError::ReadingCount`].
+    /// A [`ShapeError`] (`readings`).
     pub fn try_estimate(
         &self,
         readings: &[T],
         omega: &Vector3<T>,
-    ) -> Result<Estimate<T>, SolveError> {
+    ) -> Result<Estimate<T>, ShapeError> {
         self.check_sample(readings.len())?;
         Ok(self.estimate(readings, omega))
     }
@@ -210,38 +233,24 @@ impl<T: RealField + Copy> Estimator<T> {
     /// `out` one estimate per sample. The shapes are checked once, then the loop cannot fail.
     ///
     /// # Errors
-    /// [`SolveError::BatchShape`] naming the slice whose length does not fit.
+    /// A [`ShapeError`] naming the slice whose length does not fit.
     pub fn estimate_batch(
         &self,
         readings: &[T],
         omegas: &[Vector3<T>],
         out: &mut [Estimate<T>],
-    ) -> Result<(), SolveError> {
+    ) -> Result<(), ShapeError> {
         let n = self.sensors();
-        if !readings.len().is_multiple_of(n) {
-            return Err(SolveError::BatchShape {
-                field: "readings (a multiple of the sensor count)",
-                expected: (readings.len() / n + 1) * n,
-                got: readings.len(),
-            });
-        }
         let samples = readings.len() / n;
-        let omega_ok =
-            omegas.len() == samples || (self.mode == Mode::GyroFree && omegas.is_empty());
-        if !omega_ok {
-            return Err(SolveError::BatchShape {
-                field: "omegas (one per sample)",
-                expected: samples,
-                got: omegas.len(),
-            });
+        ShapeError::check(
+            "readings (a multiple of the sensor count)",
+            samples * n,
+            readings.len(),
+        )?;
+        if !(self.mode == Mode::GyroFree && omegas.is_empty()) {
+            ShapeError::check("omegas (one per sample)", samples, omegas.len())?;
         }
-        if out.len() != samples {
-            return Err(SolveError::BatchShape {
-                field: "out (one per sample)",
-                expected: samples,
-                got: out.len(),
-            });
-        }
+        ShapeError::check("out (one per sample)", samples, out.len())?;
         let zero = Vector3::zeros();
         for (k, (o, sample)) in out.iter_mut().zip(readings.chunks_exact(n)).enumerate() {
             let w = omegas.get(k).unwrap_or(&zero);
@@ -252,57 +261,61 @@ impl<T: RealField + Copy> Estimator<T> {
 
     /// The same estimator in another scalar type (e.g. `f32` for a microcontroller).
     pub fn cast<U: RealField + Copy + SupersetOf<T>>(&self) -> Estimator<U> {
+        let cast = |v: &[T]| v.iter().map(|&x| nalgebra::convert(x)).collect();
         Estimator {
             mode: self.mode,
-            wdot_gain: self.wdot_gain.iter().map(|v| v.cast()).collect(),
-            force_gain: self.force_gain.iter().map(|v| v.cast()).collect(),
+            wdot_gain: cast(&self.wdot_gain),
+            force_gain: cast(&self.force_gain),
             wdot_centripetal: self.wdot_centripetal.cast(),
             force_centripetal: self.force_centripetal.cast(),
         }
     }
+
+    /// The same gains in the heap-free form of `N` sensors, for firmware. Its outputs are
+    /// bit-identical to this estimator's.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] (`sensors`) when the estimator has another number of sensors than `N`.
+    pub fn to_fixed<const N: usize>(&self) -> Result<FixedEstimator<T, N>, ShapeError> {
+        ShapeError::check("sensors", N, self.sensors())?;
+        let force = (self.mode == Mode::GyroAided)
+            .then(|| SMatrix::<T, 3, N>::from_column_slice(&self.force_gain));
+        FixedEstimator::from_gains(
+            self.mode,
+            SMatrix::<T, 3, N>::from_column_slice(&self.wdot_gain),
+            force,
+            self.wdot_centripetal,
+            self.force_centripetal,
+        )
+        .map_err(|_| ShapeError::new("sensors", N, self.sensors()))
+    }
 }
 
-impl<T: RealField + Copy> AngularAccelSolver<T> for Estimator<T> {
+impl<T: RealField + Copy, const N: usize> From<FixedEstimator<T, N>> for Estimator<T> {
+    fn from(f: FixedEstimator<T, N>) -> Self {
+        Estimator {
+            mode: f.mode(),
+            wdot_gain: f.wdot_gain().as_slice().to_vec(),
+            force_gain: f
+                .force_gain()
+                .map(|g| g.as_slice().to_vec())
+                .unwrap_or_default(),
+            wdot_centripetal: *f.wdot_centripetal_gain(),
+            force_centripetal: *f.force_centripetal_gain(),
+        }
+    }
+}
+
+impl<T: RealField + Copy> AngularAccelSolver for Estimator<T> {
+    type Scalar = T;
     fn sensors(&self) -> usize {
-        self.wdot_gain.len()
+        Estimator::sensors(self)
     }
     fn mode(&self) -> Mode {
         self.mode
     }
+    #[inline]
     fn solve(&self, readings: &[T], omega: &Vector3<T>) -> Vector3<T> {
         self.angular_acceleration(readings, omega)
-    }
-}
-
-#[cfg(feature = "serde")]
-mod serde_impl {
-    use super::*;
-    use serde::{Deserialize, Deserializer};
-
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct RawEstimator<T: RealField + Copy> {
-        mode: Mode,
-        wdot_gain: Vec<Vector3<T>>,
-        force_gain: Vec<Vector3<T>>,
-        wdot_centripetal: SMatrix<T, 3, 6>,
-        force_centripetal: SMatrix<T, 3, 6>,
-    }
-
-    impl<'de, T> Deserialize<'de> for Estimator<T>
-    where
-        T: RealField + Copy + Deserialize<'de>,
-    {
-        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            let r = RawEstimator::<T>::deserialize(d)?;
-            Estimator::from_gains(
-                r.mode,
-                r.wdot_gain,
-                r.force_gain,
-                r.wdot_centripetal,
-                r.force_centripetal,
-            )
-            .map_err(serde::de::Error::custom)
-        }
     }
 }

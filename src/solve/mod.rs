@@ -1,16 +1,20 @@
 //! Angular acceleration from accelerometers: the [`AngularAccelSolver`] trait, the general
-//! weighted-least-squares design ([`Design`], faer, design time) and its run-time
-//! [`Estimator`], the paper's closed forms (eq. 24, 26) and the gyro-differentiation baseline
-//! (eq. 9).
+//! weighted-least-squares design ([`Design`], faer, feature `design`), its run-time estimators
+//! ([`Estimator`] on the heap, [`FixedEstimator`] of a fixed sensor count for firmware), the
+//! paper's closed forms (eq. 24, 26) and the gyro-differentiation baseline (eq. 9).
+//!
+//! Design time and run time are separate types: a [`Design`] factors the layout once and
+//! hands out a plain gain matrix; applying it is a matrix–vector product that allocates
+//! nothing and cannot fail, in `f64` or `f32`, with or without `std`.
 //!
 //! ```
+//! # #[cfg(feature = "design")] {
 //! use leverarm::array::config1;
-//! use leverarm::solve::{AccelNoise, Design};
+//! use leverarm::solve::{AccelNoise, AngularAccelSolver, Design, FixedEstimator};
 //! use nalgebra::Vector3;
 //!
 //! let layout = config1(0.05)?;
 //! let design = Design::gyro_free(&layout, &AccelNoise::Default(1e-3))?;
-//! let est = design.estimator();
 //! // noise-free readings of a body spinning at 1 rad/s and accelerating at 2 rad/s² about x
 //! let readings = leverarm::model::readings(
 //!     &layout,
@@ -18,39 +22,100 @@
 //!     &Vector3::new(1.0, 0.0, 0.0),
 //!     &Vector3::new(2.0, 0.0, 0.0),
 //! );
-//! let wdot = est.angular_acceleration(&readings, &Vector3::zeros());
+//! let wdot = design.estimator().angular_acceleration(&readings, &Vector3::zeros());
 //! assert!((wdot - Vector3::new(2.0, 0.0, 0.0)).norm() < 1e-9);
+//! // the same gains in a fixed-size form for firmware: no heap, the same numbers
+//! let fixed: FixedEstimator<f32, 6> = design.estimator().cast::<f32>().to_fixed()?;
+//! let r32: Vec<f32> = readings.iter().map(|&a| a as f32).collect();
+//! assert_eq!(fixed.solve(&r32, &Vector3::zeros()), design.estimator().cast::<f32>().solve(&r32, &Vector3::zeros()));
+//! # }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 mod closed_form;
+#[cfg(feature = "design")]
 mod design;
 mod differentiate;
+#[cfg(feature = "std")]
 mod estimator;
+mod fixed;
+mod kernel;
+#[cfg(feature = "design")]
 mod noise;
 
 pub use closed_form::{Config1ClosedForm, Config2ClosedForm};
+#[cfg(feature = "design")]
 pub use design::{Design, DesignOptions, Observability};
 pub use differentiate::{DifferentiatorState, GyroDifferentiator};
-pub use estimator::{Estimate, Estimator};
+#[cfg(feature = "std")]
+pub use estimator::Estimator;
+pub use fixed::{EstimatorError, FixedEstimator};
+#[cfg(feature = "design")]
 pub use noise::AccelNoise;
 
-use crate::error::Mode;
+#[cfg(feature = "design")]
+pub use crate::error::SolveError;
+
+use core::fmt;
 use nalgebra::{RealField, Vector3};
 
+/// Which solution an estimator computes (`docs/model.md`, "Two ways to solve it").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+#[non_exhaustive]
+pub enum Mode {
+    /// Accelerometers only: the specific force and the centripetal terms are nuisance
+    /// parameters projected out; only ω̇ is estimated.
+    GyroFree,
+    /// The gyro's ω removes the centripetal terms; `[f; ω̇]` is estimated by weighted least
+    /// squares.
+    GyroAided,
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.pad(match self {
+            Mode::GyroFree => "gyro-free",
+            Mode::GyroAided => "gyro-aided",
+        })
+    }
+}
+
+/// The estimate of one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate<T> {
+    /// ω̇, rad/s².
+    pub angular_acceleration: Vector3<T>,
+    /// Specific force at the reference point (m/s²); `Some` gyro-aided, `None` gyro-free
+    /// (there f is a nuisance parameter that in general cannot be separated from the
+    /// centripetal terms).
+    pub force: Option<Vector3<T>>,
+}
+
 /// Something that turns one sample of accelerometer readings (and, if it needs it, the gyro
-/// rate) into ω̇. Implemented by the general [`Estimator`] and the closed forms
-/// [`Config1ClosedForm`] (eq. 24) and [`Config2ClosedForm`] (eq. 26).
+/// rate) into ω̇: the designed estimators ([`FixedEstimator`], and [`Estimator`] with `std`)
+/// and the closed forms [`Config1ClosedForm`] (eq. 24) and [`Config2ClosedForm`] (eq. 26).
+/// Any of them drives the compensator's array source
+/// ([`ArraySolved`](crate::tangential::ArraySolved)).
 ///
 /// `solve` is infallible and allocation-free; its only precondition is
-/// `readings.len() == self.sensors()` (it panics otherwise, like an out-of-bounds index).
-pub trait AngularAccelSolver<T: RealField + Copy> {
+/// `readings.len() == self.sensors()` (it panics otherwise, like an out-of-bounds index; the
+/// compensator checks it once when it is built).
+pub trait AngularAccelSolver {
+    /// The scalar type (`f32` or `f64`).
+    type Scalar: RealField + Copy;
     /// Number of readings per sample.
     fn sensors(&self) -> usize;
     /// Whether the gyro rate is used ([`Mode::GyroAided`]) or ignored ([`Mode::GyroFree`]).
     fn mode(&self) -> Mode;
     /// ω̇ (rad/s²) from readings A_1…A_N (m/s²) and the gyro rate (rad/s).
-    fn solve(&self, readings: &[T], omega: &Vector3<T>) -> Vector3<T>;
+    fn solve(
+        &self,
+        readings: &[Self::Scalar],
+        omega: &Vector3<Self::Scalar>,
+    ) -> Vector3<Self::Scalar>;
 }
-#[cfg(test)]
+
+#[cfg(all(test, feature = "design"))]
 mod tests;

@@ -1,7 +1,7 @@
 //! The accelerometer noise model that weights the least-squares design.
 
 use crate::array::AccelArray;
-use crate::error::SolveError;
+use crate::error::{ParameterError, Requirement, ShapeError, SolveError};
 use crate::kinematics::STANDARD_GRAVITY;
 
 /// White-noise standard deviations of the accelerometers (m/s²), the weights of the least
@@ -26,7 +26,7 @@ impl AccelNoise {
     /// The std of every sensor of `array` (m/s²), each checked to be finite and positive.
     ///
     /// # Errors
-    /// [`SolveError::NoiseCount`] for a per-sensor list of the wrong length,
+    /// [`SolveError::Shape`] for a per-sensor list of the wrong length,
     /// [`SolveError::InvalidNoise`] naming the first sensor whose std is zero, negative or not
     /// finite (a zero std cannot be a least-squares weight).
     pub fn stds<A: AccelArray + ?Sized>(&self, array: &A) -> Result<Vec<f64>, SolveError> {
@@ -37,18 +37,16 @@ impl AccelNoise {
                 .map(|s| s.noise_std().unwrap_or(*d))
                 .collect(),
             AccelNoise::PerSensor(v) => {
-                if v.len() != sensors.len() {
-                    return Err(SolveError::NoiseCount {
-                        expected: sensors.len(),
-                        got: v.len(),
-                    });
-                }
+                ShapeError::check("noise std (one per sensor)", sensors.len(), v.len())?;
                 v.clone()
             }
         };
         for (index, &value) in stds.iter().enumerate() {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(SolveError::InvalidNoise { index, value });
+            if !Requirement::Positive.admits(value) {
+                return Err(SolveError::InvalidNoise {
+                    index,
+                    error: ParameterError::new("noise_std", Requirement::Positive, value),
+                });
             }
         }
         Ok(stds)
@@ -88,16 +86,17 @@ mod tests {
         }
         let zero_own = l.with_noise_std(0.0).unwrap();
         let e = AccelNoise::Default(1e-3).stds(&zero_own).unwrap_err();
-        assert!(
-            e.to_string()
-                .starts_with("sensor a1: noise std must be finite and positive")
+        assert_eq!(
+            e.to_string(),
+            "sensor a1: noise_std must be finite and positive, got 0 (a least-squares weight)"
         );
         assert!(matches!(
             AccelNoise::PerSensor(vec![1e-3; 5]).stds(&l),
-            Err(SolveError::NoiseCount {
+            Err(SolveError::Shape(ShapeError {
                 expected: 6,
-                got: 5
-            })
+                got: 5,
+                ..
+            }))
         ));
         let mut v = vec![1e-3; 6];
         v[4] = f64::NAN;

@@ -161,7 +161,10 @@ fn design_rejects_bad_inputs() {
                     rank_tolerance: bad
                 }
             ),
-            Err(SolveError::InvalidTolerance { .. })
+            Err(SolveError::Parameter(crate::error::ParameterError {
+                field: "rank_tolerance",
+                ..
+            }))
         ));
     }
     let dup = vec![l.sensors()[0].clone(), l.sensors()[0].clone()];
@@ -178,9 +181,10 @@ fn estimator_length_checks() {
     let est = Estimator::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
     assert!(matches!(
         est.try_estimate(&[0.0; 5], &Vector3::zeros()),
-        Err(SolveError::ReadingCount {
+        Err(crate::error::ShapeError {
             expected: 6,
-            got: 5
+            got: 5,
+            ..
         })
     ));
     let mut out = vec![
@@ -193,16 +197,16 @@ fn estimator_length_checks() {
     assert!(est.estimate_batch(&[0.0; 12], &[], &mut out).is_ok());
     assert!(matches!(
         est.estimate_batch(&[0.0; 13], &[], &mut out),
-        Err(SolveError::BatchShape { .. })
+        Err(crate::error::ShapeError { .. })
     ));
     assert!(matches!(
         est.estimate_batch(&[0.0; 18], &[], &mut out),
-        Err(SolveError::BatchShape { .. })
+        Err(crate::error::ShapeError { .. })
     ));
     let aided = Estimator::gyro_aided(&config2(0.05).unwrap(), &AccelNoise::default()).unwrap();
     assert!(matches!(
         aided.estimate_batch(&[0.0; 12], &[], &mut out),
-        Err(SolveError::BatchShape { field, .. }) if field.starts_with("omegas")
+        Err(crate::error::ShapeError { field, .. }) if field.starts_with("omegas")
     ));
 }
 
@@ -239,4 +243,103 @@ fn estimator_serde_round_trip_and_validation() {
     let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
     v["force_gain"].as_array_mut().unwrap().pop();
     assert!(serde_json::from_value::<Estimator<f64>>(v).is_err());
+}
+
+/// Every reading combination and a few gyro rates, in the scalar `T`.
+fn probe_samples<T: nalgebra::RealField + Copy>(n: usize) -> Vec<(Vec<T>, Vector3<T>)> {
+    let mut out = Vec::new();
+    for k in 0..n + 3 {
+        let readings: Vec<T> = (0..n)
+            .map(|i| nalgebra::convert(((i * 7 + k * 3) % 11) as f64 * 0.37 - 1.9))
+            .collect();
+        let w = Vector3::new(0.3 * k as f64, -1.1, 0.05 * k as f64 * k as f64).cast::<f64>();
+        out.push((readings, w.map(nalgebra::convert)));
+    }
+    out
+}
+
+fn assert_fixed_matches_heap<T, const N: usize>(heap: &Estimator<T>)
+where
+    T: nalgebra::RealField + Copy,
+{
+    let fixed: FixedEstimator<T, N> = heap.to_fixed().unwrap();
+    assert_eq!(fixed.mode(), heap.mode());
+    for (readings, w) in probe_samples::<T>(N) {
+        let arr: [T; N] = readings.clone().try_into().unwrap();
+        // bit for bit: one kernel, the same data
+        assert_eq!(fixed.estimate(&arr, &w), heap.estimate(&readings, &w));
+        assert_eq!(fixed.solve(&readings, &w), heap.solve(&readings, &w));
+        assert_eq!(
+            fixed.angular_acceleration(&arr, &w),
+            heap.estimate(&readings, &w).angular_acceleration
+        );
+    }
+    // and back
+    assert_eq!(Estimator::from(fixed), *heap);
+}
+
+#[test]
+fn fixed_estimator_is_bit_identical_to_the_heap_one_in_f32_and_f64() {
+    for layout in [config1(0.05).unwrap(), config2(0.05).unwrap()] {
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            let Ok(d) = Design::new(
+                &layout,
+                &AccelNoise::default(),
+                mode,
+                &DesignOptions::default(),
+            ) else {
+                continue; // config2 is not gyro-free
+            };
+            assert_fixed_matches_heap::<f64, 6>(d.estimator());
+            assert_fixed_matches_heap::<f32, 6>(&d.estimator().cast::<f32>());
+        }
+    }
+    let t = Estimator::gyro_aided(&tetrahedron(0.1).unwrap(), &AccelNoise::default()).unwrap();
+    assert_fixed_matches_heap::<f64, 12>(&t);
+    assert_fixed_matches_heap::<f32, 12>(&t.cast());
+    // the wrong count is an error, not a panic
+    let e = t.to_fixed::<6>().unwrap_err();
+    assert_eq!((e.expected, e.got), (6, 12));
+}
+
+#[cfg(feature = "serde")]
+#[test]
+fn fixed_estimator_round_trips_through_postcard() {
+    for (layout, mode) in [
+        (config1(0.05).unwrap(), Mode::GyroFree),
+        (config2(0.05).unwrap(), Mode::GyroAided),
+    ] {
+        let d = Design::new(
+            &layout,
+            &AccelNoise::default(),
+            mode,
+            &DesignOptions::default(),
+        )
+        .unwrap();
+        for_scalar::<f64>(d.estimator());
+        for_scalar::<f32>(&d.estimator().cast());
+    }
+    fn for_scalar<T>(heap: &Estimator<T>)
+    where
+        T: nalgebra::RealField + Copy + serde::Serialize + serde::de::DeserializeOwned,
+    {
+        let fixed: FixedEstimator<T, 6> = heap.to_fixed().unwrap();
+        let bytes = postcard::to_allocvec(&fixed).unwrap();
+        // what firmware does: borrow the bytes, no allocator
+        let back: FixedEstimator<T, 6> = postcard::from_bytes(&bytes).unwrap();
+        assert_eq!(back, fixed);
+        // inconsistent gains are refused on load, not applied: a gyro-free estimator with a
+        // centripetal gain
+        let mut value = serde_json::to_value(fixed).unwrap();
+        value["mode"] = serde_json::Value::from("gyro-free");
+        value["force_gain"] = serde_json::Value::Null;
+        value["wdot_centripetal"][0] = serde_json::Value::from(1.0);
+        let e = serde_json::from_value::<FixedEstimator<f64, 6>>(value).unwrap_err();
+        assert!(
+            e.to_string().contains("wdot_centripetal must be zero"),
+            "{e}"
+        );
+        // the wrong sensor count does not load
+        assert!(postcard::from_bytes::<FixedEstimator<T, 5>>(&bytes).is_err());
+    }
 }
