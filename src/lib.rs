@@ -115,6 +115,7 @@ pub mod filter;
 pub mod kinematics;
 pub mod model;
 pub mod motion;
+mod numeric;
 #[cfg(feature = "sim")]
 pub mod sim;
 pub mod solve;

@@ -18,7 +18,9 @@ pub use presets::{Preset, config1, config2, tetrahedron, triad};
 use crate::error::{LayoutError, SensorError};
 use nalgebra::{Rotation3, Unit, Vector3};
 
-/// Sensing axes shorter than this (before normalisation) are rejected as zero.
+/// Sensing axes shorter than this (before normalisation) are rejected as zero. The test is
+/// on the axis as given, its true Euclidean norm (computed without underflow): `[1e-200,
+/// 1e-200, 0]` is rejected, `[1e200, 0, 0]` is accepted and normalised to `[1, 0, 0]`.
 pub const MIN_AXIS_NORM: f64 = 1e-9;
 
 /// Two positions closer than this (m) count as the same point when looking for duplicates.
@@ -37,7 +39,9 @@ pub struct Accelerometer {
 
 impl Accelerometer {
     /// A sensor at `position` (m, body frame, from the reference point) sensing along `axis`
-    /// (any non-zero length; it is normalised).
+    /// (any length of at least [`MIN_AXIS_NORM`]; it is normalised). The axis is divided by
+    /// its largest absolute component before its norm is taken, so that axes of any finite
+    /// length normalise to full accuracy (`[1e200, 0, 0]` gives `[1, 0, 0]`).
     ///
     /// # Errors
     /// [`SensorError::NonFinitePosition`], [`SensorError::NonFiniteAxis`] or
@@ -49,16 +53,18 @@ impl Accelerometer {
         if !axis.iter().all(|v| v.is_finite()) {
             return Err(SensorError::NonFiniteAxis);
         }
-        let norm = axis.norm();
+        let norm = crate::numeric::norm3(&axis);
         if norm < MIN_AXIS_NORM {
             return Err(SensorError::ZeroAxis { norm });
         }
         // an axis that is already unit (to rounding) is kept bit for bit, so that layouts
-        // round-trip through files exactly
+        // round-trip through files exactly; any other is scaled to a largest component of
+        // one first, whose norm neither overflows nor underflows
         let axis = if (norm - 1.0).abs() <= 4.0 * f64::EPSILON {
             axis
         } else {
-            axis / norm
+            let scaled = axis / axis.amax();
+            scaled / scaled.norm()
         };
         Ok(Self {
             position,
@@ -120,7 +126,12 @@ impl Accelerometer {
     }
 
     fn same_line_as(&self, other: &Self) -> bool {
-        (self.position - other.position).norm() <= SAME_POSITION_TOL
+        // the naive norm is right here whatever the coordinates: squares that overflow mean
+        // a distance far above the tolerance, squares that underflow one far below it; the
+        // component test first makes the O(N²) scan of `validate` cheap
+        let d = self.position - other.position;
+        d.amax() <= SAME_POSITION_TOL
+            && d.norm() <= SAME_POSITION_TOL
             && ((self.axis.as_ref() - other.axis.as_ref()).norm() <= SAME_AXIS_TOL
                 || (self.axis.as_ref() + other.axis.as_ref()).norm() <= SAME_AXIS_TOL)
     }
@@ -293,11 +304,12 @@ impl Layout {
         Self::new(sensors)
     }
 
-    /// The largest distance of a sensor from the reference point (m), the layout's size.
+    /// The largest distance of a sensor from the reference point (m), the layout's size
+    /// (computed without overflow or underflow, for positions of any finite size).
     pub fn radius(&self) -> f64 {
         self.sensors
             .iter()
-            .map(|s| s.position().norm())
+            .map(|s| crate::numeric::norm3(s.position()))
             .fold(0.0, f64::max)
     }
 }
@@ -339,6 +351,16 @@ mod tests {
         let a = Accelerometer::new(v(0.0, 0.0, 0.0), v(0.0, 3.0, 4.0)).unwrap();
         assert!((a.axis().norm() - 1.0).abs() < 1e-15);
         assert_eq!(a.axis().y, 0.6);
+    }
+
+    #[test]
+    fn radius_of_huge_and_tiny_layouts() {
+        for s in [1e-200, 1.0, 1e200] {
+            let a = Accelerometer::new(v(3.0 * s, 0.0, 4.0 * s), v(1.0, 0.0, 0.0)).unwrap();
+            let b = Accelerometer::new(v(0.0, s, 0.0), v(0.0, 1.0, 0.0)).unwrap();
+            let l = Layout::new(vec![a, b]).unwrap();
+            assert!((l.radius() / (5.0 * s) - 1.0).abs() <= 4.0 * f64::EPSILON);
+        }
     }
 
     #[test]
