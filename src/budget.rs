@@ -44,12 +44,14 @@ fn check_finite(name: &'static str, v: &[f64]) -> Result<(), SolveError> {
     }
 }
 
-/// `K diag(v) Kᵀ` for the ω̇ gain of `design`.
-fn sandwich(k: &DMatrix<f64>, variances: &[f64]) -> Matrix3<f64> {
+/// `K diag(s²) Kᵀ = Σ_i (K_i s_i)(K_i s_i)ᵀ` for the gain `k` and stds `s`: each std is
+/// multiplied into its gain column before squaring, so the result overflows or underflows
+/// only when it does not fit in an `f64` itself.
+fn sandwich(k: &DMatrix<f64>, stds: &[f64]) -> Matrix3<f64> {
     let mut out = Matrix3::zeros();
-    for (i, &v) in variances.iter().enumerate() {
-        let c = Vector3::new(k[(0, i)], k[(1, i)], k[(2, i)]);
-        out += c * c.transpose() * v;
+    for (i, &s) in stds.iter().enumerate() {
+        let c = Vector3::new(k[(0, i)], k[(1, i)], k[(2, i)]) * s;
+        out += c * c.transpose();
     }
     out
 }
@@ -57,8 +59,7 @@ fn sandwich(k: &DMatrix<f64>, variances: &[f64]) -> Matrix3<f64> {
 /// ω̇ covariance from the accelerometer white noise the design was weighted for,
 /// `K R Kᵀ` (rad²/s⁴).
 pub fn wdot_covariance(design: &Design) -> Matrix3<f64> {
-    let var: Vec<f64> = design.noise_std().iter().map(|s| s * s).collect();
-    sandwich(&design.estimator().wdot_gain(), &var)
+    sandwich(&design.estimator().wdot_gain(), design.noise_std())
 }
 
 /// ω̇ covariance `K R' Kᵀ` when the true noise stds (m/s²) differ from the design weights.
@@ -76,14 +77,15 @@ pub fn wdot_covariance_with(
         design.sensors().len(),
     )?;
     check_finite("noise_std", noise_std)?;
-    let var: Vec<f64> = noise_std.iter().map(|s| s * s).collect();
-    Ok(sandwich(&design.estimator().wdot_gain(), &var))
+    Ok(sandwich(&design.estimator().wdot_gain(), noise_std))
 }
 
 /// Specific-force covariance `K_f R K_fᵀ` (m²/s⁴), gyro-aided only.
 pub fn force_covariance(design: &Design) -> Option<Matrix3<f64>> {
-    let var: Vec<f64> = design.noise_std().iter().map(|s| s * s).collect();
-    design.estimator().force_gain().map(|k| sandwich(&k, &var))
+    design
+        .estimator()
+        .force_gain()
+        .map(|k| sandwich(&k, design.noise_std()))
 }
 
 /// The ω̇ error that constant accelerometer biases `b` (m/s², one per sensor) cause:
@@ -109,8 +111,8 @@ pub fn bias_effect(design: &Design, biases: &[f64]) -> Result<Vector3<f64>, Solv
 /// `σ_b² K Kᵀ` — the spread, over a population of units, of the constant error of
 /// [`bias_effect`].
 pub fn bias_covariance(design: &Design, bias_std: f64) -> Matrix3<f64> {
-    let var = vec![bias_std * bias_std; design.sensors().len()];
-    sandwich(&design.estimator().wdot_gain(), &var)
+    let stds = vec![bias_std; design.sensors().len()];
+    sandwich(&design.estimator().wdot_gain(), &stds)
 }
 
 /// `∂ω̂̇/∂ω_gyro = −K J(ω)` at the rate `omega` (rad/s), 3×3 (s⁻¹); zero gyro-free, where
@@ -182,60 +184,107 @@ pub fn differentiation_variance(gyro_noise_std: f64, dt: f64) -> Result<f64, Sol
     Ok(2.0 * gyro_noise_std * gyro_noise_std / (dt * dt))
 }
 
-/// The Cramér–Rao bound on ω̇ (rad²/s⁴) of the linear-Gaussian model the design solves,
-/// computed from the Fisher information `J = M̃ᵀ M̃` of the whitened full design
-/// (`M = [F C T]` gyro-free, `[F T]` gyro-aided) as the inverse of the Schur complement
-/// `J_ωω − J_ωn J_nn⁺ J_nω` (the nuisance block may be singular: configuration 1 has
-/// rank `[F C]` = 3 of 9). Independent of the estimator's own factorisation.
+/// The Cramér–Rao bound on ω̇ (rad²/s⁴) of the linear-Gaussian model the design solves, from
+/// the Fisher information `J = M̃ᵀ M̃` of the whitened full design (`M = [F C T]` gyro-free,
+/// `[F T]` gyro-aided): the ω̇ block of the pseudo-inverse `J⁺`, which for an identifiable ω̇
+/// is the inverse of the Schur complement `J_ωω − J_ωn J_nn⁺ J_nω` whatever the rank of the
+/// nuisance block (configuration 1 has rank `[F C]` = 3 of 9).
+///
+/// `J` is never formed: squaring would square the condition number, and with noise stds
+/// spread over many decades the Schur complement would lose every digit. Instead `M̃` is
+/// scaled first (columns by unit blocks as in [`crate::solve`], rows by `σ_min/σ_i ≤ 1` and
+/// sorted by decreasing weight), `J⁺ = V Σ⁻² Vᵀ` comes from its SVD over the
+/// `design_rank` largest singular values (the rank decided on the geometry by the design),
+/// and `σ_min²` and the block scale of `T` are applied at the end. Apart from that rank the
+/// computation shares nothing with the estimator's factorisations (a projection of the
+/// nuisance range and a pivoted QR), which makes it an independent check of them; its own
+/// accuracy is that of an SVD of `M̃`, `ε κ(M̃)` relative, where `κ(M̃)` includes the spread of
+/// the weights.
 ///
 /// # Errors
-/// [`SolveError::Factorization`] when the eigen-decomposition fails or the Schur complement
-/// is singular.
+/// [`SolveError::Factorization`] when the SVD fails or the bound is not finite.
 pub fn cramer_rao_bound(design: &Design) -> Result<Matrix3<f64>, SolveError> {
-    let reg = design.regressor();
-    let n = reg.sensors();
-    let nuis_cols = if design.mode() == Mode::GyroFree {
-        9
-    } else {
-        3
-    };
-    let w: Vec<f64> = design.noise_std().iter().map(|s| 1.0 / s).collect();
-    let m = Mat::<f64>::from_fn(n, nuis_cols + 3, |i, j| {
-        let v = if j < 3 {
-            reg.force[(i, j)]
-        } else if j < nuis_cols {
-            reg.centripetal[(i, j - 3)]
-        } else {
-            reg.tangential[(i, j - nuis_cols)]
+    let crb = ScaledCrb::of(design)?;
+    let unit = crb.sigma_min / crb.tangential_scale;
+    Ok(crb.bound * unit * unit)
+}
+
+const CRB_SVD: &str = "SVD of the whitened full design (Cramér–Rao bound)";
+
+/// The Cramér–Rao bound in units of `(σ_min / tangential_scale)²`, where every quantity is of
+/// order one (see [`cramer_rao_bound`]).
+struct ScaledCrb {
+    bound: Matrix3<f64>,
+    sigma_min: f64,
+    tangential_scale: f64,
+}
+
+impl ScaledCrb {
+    fn of(design: &Design) -> Result<Self, SolveError> {
+        let reg = design.regressor();
+        let blocks: Vec<&DMatrix<f64>> = match design.mode() {
+            Mode::GyroFree => vec![&reg.force, &reg.centripetal, &reg.tangential],
+            Mode::GyroAided => vec![&reg.force, &reg.tangential],
         };
-        v * w[i]
-    });
-    let fim = m.transpose() * &m;
-    let jnn = fim.submatrix(0, 0, nuis_cols, nuis_cols).to_owned();
-    let jnw = fim.submatrix(0, nuis_cols, nuis_cols, 3).to_owned();
-    let jww = fim.submatrix(nuis_cols, nuis_cols, 3, 3).to_owned();
-    // J_nn⁺ by eigen-decomposition, eigenvalues below tol·λ_max treated as zero
-    let evd = jnn
-        .self_adjoint_eigen(faer::Side::Lower)
-        .map_err(|_| SolveError::Factorization)?;
-    let (vals, vecs) = (evd.S().column_vector(), evd.U());
-    let lmax = (0..nuis_cols).map(|i| vals[i].abs()).fold(0.0, f64::max);
-    let tol = design.observability().rank_tolerance;
-    // the FIM squares singular values, so the eigenvalue tolerance is the square
-    let cut = lmax * tol * tol.sqrt();
-    let mut pinv = Mat::<f64>::zeros(nuis_cols, nuis_cols);
-    for k in 0..nuis_cols {
-        if vals[k] > cut {
-            for i in 0..nuis_cols {
-                for j in 0..nuis_cols {
-                    pinv[(i, j)] += vecs[(i, k)] * vecs[(j, k)] / vals[k];
-                }
-            }
+        let block_scale = |b: &DMatrix<f64>| {
+            let rms =
+                crate::numeric::norm(b.as_slice().iter().copied()) / (b.ncols() as f64).sqrt();
+            if rms > 0.0 { rms } else { 1.0 }
+        };
+        let columns: Vec<(&DMatrix<f64>, usize, f64)> = blocks
+            .iter()
+            .flat_map(|b| {
+                let s = block_scale(b);
+                (0..b.ncols()).map(move |c| (*b, c, s))
+            })
+            .collect();
+        let k = columns.len();
+        let stds = design.noise_std();
+        let sigma_min = stds.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut order: Vec<usize> = (0..stds.len()).collect();
+        order.sort_by(|&a, &b| stds[a].total_cmp(&stds[b]));
+        let m = Mat::from_fn(order.len(), k, |j, c| {
+            let (b, col, s) = columns[c];
+            let i = order[j];
+            b[(i, col)] / s * (sigma_min / stds[i])
+        });
+        let svd = if m.nrows() >= k {
+            m.thin_svd()
+        } else {
+            m.svd()
         }
+        .map_err(|_| SolveError::Factorization { stage: CRB_SVD })?;
+        let (sv, v) = (svd.S().column_vector(), svd.V());
+        let rank = design.observability().design_rank.min(sv.nrows());
+        // the ω̇ rows of V Σ⁻¹ over the retained singular values: J⁺_ωω = X Xᵀ
+        let x = |r: usize, l: usize| v[(k - 3 + r, l)] / sv[l];
+        let bound = Matrix3::from_fn(|r, c| (0..rank).map(|l| x(r, l) * x(c, l)).sum::<f64>());
+        if !bound.iter().all(|b| b.is_finite()) {
+            return Err(SolveError::Factorization { stage: CRB_SVD });
+        }
+        Ok(Self {
+            bound,
+            sigma_min,
+            tangential_scale: columns[k - 1].2,
+        })
     }
-    let schur = &jww - jnw.transpose() * &pinv * &jnw;
-    let s = Matrix3::from_fn(|i, j| schur[(i, j)]);
-    s.try_inverse().ok_or(SolveError::Factorization)
+
+    /// `K R Kᵀ` of the design in the same units, `Σ_i (K_i s_T σ_i/σ_min)(…)ᵀ`.
+    fn estimator_covariance(&self, design: &Design) -> Matrix3<f64> {
+        let k = design.estimator().wdot_gain() * self.tangential_scale;
+        let rel: Vec<f64> = design
+            .noise_std()
+            .iter()
+            .map(|s| s / self.sigma_min)
+            .collect();
+        sandwich(&k, &rel)
+    }
+
+    /// Whether `K R Kᵀ` equals the bound to `1e-6` relative (Frobenius).
+    fn attained_by(&self, design: &Design) -> bool {
+        let cov = self.estimator_covariance(design);
+        (cov - self.bound).norm() <= 1e-6 * self.bound.norm()
+    }
 }
 
 /// What to include in an [`ErrorBudget`] besides the accelerometer noise.
@@ -280,7 +329,10 @@ pub struct ErrorBudget {
     pub bias_wdot_std: Option<Vector3<f64>>,
     /// Square roots of the Cramér–Rao bound's diagonal, rad/s².
     pub crb_wdot_std: Vector3<f64>,
-    /// Whether `K R Kᵀ` equals the Cramér–Rao bound (to 1e-6 relative).
+    /// Whether `K R Kᵀ` equals the Cramér–Rao bound (to 1e-6 relative, Frobenius), compared
+    /// in units of `(σ_min / s_T)²` (`s_T` the scale of the tangential block), so that the
+    /// answer does not depend on a common scale of the σ or of the positions even where the
+    /// covariances themselves overflow.
     pub attains_crb: bool,
 }
 
@@ -307,8 +359,11 @@ impl ErrorBudget {
             check_finite("lever arm", r.as_slice())?;
         }
         let cov = wdot_covariance(design);
-        let crb = cramer_rao_bound(design)?;
-        let attains_crb = (cov - crb).norm() <= 1e-6 * crb.norm();
+        let scaled = ScaledCrb::of(design)?;
+        let unit = scaled.sigma_min / scaled.tangential_scale;
+        let crb = scaled.bound * unit * unit;
+        // compared in scaled units, where neither side overflows or underflows
+        let attains_crb = scaled.attained_by(design);
         let bias_wdot_std = match inputs.accel_bias_std {
             Some(b) if !(b.is_finite() && b >= 0.0) => {
                 return Err(SolveError::InvalidParameter {

@@ -128,33 +128,24 @@ pub enum SolveError {
         /// The value given.
         value: f64,
     },
-    /// ω̇ is not (fully) identifiable from this layout in this mode.
-    #[error(
-        "angular acceleration is not identifiable {mode}: only {observable_rank} of 3 directions are observable{hint}",
-        hint = if *mode == Mode::GyroFree { " (try gyro-aided mode)" } else { "" }
-    )]
+    /// The layout cannot give the estimate of this mode: some direction of ω̇ is not
+    /// observable, or (gyro-aided) of f, or `[F T]` is short of rank 6 jointly. Carries the
+    /// [`Observability`](crate::solve::Observability) that [`Design::analyse`] reports for
+    /// the same inputs (boxed to keep the error small).
+    ///
+    /// [`Design::analyse`]: crate::solve::Design::analyse
+    #[error("{}", not_identifiable_message(observability))]
     NotIdentifiable {
-        /// The mode that was asked for.
-        mode: Mode,
-        /// Number of observable directions of ω̇ (0–2).
-        observable_rank: usize,
-        /// Orthonormal basis of the observable directions of ω̇, best determined first.
-        observable_directions: Vec<[f64; 3]>,
-        /// Whether the specific force is identifiable (gyro-aided only; `false` gyro-free).
-        force_identifiable: bool,
+        /// Every rank decided, the observable directions and the mode.
+        observability: Box<crate::solve::Observability>,
     },
-    /// Gyro-aided mode needs the specific force too: rank `[F T]` < 6 although ω̇ alone is
-    /// observable.
-    #[error(
-        "specific force is not identifiable gyro-aided: the sensing axes span only {axes_rank} of 3 directions"
-    )]
-    ForceNotIdentifiable {
-        /// Rank of the stacked sensing axes after projecting out ω̇.
-        axes_rank: usize,
+    /// A numerical factorisation failed (did not converge, or gave a singular or non-finite
+    /// factor), naming which.
+    #[error("numerical factorisation failed: {stage}")]
+    Factorization {
+        /// The matrix and factorisation at fault, e.g. `"QR of the whitened regressor"`.
+        stage: &'static str,
     },
-    /// The numerical factorisation failed (faer's SVD did not converge).
-    #[error("singular value decomposition did not converge")]
-    Factorization,
     /// A parameter is out of its domain (e.g. a sample interval that is not positive).
     #[error("{name} is invalid: {value}")]
     InvalidParameter {
@@ -181,4 +172,35 @@ pub enum SolveError {
         /// Readings given.
         got: usize,
     },
+}
+
+/// The message of [`SolveError::NotIdentifiable`]: which part is not identifiable (ω̇, f, or
+/// the joint `[F T]`), with the observable ranks.
+fn not_identifiable_message(o: &crate::solve::Observability) -> String {
+    let mode = o.mode;
+    if o.observable_rank < 3 {
+        let hint = if mode == Mode::GyroFree {
+            " (try gyro-aided mode)"
+        } else {
+            ""
+        };
+        format!(
+            "angular acceleration is not identifiable {mode}: only {} of 3 directions are \
+             observable{hint}",
+            o.observable_rank
+        )
+    } else if mode == Mode::GyroAided && o.force_rank < 3 {
+        format!(
+            "specific force is not identifiable gyro-aided: the sensing axes span only {} of 3 \
+             directions once ω̇ is accounted for (all 3 directions of ω̇ are observable)",
+            o.force_rank
+        )
+    } else {
+        format!(
+            "angular acceleration and specific force are not jointly identifiable {mode}: [F T] \
+             has rank {} of 6 to the tolerance {:e}, although all 3 directions of ω̇ and of f \
+             are observable one at a time",
+            o.design_rank, o.rank_tolerance
+        )
+    }
 }

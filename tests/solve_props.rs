@@ -204,21 +204,12 @@ fn check_generic_facts(layout: &Layout, stds: &[f64]) -> Result<(), TestCaseErro
             prop_assert_eq!(d.observability(), &free);
             prop_assert!(free.condition_number.is_finite() && free.condition_number >= 1.0);
         }
-        Err(SolveError::NotIdentifiable {
-            mode,
-            observable_rank,
-            observable_directions,
-            force_identifiable,
-        }) => {
+        Err(SolveError::NotIdentifiable { observability }) => {
             prop_assert!(n < 12);
-            prop_assert_eq!(mode, Mode::GyroFree);
-            prop_assert_eq!(observable_rank, free.observable_rank);
-            prop_assert!(!force_identifiable);
-            let listed: Vec<Vector3<f64>> = observable_directions
-                .iter()
-                .map(|d| Vector3::from(*d))
-                .collect();
-            prop_assert_eq!(&listed, &free.observable_directions);
+            prop_assert_eq!(observability.mode, Mode::GyroFree);
+            prop_assert!(!observability.force_identifiable);
+            // the error carries exactly what `analyse` reports
+            prop_assert_eq!(&*observability, &free);
             prop_assert!(free.condition_number.is_infinite());
         }
         Err(other) => prop_assert!(false, "unexpected error {other:?}"),
@@ -548,19 +539,10 @@ fn check_deficient(
     prop_assert!(obs.observable_rank < 3, "{mode}: {obs:?}");
     let r = obs.observable_rank;
     match design(layout, stds, mode) {
-        Err(SolveError::NotIdentifiable {
-            mode: got,
-            observable_rank,
-            observable_directions,
-            ..
-        }) => {
-            prop_assert_eq!(got, mode);
-            prop_assert_eq!(observable_rank, r);
-            let listed: Vec<Vector3<f64>> = observable_directions
-                .iter()
-                .map(|d| Vector3::from(*d))
-                .collect();
-            prop_assert_eq!(&listed, &obs.observable_directions);
+        Err(SolveError::NotIdentifiable { observability }) => {
+            prop_assert_eq!(observability.mode, mode);
+            prop_assert_eq!(observability.observable_rank, r);
+            prop_assert_eq!(&*observability, &obs);
         }
         other => prop_assert!(false, "expected NotIdentifiable, got {other:?}"),
     }
@@ -801,7 +783,7 @@ proptest! {
     }
 
     /// Axes in one plane but positions in 3-D: gyro-aided ω̇ is fully observable but f along
-    /// the normal is not (`ForceNotIdentifiable`, axes rank 2); gyro-free only the normal
+    /// the normal is not (`NotIdentifiable` with force rank 2); gyro-free only the normal
     /// survives (the in-plane tangential columns equal centripetal columns u_y l_z, u_x l_z).
     #[test]
     fn axes_in_one_plane_lose_the_normal_force(
@@ -828,7 +810,10 @@ proptest! {
         prop_assert_eq!(aided.force_rank, 2);
         prop_assert!(!aided.is_identifiable());
         prop_assert!(
-            matches!(design(&layout, &stds, Mode::GyroAided), Err(SolveError::ForceNotIdentifiable { axes_rank: 2 })),
+            matches!(
+                design(&layout, &stds, Mode::GyroAided),
+                Err(SolveError::NotIdentifiable { ref observability }) if observability.force_rank == 2
+            ),
             "{:?}", design(&layout, &stds, Mode::GyroAided).err()
         );
         let free = analyse(&layout, &stds, Mode::GyroFree);
@@ -1246,4 +1231,91 @@ fn gyro_aided_condition_number_is_frame_invariant() {
         worst <= 1.0 + 1e-9,
         "κ changes by a factor {worst} under rotation"
     );
+}
+
+// ---------------------------------------------------------------------------------------
+// 9. Noise scale and spread (issue 7): the geometry decides, the weights only weigh.
+// ---------------------------------------------------------------------------------------
+
+/// The reference BLUE of ω̇ (gain 3×N, covariance) by double-double WLS on the full design
+/// (of full column rank for generic layouts, N ≥ 12 gyro-free).
+fn dd_reference(layout: &Layout, stds: &[f64], mode: Mode) -> (DMatrix<f64>, Matrix3<f64>) {
+    let reg = Regressor::of(layout);
+    let g = match mode {
+        Mode::GyroFree => hcat(&[&reg.force, &reg.centripetal, &reg.tangential]),
+        Mode::GyroAided => hcat(&[&reg.force, &reg.tangential]),
+    };
+    let p = g.ncols();
+    let (k, cov) = dd::wls(&g, stds);
+    (
+        k.rows(p - 3, 3).into_owned(),
+        Matrix3::from_fn(|i, j| cov[(p - 3 + i, p - 3 + j)]),
+    )
+}
+
+proptest! {
+    #![proptest_config(config(64))]
+
+    /// Every σ times 10^e, e ∈ [-150, 150]: the same observability, gains and estimates in
+    /// both modes; the covariance times s² (checked for |e| ≤ 100, where s² σ² fits in an
+    /// f64 with all its digits).
+    #[test]
+    fn a_common_noise_scale_leaves_the_design_unchanged(
+        (layout, stds) in layout_with_noise(12..=30),
+        e in -150.0f64..=150.0,
+        m in motion(),
+    ) {
+        prop_assume!(Genericity::of(&layout, &stds).is_generic());
+        let s = 10f64.powf(e);
+        let scaled: Vec<f64> = stds.iter().map(|x| x * s).collect();
+        let a = m.readings(&layout);
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            let d = design(&layout, &stds, mode).unwrap();
+            let ds = design(&layout, &scaled, mode).unwrap();
+            prop_assert_eq!(ds.observability(), d.observability());
+            let tol = ROUNDING * EPS * (condition(&d) + layout.len() as f64);
+            let k = d.estimator().wdot_gain();
+            let dk = (ds.estimator().wdot_gain() - &k).norm() / k.norm();
+            prop_assert!(dk <= tol, "{}: gains differ by {:e}", mode, dk);
+            let (tw, _) = tolerance(&d, &model_magnitudes(&layout, &m), &m.omega);
+            close(
+                "ω̇ with scaled σ",
+                &ds.estimator().angular_acceleration(&a, &m.omega),
+                &d.estimator().angular_acceleration(&a, &m.omega),
+                &(tw * 2.0),
+            )?;
+            if e.abs() <= 100.0 {
+                let c = ds.wdot_covariance() / s / s;
+                prop_assert!(rel(&c, d.wdot_covariance()) <= 2.0 * tol, "Cov: {:e}", rel(&c, d.wdot_covariance()));
+            }
+        }
+    }
+
+    /// σ log-uniform over 1e-6…1e3 m/s² (nine decades) on generic N = 12–24 layouts: the
+    /// design is the BLUE of an independent double-double reference to `ROUNDING · ε ·
+    /// (κ + N)` (κ reported, of the geometry): whitened gain `K Σ`, reported covariance and
+    /// `K R Kᵀ` (normwise relative); the budget attains the CRB; identifiability is that of
+    /// the geometry.
+    #[test]
+    fn noise_spread_over_nine_decades_gives_the_blue(
+        layout in generic_layout(12..=24),
+        exps in proptest::collection::vec(-6.0f64..=3.0, 24),
+    ) {
+        let n = layout.len();
+        prop_assume!(Genericity::of(&layout, &vec![1.0; n]).is_generic());
+        let stds: Vec<f64> = exps[..n].iter().map(|e| 10f64.powf(*e)).collect();
+        let sig = DMatrix::from_diagonal(&DVector::from_column_slice(&stds));
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            prop_assert_eq!(analyse(&layout, &stds, mode), analyse(&layout, &vec![1e-3; n], mode));
+            let d = design(&layout, &stds, mode).unwrap();
+            let (k_ref, cov_ref) = dd_reference(&layout, &stds, mode);
+            let tol = ROUNDING * EPS * (d.observability().condition_number + n as f64);
+            let k = d.estimator().wdot_gain();
+            let g = (&k * &sig - &k_ref * &sig).norm() / (&k_ref * &sig).norm();
+            prop_assert!(g <= tol, "{}: whitened gain off by {:e} > {:e}", mode, g, tol);
+            prop_assert!(rel(d.wdot_covariance(), &cov_ref) <= 2.0 * tol);
+            prop_assert!(rel(&budget::wdot_covariance(&d), &cov_ref) <= 2.0 * tol);
+            prop_assert!(budget::ErrorBudget::new(&d, &Default::default()).unwrap().attains_crb);
+        }
+    }
 }

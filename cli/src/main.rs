@@ -187,10 +187,11 @@ fn describe_output(path: Option<&std::path::Path>) -> String {
 
 fn solve_hint(e: &SolveError) -> &'static str {
     match e {
-        SolveError::NotIdentifiable {
-            mode: leverarm::Mode::GyroFree,
-            ..
-        } => "; use --mode gyro-aided (the input then needs the gyro columns wx, wy, wz)",
+        SolveError::NotIdentifiable { observability }
+            if observability.mode == leverarm::Mode::GyroFree =>
+        {
+            "; use --mode gyro-aided (the input then needs the gyro columns wx, wy, wz)"
+        }
         _ => "",
     }
 }
@@ -206,7 +207,7 @@ impl CliError {
             | CliError::LayoutFile { .. }
             | CliError::Layout(_)
             | CliError::Csv { .. } => 2,
-            CliError::Solve(SolveError::Factorization) => 1,
+            CliError::Solve(SolveError::Factorization { .. }) => 1,
             CliError::Solve(_) => 2,
             CliError::Write { .. } | CliError::Compute(_) => 1,
         }
@@ -285,7 +286,10 @@ mod tests {
     #[test]
     fn exit_codes() {
         assert_eq!(CliError::Usage("x".into()).exit_code(), 2);
-        assert_eq!(CliError::Solve(SolveError::Factorization).exit_code(), 1);
+        assert_eq!(
+            CliError::Solve(SolveError::Factorization { stage: "x" }).exit_code(),
+            1
+        );
         let w = CliError::Write {
             path: None,
             source: std::io::Error::other("x"),

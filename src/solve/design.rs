@@ -1,34 +1,59 @@
 //! Design time: identifiability, conditioning and the weighted-least-squares estimator,
-//! computed with faer (DESIGN.md §1).
+//! computed with faer.
 //!
-//! Every rank decision comes from a singular value decomposition with a stated relative
-//! tolerance ([`DesignOptions::rank_tolerance`]), never from a failed inversion:
+//! # Numerics
 //!
-//! * **Gyro-free.** After whitening by `R^{-1/2}`, the nuisance columns `N = [F C]` are
-//!   block-equilibrated (the `F` block and the `C` block each scaled to unit RMS column norm)
-//!   and factored; their
-//!   range (singular values above `tol · σ_max`) is projected out of `T`, `B = (I − Q Qᵀ) T̃`.
-//!   ω̇ is observable along the right singular vectors of `B` whose singular values exceed
-//!   `tol · σ_max(T̃)`. When all three are, the BLUE is `K̃ = B⁺`, `Cov = (BᵀB)⁻¹`.
-//! * **Gyro-aided.** The centripetal columns are known from the gyro, so `[F T]` is the design;
-//!   it is column-equilibrated and factored, and must have rank 6 (to `tol · σ_max`). The WLS
-//!   estimate of `[f; ω̇]` is its pseudo-inverse. When the rank is short, the ω̇ directions that
-//!   survive projecting out `F` are reported.
+//! What the geometry decides is kept apart from what the noise weights change.
 //!
-//! The condition number reported is `σ_max / σ_min` of the (equilibrated, whitened) reduced
-//! design that the estimate inverts: `B` gyro-free, `[F T]` gyro-aided.
+//! 1. **Equilibration (geometry).** The full design of the mode, `M = [F C T]` gyro-free and
+//!    `[F T]` gyro-aided, is scaled by blocks of one physical unit (`F` dimensionless, `C` and
+//!    `T` in m): each block is divided by its RMS column norm `‖block‖_F / √width`, computed
+//!    without overflow or underflow (scaled by the largest entry first). A body rotation mixes
+//!    the columns within a block but keeps its Frobenius norm, so ranks and condition numbers
+//!    depend neither on the frame the layout is described in nor on its size (positions of
+//!    1e-200 m and of 1e200 m give the same equilibrated `M̂`).
+//! 2. **Ranks (geometry only).** `M̂ = Q R` by one thin Householder QR over the N rows; every
+//!    rank is then decided by an SVD of a block of the small `R` (at most 12 × 12), a
+//!    direction counting as present when its singular value exceeds
+//!    [`DesignOptions::rank_tolerance`] `tol` times the largest of its matrix:
+//!    * the nuisance (`[F̂ Ĉ]` gyro-free, `F̂` gyro-aided) has rank `nuisance_rank`; its range
+//!      is projected out of `T̂`, and ω̇ is observable along the right singular vectors of the
+//!      projection whose singular values exceed `tol · σ_max(T̂)` (`observable_rank`);
+//!    * gyro-aided also f with ω̇ as the nuisance (`force_rank`, the same test with the roles
+//!      swapped) and the joint `[F̂ T̂]` against `tol · σ_max([F̂ T̂])` (`design_rank`).
 //!
-//! Equilibration is by blocks of one physical unit (`F` dimensionless, `T` and `C` in m), each
-//! block scaled by its Frobenius norm, never column by column: a body rotation mixes the
-//! columns within a block but keeps the block's Frobenius norm, so ranks and condition numbers
-//! do not depend on the frame the layout is described in, nor on its size.
+//!    The noise weights take no part: for finite positive weights `rank(W M) = rank(M)`,
+//!    while deciding on the whitened matrix would drop the directions that only noisy
+//!    sensors see (a 1e9 spread of σ puts them at 1e-9 of `σ_max`). [`Observability`] holds
+//!    every rank decided, and [`Observability::is_identifiable`] is exactly what
+//!    [`Design::new`] requires.
+//! 3. **Whitening.** Row `i` is multiplied by `σ_min / σ_i ∈ (0, 1]`, its weight relative to
+//!    the largest, so a common factor of all σ cancels and nothing overflows or underflows;
+//!    `σ_min²` enters the covariances at the very end.
+//! 4. **Weighted solve, never the normal equations.** The whitened full-column-rank regressor,
+//!    `[Q_N T̂]` gyro-free (`Q_N` the orthonormal basis of the nuisance range from step 2) and
+//!    `[F̂ T̂]` gyro-aided, has its rows sorted by decreasing weight and is factored by
+//!    Householder QR with column pivoting, `W Ĝ P = Q_w R_w`. With sorted rows this is
+//!    row-wise backward stable (Powell & Reid 1969; Cox & Higham 1998): every row is perturbed
+//!    relative to its own size, so the accuracy follows the geometry, not the spread of the
+//!    weights. The gains are `P R_w⁻¹ Q_wᵀ W` (only the ω̇ rows gyro-free), the covariance
+//!    `σ_min² P R_w⁻¹ R_w⁻ᵀ Pᵀ`, both mapped back through the equilibration.
+//!
+//! The condition number reported is `σ_max / σ_min` of the equilibrated, unweighted reduced
+//! design on which identifiability is decided: the projected `T̂` gyro-free, `[F̂ T̂]`
+//! gyro-aided. A layout whose condition number exceeds `1/tol` is not identifiable. Unequal
+//! weights show in the covariance, not in the condition number.
+//!
+//! Cost for N sensors: two QR factorisations of N-row matrices (at most 12 columns) and SVDs
+//! of matrices of at most 12 × 12; no N × N matrix is formed.
 
 use super::estimator::Estimator;
 use super::noise::AccelNoise;
 use crate::array::{AccelArray, Accelerometer};
 use crate::error::{Mode, SolveError};
 use crate::model::Regressor;
-use faer::Mat;
+use crate::numeric;
+use faer::{Mat, MatRef};
 use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 
 /// Options of the design.
@@ -68,40 +93,55 @@ impl Default for DesignOptions {
     }
 }
 
-/// What a layout can observe of ω̇ in one mode, and how well.
+/// What a layout can observe of ω̇ in one mode, and how well: every rank decision of the
+/// design, made on the equilibrated geometry (see the module docs; the noise weights do not
+/// enter).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observability {
     /// The mode analysed.
     pub mode: Mode,
     /// Number of observable directions of ω̇ (3 when identifiable).
     pub observable_rank: usize,
-    /// Orthonormal observable directions of ω̇, best determined first.
+    /// Orthonormal observable directions of ω̇, best determined (by the geometry) first.
     pub observable_directions: Vec<Vector3<f64>>,
     /// Orthonormal unobservable directions (empty when identifiable).
     pub unobservable_directions: Vec<Vector3<f64>>,
-    /// Singular values of the whitened tangential columns after projecting out the nuisance
-    /// (`f` and `w` gyro-free, `f` gyro-aided), relative to the largest singular value of the
-    /// whitened tangential columns themselves: 1 means nothing of that direction is lost to
-    /// the nuisance, 0 means everything is. Descending.
+    /// Singular values of the equilibrated tangential columns after projecting out the
+    /// nuisance (`f` and `w` gyro-free, `f` gyro-aided), relative to the largest singular
+    /// value of the equilibrated tangential columns themselves: 1 means nothing of that
+    /// direction is lost to the nuisance, 0 means everything is. Descending; a direction is
+    /// observable when its value exceeds [`Observability::rank_tolerance`].
     pub relative_singular_values: [f64; 3],
     /// Rank of the nuisance columns: `[F C]` gyro-free, `F` gyro-aided.
     pub nuisance_rank: usize,
-    /// Whether the specific force is identifiable too (gyro-aided; always `false` gyro-free).
+    /// Rank of the full design: gyro-free `nuisance_rank + observable_rank` (of the 12
+    /// columns `[F C T]`), gyro-aided the rank of the equilibrated `[F T]` decided on its own
+    /// (6 needed).
+    pub design_rank: usize,
+    /// Whether the specific force is observable with ω̇ as the nuisance (`force_rank == 3`;
+    /// gyro-aided only, always `false` gyro-free). Jointly with ω̇ see `design_rank`.
     pub force_identifiable: bool,
     /// Number of observable directions of f after projecting out ω̇ (gyro-aided; 0
     /// gyro-free).
     pub force_rank: usize,
-    /// `σ_max / σ_min` of the reduced design (see the module docs); infinite when not
-    /// identifiable.
+    /// `σ_max / σ_min` of the equilibrated reduced design (see the module docs); infinite
+    /// when not identifiable.
     pub condition_number: f64,
     /// The relative rank tolerance used.
     pub rank_tolerance: f64,
 }
 
 impl Observability {
-    /// `true` when all of ω̇ (and, gyro-aided, f) is identifiable.
+    /// `true` when the estimator of the mode can be built, which is exactly what
+    /// [`Design::new`] checks: gyro-free all three directions of ω̇ observable; gyro-aided
+    /// also f (`force_rank == 3`) and the joint `[F T]` (`design_rank == 6`).
     pub fn is_identifiable(&self) -> bool {
-        self.observable_rank == 3 && (self.mode == Mode::GyroFree || self.force_identifiable)
+        match self.mode {
+            Mode::GyroFree => self.observable_rank == 3,
+            Mode::GyroAided => {
+                self.observable_rank == 3 && self.force_rank == 3 && self.design_rank == 6
+            }
+        }
     }
 }
 
@@ -119,109 +159,324 @@ pub struct Design {
     regressor: Regressor,
 }
 
-/// The pieces of an SVD, in nalgebra types.
+/// The full design of a mode with its columns equilibrated by unit blocks.
+struct Equilibrated {
+    /// `[F C T]` gyro-free, `[F T]` gyro-aided, every block divided by its RMS column norm.
+    m: Mat<f64>,
+    /// The divisor of every column.
+    scales: Vec<f64>,
+    /// Number of nuisance columns before the 3 tangential ones (9 gyro-free, 3 gyro-aided).
+    nuisance: usize,
+}
+
+impl Equilibrated {
+    fn of(reg: &Regressor, mode: Mode) -> Self {
+        let blocks: Vec<&DMatrix<f64>> = match mode {
+            Mode::GyroFree => vec![&reg.force, &reg.centripetal, &reg.tangential],
+            Mode::GyroAided => vec![&reg.force, &reg.tangential],
+        };
+        let mut scales = Vec::with_capacity(12);
+        for b in &blocks {
+            let rms = numeric::norm(b.as_slice().iter().copied()) / (b.ncols() as f64).sqrt();
+            let rms = if rms > 0.0 { rms } else { 1.0 };
+            scales.extend(std::iter::repeat_n(rms, b.ncols()));
+        }
+        let columns: Vec<(&DMatrix<f64>, usize)> = blocks
+            .iter()
+            .flat_map(|b| (0..b.ncols()).map(move |c| (*b, c)))
+            .collect();
+        let m = Mat::from_fn(reg.sensors(), columns.len(), |i, j| {
+            let (b, c) = columns[j];
+            b[(i, c)] / scales[j]
+        });
+        Self {
+            m,
+            nuisance: scales.len() - 3,
+            scales,
+        }
+    }
+
+    /// Scale of the tangential block (m): `T = T̂ · scale`, so ω̇ = (solution for T̂) / scale.
+    fn tangential_scale(&self) -> f64 {
+        self.scales[self.nuisance]
+    }
+}
+
+/// A full SVD: `s` has one entry per column (padded with zeros).
 struct Svd {
-    u: DMatrix<f64>,
+    u: Mat<f64>,
     s: Vec<f64>,
-    v: DMatrix<f64>,
+    v: Mat<f64>,
 }
 
-fn to_faer(m: &DMatrix<f64>) -> Mat<f64> {
-    Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
-}
-
-/// Thin SVD through faer; for fewer rows than columns the full `V` is returned so that the
-/// right singular vectors always span the column space (`s` is padded with zeros).
-fn svd(m: &DMatrix<f64>) -> Result<Svd, SolveError> {
-    let (rows, cols) = m.shape();
-    let a = to_faer(m);
-    let f =
-        if rows >= cols { a.thin_svd() } else { a.svd() }.map_err(|_| SolveError::Factorization)?;
-    let (u, sv, v) = (f.U(), f.S().column_vector(), f.V());
+/// SVD of a small matrix (at most 12 × 12: blocks of the geometry's `R`).
+fn small_svd(m: MatRef<'_, f64>, stage: &'static str) -> Result<Svd, SolveError> {
+    let f = m.svd().map_err(|_| SolveError::Factorization { stage })?;
+    let sv = f.S().column_vector();
     let mut s: Vec<f64> = (0..sv.nrows()).map(|i| sv[i]).collect();
-    s.resize(cols, 0.0);
+    s.resize(m.ncols(), 0.0);
+    if s.iter().any(|x| !x.is_finite()) {
+        return Err(SolveError::Factorization { stage });
+    }
     Ok(Svd {
-        u: DMatrix::from_fn(u.nrows(), u.ncols().min(cols), |i, j| u[(i, j)]),
+        u: f.U().to_owned(),
         s,
-        v: DMatrix::from_fn(v.nrows(), v.ncols(), |i, j| v[(i, j)]),
+        v: f.V().to_owned(),
     })
 }
 
+/// Number of singular values above `tol · reference`.
 fn rank(s: &[f64], reference: f64, tol: f64) -> usize {
     s.iter()
         .filter(|&&x| x > tol * reference && x > 0.0)
         .count()
 }
 
-/// Scale each block of columns (`blocks` lists their widths, which sum to the column count) by
-/// the inverse of its RMS column norm `‖block‖_F / √width`; returns the scaled matrix and the
-/// scale of every column (zero blocks are left as they are, with scale 1).
-fn equilibrate_blocks(m: &DMatrix<f64>, blocks: &[usize]) -> (DMatrix<f64>, Vec<f64>) {
-    let mut out = m.clone();
-    let mut scales = Vec::with_capacity(m.ncols());
-    let mut start = 0;
-    for &w in blocks {
-        let norm = m.columns(start, w).norm() / (w as f64).sqrt();
-        let norm = if norm > 0.0 { norm } else { 1.0 };
-        out.columns_mut(start, w).unscale_mut(norm);
-        scales.extend(std::iter::repeat_n(norm, w));
-        start += w;
-    }
-    debug_assert_eq!(start, m.ncols());
-    (out, scales)
-}
-
-/// An orthonormal basis of the range of `m`, whose column blocks (widths `blocks`) are
-/// equilibrated first.
-fn range_basis(m: &DMatrix<f64>, blocks: &[usize], tol: f64) -> Result<DMatrix<f64>, SolveError> {
-    let (eq, _) = equilibrate_blocks(m, blocks);
-    let f = svd(&eq)?;
-    if f.s[0] == 0.0 {
-        return Ok(DMatrix::zeros(m.nrows(), 0));
-    }
+/// Orthonormal basis (columns) of the range of `m`: its left singular vectors whose singular
+/// values exceed `tol · σ_max`.
+fn range_basis(m: MatRef<'_, f64>, tol: f64, stage: &'static str) -> Result<Mat<f64>, SolveError> {
+    let f = small_svd(m, stage)?;
     let r = rank(&f.s, f.s[0], tol).min(f.u.ncols());
-    Ok(f.u.columns(0, r).into_owned())
+    Ok(f.u.subcols(0, r).to_owned())
 }
 
-/// `(I − Q Qᵀ) m`.
-fn project_out(q: &DMatrix<f64>, m: &DMatrix<f64>) -> DMatrix<f64> {
-    if q.ncols() == 0 {
-        m.clone()
-    } else {
-        m - q * (q.transpose() * m)
+/// `(I − B Bᵀ) m` for an orthonormal basis `B`.
+fn project_out(basis: MatRef<'_, f64>, m: MatRef<'_, f64>) -> Mat<f64> {
+    if basis.ncols() == 0 {
+        return m.to_owned();
     }
+    let inside = basis * (basis.transpose() * m);
+    m - inside
 }
 
-/// The observable part of the 3 columns of `t` after projecting out `q`.
+/// What is left of three columns after projecting out a range.
 struct Projected {
-    svd: Svd,
     rank: usize,
+    /// Singular values relative to the largest one of the columns before the projection.
     relative: [f64; 3],
+    /// Right singular vectors (3 × 3), best determined first.
+    directions: Mat<f64>,
+    /// `σ_max / σ_min` of the projection (infinite below rank 3).
+    condition: f64,
 }
 
-fn projected_tangential(
-    q: &DMatrix<f64>,
-    t: &DMatrix<f64>,
+fn projected(
+    basis: MatRef<'_, f64>,
+    columns: MatRef<'_, f64>,
     tol: f64,
+    stage: &'static str,
 ) -> Result<Projected, SolveError> {
-    let t_max = svd(t)?.s[0];
-    let b = project_out(q, t);
-    let f = svd(&b)?;
-    let rank = if t_max > 0.0 {
-        rank(&f.s, t_max, tol)
+    let reference = small_svd(columns, stage)?.s[0];
+    let f = small_svd(project_out(basis, columns).as_ref(), stage)?;
+    let rank = if reference > 0.0 {
+        rank(&f.s, reference, tol)
     } else {
         0
     };
-    let rel = |k: usize| if t_max > 0.0 { f.s[k] / t_max } else { 0.0 };
+    let rel = |k: usize| {
+        if reference > 0.0 {
+            f.s[k] / reference
+        } else {
+            0.0
+        }
+    };
     Ok(Projected {
-        relative: [rel(0), rel(1), rel(2)],
         rank,
-        svd: f,
+        relative: [rel(0), rel(1), rel(2)],
+        condition: if rank == 3 {
+            f.s[0] / f.s[2]
+        } else {
+            f64::INFINITY
+        },
+        directions: f.v,
     })
 }
 
-fn column3(v: &DMatrix<f64>, j: usize) -> Vector3<f64> {
+/// Column `j` of a 3-row matrix.
+fn column3(v: &Mat<f64>, j: usize) -> Vector3<f64> {
     Vector3::new(v[(0, j)], v[(1, j)], v[(2, j)])
+}
+
+/// The rank decisions of one mode on the equilibrated geometry (module docs, step 2).
+struct Geometry {
+    eq: Equilibrated,
+    observability: Observability,
+    /// Orthonormal basis (N × nuisance rank) of the nuisance range, gyro-free and only when
+    /// identifiable: the nuisance columns of the weighted solve.
+    nuisance_basis: Option<Mat<f64>>,
+}
+
+impl Geometry {
+    fn of(reg: &Regressor, mode: Mode, tol: f64) -> Result<Self, SolveError> {
+        let eq = Equilibrated::of(reg, mode);
+        let qr = eq.m.qr();
+        let r = qr.thin_R();
+        let (rn, rt) = (r.subcols(0, eq.nuisance), r.subcols(eq.nuisance, 3));
+        let nuisance = range_basis(rn, tol, "SVD of the equilibrated nuisance columns")?;
+        let wdot = projected(
+            nuisance.as_ref(),
+            rt,
+            tol,
+            "SVD of the tangential columns without the nuisance",
+        )?;
+        let mut obs = Observability {
+            mode,
+            observable_rank: wdot.rank,
+            observable_directions: (0..wdot.rank)
+                .map(|j| column3(&wdot.directions, j))
+                .collect(),
+            unobservable_directions: (wdot.rank..3)
+                .map(|j| column3(&wdot.directions, j))
+                .collect(),
+            relative_singular_values: wdot.relative,
+            nuisance_rank: nuisance.ncols(),
+            design_rank: nuisance.ncols() + wdot.rank,
+            force_identifiable: false,
+            force_rank: 0,
+            condition_number: f64::INFINITY,
+            rank_tolerance: tol,
+        };
+        match mode {
+            Mode::GyroFree => {
+                if obs.is_identifiable() {
+                    obs.condition_number = wdot.condition;
+                }
+            }
+            Mode::GyroAided => {
+                let joint = small_svd(r, "SVD of the equilibrated [F T]")?;
+                obs.design_rank = rank(&joint.s, joint.s[0], tol);
+                let tangential = range_basis(rt, tol, "SVD of the equilibrated T")?;
+                let force = projected(
+                    tangential.as_ref(),
+                    rn,
+                    tol,
+                    "SVD of the force columns without the tangential ones",
+                )?;
+                obs.force_rank = force.rank;
+                obs.force_identifiable = force.rank == 3;
+                if obs.is_identifiable() {
+                    obs.condition_number = joint.s[0] / joint.s[5];
+                }
+            }
+        }
+        let nuisance_basis = (mode == Mode::GyroFree && obs.is_identifiable())
+            .then(|| qr.compute_thin_Q() * nuisance);
+        Ok(Self {
+            eq,
+            observability: obs,
+            nuisance_basis,
+        })
+    }
+}
+
+/// The weighted least-squares solution operator of a full-column-rank regressor `g` (N × c)
+/// with noise stds `stds` (module docs, steps 3 and 4): `gains` (c × N) map readings to the
+/// c coefficients of `g`, `scaled_sqrt_cov` (c × c) is a square root of their covariance
+/// divided by `σ_min²`, so `Cov = σ_min² S Sᵀ`.
+struct WeightedSolution {
+    gains: Mat<f64>,
+    scaled_sqrt_cov: Mat<f64>,
+    sigma_min: f64,
+}
+
+const WEIGHTED_QR: &str = "QR of the whitened regressor";
+
+fn weighted_solve(g: MatRef<'_, f64>, stds: &[f64]) -> Result<WeightedSolution, SolveError> {
+    let (n, c) = g.shape();
+    let sigma_min = stds.iter().copied().fold(f64::INFINITY, f64::min);
+    let weight = |i: usize| sigma_min / stds[i];
+    // heaviest rows first: the row order under which Householder QR is row-wise stable
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| stds[a].total_cmp(&stds[b]));
+    let gw = Mat::from_fn(n, c, |j, k| g[(order[j], k)] * weight(order[j]));
+    let qr = gw.col_piv_qr();
+    let rinv = upper_triangular_inverse(qr.thin_R())?;
+    let q = qr.compute_thin_Q();
+    // factorised column k is column fwd[k] of `gw`: coefficient fwd[k] = (R⁻¹ Qᵀ y)[k]
+    let fwd = qr.P().arrays().0;
+    let sorted_gains = &rinv * q.transpose();
+    let mut gains = Mat::zeros(c, n);
+    let mut scaled_sqrt_cov = Mat::zeros(c, c);
+    for k in 0..c {
+        for (j, &i) in order.iter().enumerate() {
+            gains[(fwd[k], i)] = sorted_gains[(k, j)] * weight(i);
+        }
+        for l in 0..c {
+            scaled_sqrt_cov[(fwd[k], l)] = rinv[(k, l)];
+        }
+    }
+    if gains
+        .col_iter()
+        .any(|col| col.iter().any(|x| !x.is_finite()))
+    {
+        return Err(SolveError::Factorization { stage: WEIGHTED_QR });
+    }
+    Ok(WeightedSolution {
+        gains,
+        scaled_sqrt_cov,
+        sigma_min,
+    })
+}
+
+/// `R⁻¹` of a square upper-triangular `R` by back substitution.
+///
+/// # Errors
+/// [`SolveError::Factorization`] for a zero or non-finite diagonal entry.
+fn upper_triangular_inverse(r: MatRef<'_, f64>) -> Result<Mat<f64>, SolveError> {
+    let c = r.ncols();
+    if r.nrows() != c || (0..c).any(|i| !(r[(i, i)].is_finite() && r[(i, i)] != 0.0)) {
+        return Err(SolveError::Factorization { stage: WEIGHTED_QR });
+    }
+    let mut x = Mat::zeros(c, c);
+    for col in 0..c {
+        for i in (0..=col).rev() {
+            let mut s = if i == col { 1.0 } else { 0.0 };
+            for k in i + 1..=col {
+                s -= r[(i, k)] * x[(k, col)];
+            }
+            x[(i, col)] = s / r[(i, i)];
+        }
+    }
+    Ok(x)
+}
+
+/// `Cov = (σ_min S_rows / scale)(σ_min S_rows / scale)ᵀ` for the 3 coefficient rows from
+/// `first`, each divided by the equilibration `scale` of its block.
+fn covariance3(sol: &WeightedSolution, first: usize, scale: f64) -> Matrix3<f64> {
+    let c = sol.scaled_sqrt_cov.ncols();
+    let f = sol.sigma_min / scale;
+    let rows = |i: usize| (0..c).map(move |k| sol.scaled_sqrt_cov[(first + i, k)] * f);
+    Matrix3::from_fn(|i, j| rows(i).zip(rows(j)).map(|(a, b)| a * b).sum())
+}
+
+/// The 3 gain rows from `first` as one `Vector3` per sensor, divided by `scale`.
+fn gain_columns(sol: &WeightedSolution, first: usize, scale: f64) -> Vec<Vector3<f64>> {
+    (0..sol.gains.ncols())
+        .map(|i| Vector3::from_fn(|r, _| sol.gains[(first + r, i)] / scale))
+        .collect()
+}
+
+/// The checked inputs of a design.
+struct Inputs {
+    tol: f64,
+    stds: Vec<f64>,
+    regressor: Regressor,
+}
+
+impl Inputs {
+    fn of<A: AccelArray + ?Sized>(
+        array: &A,
+        noise: &AccelNoise,
+        options: &DesignOptions,
+    ) -> Result<Self, SolveError> {
+        let options = DesignOptions::with_rank_tolerance(options.rank_tolerance)?;
+        array.validate()?;
+        Ok(Self {
+            tol: options.rank_tolerance,
+            stds: noise.stds(array)?,
+            regressor: Regressor::of(array),
+        })
+    }
 }
 
 impl Design {
@@ -248,18 +503,22 @@ impl Design {
     }
 
     /// Analyse `array` in `mode` without building an estimator: identifiability, observable
-    /// directions and conditioning. Not being identifiable is an answer here, not an error.
+    /// directions and conditioning, all from the geometry (the noise model is validated but
+    /// does not change the answer). Not being identifiable is an answer here, not an error;
+    /// [`Design::new`] succeeds exactly when [`Observability::is_identifiable`] is `true`.
     ///
     /// # Errors
-    /// An invalid layout ([`SolveError::Layout`]) or noise model
-    /// ([`SolveError::InvalidNoise`], [`SolveError::NoiseCount`]), or a failed factorisation.
+    /// An invalid layout ([`SolveError::Layout`]), noise model ([`SolveError::InvalidNoise`],
+    /// [`SolveError::NoiseCount`]) or tolerance ([`SolveError::InvalidTolerance`]), or a
+    /// failed factorisation.
     pub fn analyse<A: AccelArray + ?Sized>(
         array: &A,
         noise: &AccelNoise,
         mode: Mode,
         options: &DesignOptions,
     ) -> Result<Observability, SolveError> {
-        Ok(Self::factor(array, noise, mode, options)?.0)
+        let inputs = Inputs::of(array, noise, options)?;
+        Ok(Geometry::of(&inputs.regressor, mode, inputs.tol)?.observability)
     }
 
     /// Design the estimator of `array` in `mode`.
@@ -267,191 +526,106 @@ impl Design {
     /// # Errors
     /// An invalid layout ([`SolveError::Layout`]), noise model ([`SolveError::InvalidNoise`],
     /// [`SolveError::NoiseCount`]) or tolerance ([`SolveError::InvalidTolerance`]);
-    /// [`SolveError::NotIdentifiable`] (with the observable directions) when ω̇ is not fully
-    /// observable; [`SolveError::ForceNotIdentifiable`] gyro-aided when f is not;
-    /// [`SolveError::Factorization`] if the SVD fails.
+    /// [`SolveError::NotIdentifiable`] with the [`Observability`] of [`Design::analyse`]
+    /// when it is not identifiable; [`SolveError::Factorization`] naming the stage if a
+    /// factorisation fails.
     pub fn new<A: AccelArray + ?Sized>(
         array: &A,
         noise: &AccelNoise,
         mode: Mode,
         options: &DesignOptions,
     ) -> Result<Self, SolveError> {
-        let (observability, built) = Self::factor(array, noise, mode, options)?;
-        match built {
-            Some(d) => Ok(d),
-            None if observability.observable_rank < 3 => Err(SolveError::NotIdentifiable {
-                mode,
-                observable_rank: observability.observable_rank,
-                observable_directions: observability
-                    .observable_directions
-                    .iter()
-                    .map(|v| [v.x, v.y, v.z])
-                    .collect(),
-                force_identifiable: observability.force_identifiable,
-            }),
-            None if !observability.force_identifiable => Err(SolveError::ForceNotIdentifiable {
-                axes_rank: observability.force_rank,
-            }),
-            // ω̇ and f each observable but [F T] short of rank 6 to the tolerance
-            None => Err(SolveError::NotIdentifiable {
-                mode,
-                observable_rank: 3,
-                observable_directions: observability
-                    .observable_directions
-                    .iter()
-                    .map(|v| [v.x, v.y, v.z])
-                    .collect(),
-                force_identifiable: true,
-            }),
+        let inputs = Inputs::of(array, noise, options)?;
+        let geometry = Geometry::of(&inputs.regressor, mode, inputs.tol)?;
+        if !geometry.observability.is_identifiable() {
+            return Err(SolveError::NotIdentifiable {
+                observability: Box::new(geometry.observability),
+            });
+        }
+        let sensors = array.accelerometers().to_vec();
+        match mode {
+            Mode::GyroFree => Self::build_gyro_free(geometry, inputs, sensors),
+            Mode::GyroAided => Self::build_gyro_aided(geometry, inputs, sensors),
         }
     }
 
-    #[allow(clippy::type_complexity)]
-    fn factor<A: AccelArray + ?Sized>(
-        array: &A,
-        noise: &AccelNoise,
-        mode: Mode,
-        options: &DesignOptions,
-    ) -> Result<(Observability, Option<Design>), SolveError> {
-        let options = DesignOptions::with_rank_tolerance(options.rank_tolerance)?;
-        let tol = options.rank_tolerance;
-        array.validate()?;
-        let stds = noise.stds(array)?;
-        let weights: Vec<f64> = stds.iter().map(|s| 1.0 / s).collect();
-        let reg = Regressor::of(array);
-        let n = reg.sensors();
-        let whiten = |m: &DMatrix<f64>| {
-            DMatrix::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)] * weights[i])
-        };
-        let (f, t, c) = (
-            whiten(&reg.force),
-            whiten(&reg.tangential),
-            whiten(&reg.centripetal),
+    /// The BLUE of ω̇ on `[Q_N T̂]`: the coefficients of the nuisance basis come first.
+    fn build_gyro_free(
+        geometry: Geometry,
+        inputs: Inputs,
+        sensors: Vec<Accelerometer>,
+    ) -> Result<Self, SolveError> {
+        let Geometry {
+            eq,
+            observability,
+            nuisance_basis,
+        } = geometry;
+        let basis = nuisance_basis.expect("kept when identifiable gyro-free");
+        let r = basis.ncols();
+        let n = basis.nrows();
+        let t = eq.m.subcols(eq.nuisance, 3);
+        let g = Mat::from_fn(
+            n,
+            r + 3,
+            |i, j| {
+                if j < r { basis[(i, j)] } else { t[(i, j - r)] }
+            },
         );
+        let sol = weighted_solve(g.as_ref(), &inputs.stds)?;
+        let scale = eq.tangential_scale();
+        let estimator = Estimator::from_gains(
+            Mode::GyroFree,
+            gain_columns(&sol, r, scale),
+            Vec::new(),
+            SMatrix::zeros(),
+            SMatrix::zeros(),
+        )?;
+        Ok(Design {
+            estimator,
+            observability,
+            wdot_covariance: covariance3(&sol, r, scale),
+            force_covariance: None,
+            noise_std: inputs.stds,
+            sensors,
+            regressor: inputs.regressor,
+        })
+    }
 
-        let nuisance = match mode {
-            Mode::GyroFree => {
-                let mut fc = DMatrix::zeros(n, 9);
-                fc.columns_mut(0, 3).copy_from(&f);
-                fc.columns_mut(3, 6).copy_from(&c);
-                fc
-            }
-            Mode::GyroAided => f.clone(),
+    /// The WLS estimate of `[f; ω̇]` on `[F̂ T̂]`, with the centripetal gains `−K C`.
+    fn build_gyro_aided(
+        geometry: Geometry,
+        inputs: Inputs,
+        sensors: Vec<Accelerometer>,
+    ) -> Result<Self, SolveError> {
+        let Geometry {
+            eq, observability, ..
+        } = geometry;
+        let sol = weighted_solve(eq.m.as_ref(), &inputs.stds)?;
+        let (force_scale, wdot_scale) = (eq.scales[0], eq.tangential_scale());
+        let force_gain = gain_columns(&sol, 0, force_scale);
+        let wdot_gain = gain_columns(&sol, 3, wdot_scale);
+        let c = &inputs.regressor.centripetal;
+        let centripetal = |gain: &[Vector3<f64>]| {
+            SMatrix::<f64, 3, 6>::from_fn(|r, j| {
+                -gain
+                    .iter()
+                    .enumerate()
+                    .map(|(i, k)| k[r] * c[(i, j)])
+                    .sum::<f64>()
+            })
         };
-        let blocks: &[usize] = match mode {
-            Mode::GyroFree => &[3, 6],
-            Mode::GyroAided => &[3],
-        };
-        let q = range_basis(&nuisance, blocks, tol)?;
-        let p = projected_tangential(&q, &t, tol)?;
-        let observable_rank = p.rank;
-        let observable_directions = (0..observable_rank).map(|j| column3(&p.svd.v, j)).collect();
-        let unobservable_directions = (observable_rank..3).map(|j| column3(&p.svd.v, j)).collect();
-
-        let mut obs = Observability {
-            mode,
-            observable_rank,
-            observable_directions,
-            unobservable_directions,
-            relative_singular_values: p.relative,
-            nuisance_rank: q.ncols(),
-            force_identifiable: false,
-            force_rank: 0,
-            condition_number: f64::INFINITY,
-            rank_tolerance: tol,
-        };
-
-        let sensors = array.accelerometers().to_vec();
-        match mode {
-            Mode::GyroFree => {
-                if observable_rank < 3 {
-                    return Ok((obs, None));
-                }
-                let Svd { u, s, v } = p.svd;
-                obs.condition_number = s[0] / s[2];
-                // K̃ = V Σ⁻¹ Uᵀ, then un-whiten: K = K̃ R^{-1/2}
-                let sinv =
-                    Matrix3::from_diagonal(&Vector3::new(1.0 / s[0], 1.0 / s[1], 1.0 / s[2]));
-                let v3: Matrix3<f64> = Matrix3::from_fn(|i, j| v[(i, j)]);
-                let k_white = v3 * sinv * u.columns(0, 3).transpose();
-                let wdot_gain = (0..n)
-                    .map(|i| {
-                        Vector3::new(k_white[(0, i)], k_white[(1, i)], k_white[(2, i)]) * weights[i]
-                    })
-                    .collect();
-                let wdot_covariance = v3 * sinv * sinv * v3.transpose();
-                let estimator = Estimator::from_gains(
-                    Mode::GyroFree,
-                    wdot_gain,
-                    Vec::new(),
-                    SMatrix::zeros(),
-                    SMatrix::zeros(),
-                )?;
-                let design = Design {
-                    estimator,
-                    observability: obs.clone(),
-                    wdot_covariance,
-                    force_covariance: None,
-                    noise_std: stds,
-                    sensors,
-                    regressor: reg,
-                };
-                Ok((obs, Some(design)))
-            }
-            Mode::GyroAided => {
-                // is f identifiable with ω̇ as nuisance?
-                let qt = range_basis(&t, &[3], tol)?;
-                let pf = projected_tangential(&qt, &f, tol)?;
-                obs.force_rank = pf.rank;
-                obs.force_identifiable = pf.rank == 3;
-                if observable_rank < 3 || !obs.force_identifiable {
-                    return Ok((obs, None));
-                }
-                let mut m = DMatrix::zeros(n, 6);
-                m.columns_mut(0, 3).copy_from(&f);
-                m.columns_mut(3, 3).copy_from(&t);
-                let (meq, norms) = equilibrate_blocks(&m, &[3, 3]);
-                let Svd { u, s, v } = svd(&meq)?;
-                if rank(&s, s[0], tol) < 6 {
-                    return Ok((obs, None));
-                }
-                obs.condition_number = s[0] / s[5];
-                // K_eq = V Σ⁻¹ Uᵀ (6×N); x = D⁻¹ x_eq; K = D⁻¹ K_eq R^{-1/2}
-                let dinv = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
-                    6,
-                    norms.iter().map(|d| 1.0 / d),
-                ));
-                let sinv = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
-                    6,
-                    s.iter().take(6).map(|x| 1.0 / x),
-                ));
-                let v6 = v.columns(0, 6).into_owned();
-                let k_white = &dinv * &v6 * &sinv * u.columns(0, 6).transpose();
-                let k = DMatrix::from_fn(6, n, |r, i| k_white[(r, i)] * weights[i]);
-                let cov = &dinv * &v6 * &sinv * &sinv * v6.transpose() * &dinv;
-                let kc = -(&k * &reg.centripetal);
-                let force_gain = (0..n)
-                    .map(|i| Vector3::new(k[(0, i)], k[(1, i)], k[(2, i)]))
-                    .collect();
-                let wdot_gain = (0..n)
-                    .map(|i| Vector3::new(k[(3, i)], k[(4, i)], k[(5, i)]))
-                    .collect();
-                let force_c = SMatrix::<f64, 3, 6>::from_fn(|r, j| kc[(r, j)]);
-                let wdot_c = SMatrix::<f64, 3, 6>::from_fn(|r, j| kc[(r + 3, j)]);
-                let estimator =
-                    Estimator::from_gains(Mode::GyroAided, wdot_gain, force_gain, wdot_c, force_c)?;
-                let design = Design {
-                    estimator,
-                    observability: obs.clone(),
-                    wdot_covariance: Matrix3::from_fn(|i, j| cov[(i + 3, j + 3)]),
-                    force_covariance: Some(Matrix3::from_fn(|i, j| cov[(i, j)])),
-                    noise_std: stds,
-                    sensors,
-                    regressor: reg,
-                };
-                Ok((obs, Some(design)))
-            }
-        }
+        let (force_c, wdot_c) = (centripetal(&force_gain), centripetal(&wdot_gain));
+        let estimator =
+            Estimator::from_gains(Mode::GyroAided, wdot_gain, force_gain, wdot_c, force_c)?;
+        Ok(Design {
+            estimator,
+            observability,
+            wdot_covariance: covariance3(&sol, 3, wdot_scale),
+            force_covariance: Some(covariance3(&sol, 0, force_scale)),
+            noise_std: inputs.stds,
+            sensors,
+            regressor: inputs.regressor,
+        })
     }
 
     /// The run-time estimator.
@@ -474,8 +648,11 @@ impl Design {
         &self.observability
     }
 
-    /// ω̇ covariance from the accelerometer white noise, `(BᵀB)⁻¹` from the factorisation
-    /// (rad²/s⁴). [`crate::budget::wdot_covariance`] computes the same as `K R Kᵀ`.
+    /// ω̇ covariance from the accelerometer white noise (rad²/s⁴), from the weighted
+    /// factorisation: `σ_min² P R_w⁻¹ R_w⁻ᵀ Pᵀ` (module docs, step 4), mapped back through the
+    /// equilibration. [`crate::budget::wdot_covariance`] computes the same as `K R Kᵀ`.
+    /// Entries overflow to infinity only when they do not fit in an `f64` (e.g. every σ
+    /// above ~1e150 m/s²); the gains do not depend on a common scale of the σ.
     pub fn wdot_covariance(&self) -> &Matrix3<f64> {
         &self.wdot_covariance
     }

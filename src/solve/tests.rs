@@ -1,7 +1,7 @@
 //! Unit tests of the solvers: identifiability facts, closed forms against the general solver.
 
 use super::*;
-use crate::array::{Layout, config1, config2, tetrahedron, triad};
+use crate::array::{Accelerometer, Layout, config1, config2, tetrahedron, triad};
 use crate::error::SolveError;
 use crate::model::readings;
 use approx::assert_relative_eq;
@@ -47,13 +47,9 @@ fn config2_is_not_gyro_free_but_is_gyro_aided() {
     let noise = AccelNoise::Default(1e-3);
     let e = Design::gyro_free(&layout, &noise).unwrap_err();
     match &e {
-        SolveError::NotIdentifiable {
-            mode,
-            observable_rank,
-            ..
-        } => {
-            assert_eq!(*mode, Mode::GyroFree);
-            assert_eq!(*observable_rank, 0);
+        SolveError::NotIdentifiable { observability } => {
+            assert_eq!(observability.mode, Mode::GyroFree);
+            assert_eq!(observability.observable_rank, 0);
         }
         other => panic!("{other:?}"),
     }
@@ -107,10 +103,7 @@ fn a_single_triad_observes_no_angular_acceleration() {
     let e = Design::gyro_aided(&t, &AccelNoise::Default(1e-3)).unwrap_err();
     assert!(matches!(
         e,
-        SolveError::NotIdentifiable {
-            mode: Mode::GyroAided,
-            ..
-        }
+        SolveError::NotIdentifiable { ref observability } if observability.mode == Mode::GyroAided
     ));
 }
 
@@ -128,16 +121,11 @@ fn parallel_axes_cannot_give_force() {
     let l = Layout::from_arrays(&p, &[[0.0, 0.0, 1.0]; 6]).unwrap();
     let e = Design::gyro_aided(&l, &AccelNoise::Default(1e-3)).unwrap_err();
     match e {
-        SolveError::NotIdentifiable {
-            observable_rank,
-            observable_directions,
-            force_identifiable,
-            ..
-        } => {
-            assert_eq!(observable_rank, 2);
-            assert!(!force_identifiable);
-            for d in observable_directions {
-                assert!(d[2].abs() < 1e-9, "ω̇z is not observable from z axes: {d:?}");
+        SolveError::NotIdentifiable { observability } => {
+            assert_eq!(observability.observable_rank, 2);
+            assert!(!observability.force_identifiable);
+            for d in &observability.observable_directions {
+                assert!(d.z.abs() < 1e-9, "ω̇z is not observable from z axes: {d:?}");
             }
         }
         other => panic!("{other:?}"),
@@ -239,4 +227,109 @@ fn estimator_serde_round_trip_and_validation() {
     let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
     v["force_gain"].as_array_mut().unwrap().pop();
     assert!(serde_json::from_value::<Estimator<f64>>(v).is_err());
+}
+
+/// Two triads at (±0.1, 0.3, 0) and a z sensor at (0, 0.3 + h, 0) (see
+/// `tests/design_numerics.rs`): at h = 1e-9 m ω̇ and f are each observable to the tolerance but
+/// `[F T]` is not of rank 6 jointly; `analyse` said identifiable and `new` refused with "only 3
+/// of 3 directions are observable" before `Observability` carried the joint rank.
+fn joint_edge_layout(h: f64) -> Layout {
+    let mut sensors = Vec::new();
+    for x in [0.1, -0.1] {
+        for u in [Vector3::x(), Vector3::y(), Vector3::z()] {
+            sensors.push(Accelerometer::new(Vector3::new(x, 0.3, 0.0), u).unwrap());
+        }
+    }
+    sensors.push(Accelerometer::new(Vector3::new(0.0, 0.3 + h, 0.0), Vector3::z()).unwrap());
+    Layout::new(sensors).unwrap()
+}
+
+#[test]
+fn not_identifiable_carries_the_observability_of_analyse() {
+    let noise = AccelNoise::Default(1e-3);
+    let opts = DesignOptions::default();
+    let mut seen_joint = false;
+    for k in 0..100 {
+        let h = 6e-10 * 1.01f64.powi(k);
+        let l = joint_edge_layout(h);
+        let obs = Design::analyse(&l, &noise, Mode::GyroAided, &opts).unwrap();
+        match Design::new(&l, &noise, Mode::GyroAided, &opts) {
+            Ok(d) => {
+                assert!(obs.is_identifiable());
+                assert_eq!(d.observability(), &obs);
+                assert_eq!(obs.design_rank, 6);
+            }
+            Err(SolveError::NotIdentifiable { observability }) => {
+                assert!(!obs.is_identifiable());
+                assert_eq!(*observability, obs);
+                let msg = SolveError::NotIdentifiable {
+                    observability: observability.clone(),
+                }
+                .to_string();
+                if obs.observable_rank == 3 && obs.force_rank == 3 {
+                    seen_joint = true;
+                    assert!(obs.design_rank < 6);
+                    assert!(msg.contains("not jointly identifiable gyro-aided"), "{msg}");
+                    assert!(msg.contains("[F T] has rank 5 of 6"), "{msg}");
+                } else if obs.observable_rank < 3 {
+                    assert!(msg.contains("only 2 of 3 directions"), "{msg}");
+                }
+            }
+            Err(other) => panic!("{other}"),
+        }
+    }
+    assert!(seen_joint, "the sweep crosses the joint-rank edge");
+}
+
+#[test]
+fn not_identifiable_names_the_part_at_fault() {
+    let noise = AccelNoise::Default(1e-3);
+    // ω̇: a single triad observes none of it
+    let t = triad(Vector3::new(0.1, 0.2, 0.3), &Rotation3::identity()).unwrap();
+    let msg = Design::gyro_aided(&t, &noise).unwrap_err().to_string();
+    assert!(
+        msg.starts_with(
+            "angular acceleration is not identifiable gyro-aided: only 0 of 3 directions"
+        ),
+        "{msg}"
+    );
+    // f: all axes in the xy plane, positions in 3-D
+    let p = [
+        [0.1, 0.0, 0.05],
+        [-0.1, 0.02, 0.0],
+        [0.0, 0.1, -0.07],
+        [0.03, -0.1, 0.1],
+        [0.1, 0.1, -0.1],
+        [-0.05, -0.08, 0.12],
+        [0.07, -0.03, -0.09],
+    ];
+    let u = [
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [1.0, -1.0, 0.0],
+        [0.3, 1.0, 0.0],
+        [1.0, 0.2, 0.0],
+        [-0.4, 1.0, 0.0],
+    ];
+    let l = Layout::from_arrays(&p, &u).unwrap();
+    match Design::gyro_aided(&l, &noise).unwrap_err() {
+        e @ SolveError::NotIdentifiable { .. } => {
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with("specific force is not identifiable gyro-aided: the sensing axes span only 2 of 3"),
+                "{msg}"
+            );
+        }
+        other => panic!("{other}"),
+    }
+    // the error stays small: the observability is boxed
+    assert!(std::mem::size_of::<SolveError>() < std::mem::size_of::<Observability>());
+    let e = SolveError::Factorization {
+        stage: "QR of the whitened regressor",
+    };
+    assert_eq!(
+        e.to_string(),
+        "numerical factorisation failed: QR of the whitened regressor"
+    );
 }

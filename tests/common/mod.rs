@@ -7,6 +7,8 @@
 //! l = 0.01–1 m, rotations uniform on SO(3) (Shoemake's quaternion).
 #![allow(dead_code)]
 
+pub mod dd;
+
 use leverarm::array::{AccelArray, Accelerometer, Layout, triad};
 use leverarm::model::Regressor;
 use leverarm::solve::{Estimator, Observability};

@@ -32,8 +32,8 @@ use crate::io::{
     DesignArgs, LayoutArgs, Output, arr3, finite, parse_non_negative, parse_positive, parse_vec3,
     rows, to_json,
 };
+use leverarm::Mode;
 use leverarm::budget::{BudgetInputs, ErrorBudget, differentiation_variance};
-use leverarm::{Mode, SolveError};
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -130,16 +130,9 @@ impl Args {
 pub fn report(args: &Args) -> Result<BudgetReport, CliError> {
     let layout = args.layout.load()?;
     let obs = args.design.analyse(&layout)?;
+    // `analyse` and `design` decide identifiability alike: an identifiable layout designs
     let design = if obs.is_identifiable() {
-        match args.design.design(&layout) {
-            Ok(d) => Some(d),
-            // the design's own rank test can be stricter than the analysis (rank [F T] < 6
-            // although ω̇ and f are each observable): report as not identifiable
-            Err(CliError::Solve(
-                SolveError::NotIdentifiable { .. } | SolveError::ForceNotIdentifiable { .. },
-            )) => None,
-            Err(e) => return Err(e),
-        }
+        Some(args.design.design(&layout)?)
     } else {
         None
     };

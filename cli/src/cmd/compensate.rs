@@ -265,10 +265,11 @@ impl Args {
         let d = match self.mode {
             Some(m) => design(m)?,
             None => match design(ModeArg::GyroFree) {
-                Err(CliError::Solve(SolveError::NotIdentifiable {
-                    mode: Mode::GyroFree,
-                    ..
-                })) => design(ModeArg::GyroAided)?,
+                Err(CliError::Solve(SolveError::NotIdentifiable { observability }))
+                    if observability.mode == Mode::GyroFree =>
+                {
+                    design(ModeArg::GyroAided)?
+                }
                 other => other?,
             },
         };
