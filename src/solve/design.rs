@@ -369,8 +369,8 @@ impl Geometry {
     }
 }
 
-/// The weighted least-squares solution operator of a full-column-rank regressor `g` (N × c)
-/// with noise stds `stds` (module docs, steps 3 and 4): `gains` (c × N) map readings to the
+/// The weighted least-squares solution operator of a full-column-rank regressor `g` (N × c,
+/// given as column blocks side by side) with noise stds `stds` (module docs, steps 3 and 4): `gains` (c × N) map readings to the
 /// c coefficients of `g`, `scaled_sqrt_cov` (c × c) is a square root of their covariance
 /// divided by `σ_min²`, so `Cov = σ_min² S Sᵀ`.
 struct WeightedSolution {
@@ -381,30 +381,43 @@ struct WeightedSolution {
 
 const WEIGHTED_QR: &str = "QR of the whitened regressor";
 
-fn weighted_solve(g: MatRef<'_, f64>, stds: &[f64]) -> Result<WeightedSolution, SolveError> {
-    let (n, c) = g.shape();
+fn weighted_solve(
+    blocks: &[MatRef<'_, f64>],
+    stds: &[f64],
+) -> Result<WeightedSolution, SolveError> {
+    let n = stds.len();
     let sigma_min = stds.iter().copied().fold(f64::INFINITY, f64::min);
-    let weight = |i: usize| sigma_min / stds[i];
     // heaviest rows first: the row order under which Householder QR is row-wise stable
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| stds[a].total_cmp(&stds[b]));
-    let gw = Mat::from_fn(n, c, |j, k| g[(order[j], k)] * weight(order[j]));
-    let qr = gw.col_piv_qr();
-    let rinv = upper_triangular_inverse(qr.thin_R())?;
-    let q = qr.compute_thin_Q();
-    // factorised column k is column fwd[k] of `gw`: coefficient fwd[k] = (R⁻¹ Qᵀ y)[k]
-    let fwd = qr.P().arrays().0;
-    let sorted_gains = &rinv * q.transpose();
-    let mut gains = Mat::zeros(c, n);
-    let mut scaled_sqrt_cov = Mat::zeros(c, c);
-    for k in 0..c {
-        for (j, &i) in order.iter().enumerate() {
-            gains[(fwd[k], i)] = sorted_gains[(k, j)] * weight(i);
-        }
-        for l in 0..c {
-            scaled_sqrt_cov[(fwd[k], l)] = rinv[(k, l)];
+    let weights: Vec<f64> = order.iter().map(|&i| sigma_min / stds[i]).collect();
+    let columns: Vec<_> = blocks.iter().flat_map(|b| b.col_iter()).collect();
+    let c = columns.len();
+    let mut gw = Mat::zeros(n, c);
+    for (k, col) in columns.iter().enumerate() {
+        for (j, (&i, &w)) in order.iter().zip(&weights).enumerate() {
+            gw[(j, k)] = col[i] * w;
         }
     }
+    let qr = gw.col_piv_qr();
+    let rinv = upper_triangular_inverse(qr.thin_R())?;
+    // factorised column k is column fwd[k] of `gw`: coefficient fwd[k] = (R⁻¹ Qᵀ y)[k]
+    let fwd = qr.P().arrays().0;
+    let mut scaled_sqrt_cov = Mat::zeros(c, c);
+    for (k, &f) in fwd.iter().enumerate() {
+        for l in 0..c {
+            scaled_sqrt_cov[(f, l)] = rinv[(k, l)];
+        }
+    }
+    // Qᵀ W with the readings back in sensor order, then P R⁻¹ in front
+    let q = qr.compute_thin_Q();
+    let mut qtw = Mat::zeros(c, n);
+    for (j, (&i, &w)) in order.iter().zip(&weights).enumerate() {
+        for k in 0..c {
+            qtw[(k, i)] = q[(j, k)] * w;
+        }
+    }
+    let gains = &scaled_sqrt_cov * &qtw;
     if gains
         .col_iter()
         .any(|col| col.iter().any(|x| !x.is_finite()))
@@ -562,16 +575,8 @@ impl Design {
         } = geometry;
         let basis = nuisance_basis.expect("kept when identifiable gyro-free");
         let r = basis.ncols();
-        let n = basis.nrows();
         let t = eq.m.subcols(eq.nuisance, 3);
-        let g = Mat::from_fn(
-            n,
-            r + 3,
-            |i, j| {
-                if j < r { basis[(i, j)] } else { t[(i, j - r)] }
-            },
-        );
-        let sol = weighted_solve(g.as_ref(), &inputs.stds)?;
+        let sol = weighted_solve(&[basis.as_ref(), t], &inputs.stds)?;
         let scale = eq.tangential_scale();
         let estimator = Estimator::from_gains(
             Mode::GyroFree,
@@ -600,7 +605,7 @@ impl Design {
         let Geometry {
             eq, observability, ..
         } = geometry;
-        let sol = weighted_solve(eq.m.as_ref(), &inputs.stds)?;
+        let sol = weighted_solve(&[eq.m.as_ref()], &inputs.stds)?;
         let (force_scale, wdot_scale) = (eq.scales[0], eq.tangential_scale());
         let force_gain = gain_columns(&sol, 0, force_scale);
         let wdot_gain = gain_columns(&sol, 3, wdot_scale);
