@@ -118,6 +118,7 @@ pub mod kinematics;
 mod math;
 pub mod model;
 pub mod motion;
+mod numeric;
 pub mod process;
 #[cfg(feature = "sim")]
 pub mod sim;
