@@ -16,7 +16,7 @@
 //! ## The measurement model
 //!
 //! A single-axis accelerometer `i` at position `l_i` with unit sensing axis `u_i` reads
-//! (DESIGN.md, model (*); the paper's missing eq. 23)
+//! (model (*) of `docs/model.md`; the paper's missing eq. 23)
 //!
 //! ```text
 //! A_i = u_iᵀ f + (l_i × u_i)ᵀ ω̇ + u_iᵀ W(ω) l_i + b_i + n_i,     W(ω) = ω ωᵀ − |ω|² I
@@ -32,9 +32,37 @@
 //! * **gyro-aided**: the gyro's ω gives `C w`; `[f; ω̇]` follows by weighted least squares
 //!   (needs `rank [F T] = 6`, N ≥ 6; the paper's configuration 2, eq. 26).
 //!
-//! Design happens once (faer SVDs, identifiability, conditioning); the result is a plain
-//! matrix, the [`solve::Estimator`], applied per sample without allocation or failure.
-//! [`budget`] propagates accelerometer noise and bias, gyro error and lever arm through it.
+//! Design happens once (faer, identifiability, conditioning); the result is a plain matrix,
+//! the [`solve::Estimator`] (or its heap-free twin [`solve::FixedEstimator`] for firmware),
+//! applied per sample without allocation or failure. [`budget`] propagates accelerometer noise
+//! and bias, gyro error and lever arm through it.
+//!
+//! ## Compensating a triad, sample by sample
+//!
+//! [`LeverArmCompensator`] ties a tangential source (ω̇ from the array, from the differenced
+//! gyro, or none) and a centripetal strategy (low-pass, mechanical, mechanical + low-pass, or
+//! the paper's frequency-threshold switch) to a [`Stream`] that owns the triad's lever arm, the
+//! sample rate and the bounds of an admissible sample; it turns the triad's reading into the
+//! specific force at the reference point and levels on it. Everything that runs per sample
+//! implements one protocol, [`Process`] (`init`, `step`, `skip`; bring it into scope with
+//! `use leverarm::prelude::*`), and a bad sample is handled in one place (see
+//! [`process`]).
+//!
+//! ## Design time, run time, and `no_std`
+//!
+//! | feature | adds | default |
+//! |---|---|---|
+//! | — | the `#![no_std]` run-time core: kinematics, the forward model, [`solve::FixedEstimator`], closed forms, filters, every strategy, the sources, the compensator (no allocator; `libm`) | |
+//! | `std` | [`array::Layout`] and presets, [`solve::Estimator`], [`model::Regressor`] | yes |
+//! | `design` | faer: [`solve::Design`], identifiability, [`budget`], the Cramér–Rao bound | yes |
+//! | `serde` | serialisation (the fixed-size estimator also in `no_std` formats such as postcard) | no |
+//! | `sim` | trajectories, sensor error models, a seeded parallel Monte Carlo | no |
+//!
+//! A firmware depends on `leverarm = { version = "0.2", default-features = false, features =
+//! ["serde"] }`, loads the estimator a desktop design wrote, and runs the compensator in
+//! `f32` (`examples/firmware_loop.rs`; the README shows the `thumbv7em-none-eabihf` build).
+//! The f32 run time stays within a stated rounding bound of the f64 one
+//! (`tests/f32_accuracy.rs`).
 //!
 //! ## A preset: the paper's configuration 1
 //!
@@ -90,20 +118,24 @@
 //!
 //! | module | what | paper |
 //! |---|---|---|
-//! | [`kinematics`] | lever-arm terms, specific-force transfer, levelling | eq. 1–4 |
+//! | [`kinematics`] | lever-arm terms, specific-force transfer, levelling in a named body-axes convention | eq. 1–4 |
 //! | [`array`](mod@array) | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
 //! | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
 //! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation | eq. 9, 24, 26 |
 //! | [`budget`] | error propagation and budgets, Cramér–Rao bound | eq. 11, 25, 27 |
 //! | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
-//! | [`filter`] | Butterworth low-pass filters for the strategies | §2.1 |
+//! | [`filter`] | Butterworth low-pass filters for scalars and vectors | §2.1 |
+//! | [`process`] | the run-time protocol [`Process`]; [`process::Guarded`] | — |
+//! | [`stream`] | the [`Stream`]: lever arm, sample rate, sample bounds | — |
 //! | [`centripetal`] | [`centripetal::CentripetalStrategy`]: low-pass, mechanical, the frequency-threshold switch; rectification analysis | eq. 8, §2–3 |
-//! | [`tangential`] | [`tangential::TangentialSource`]: none, differentiated gyro, accelerometer array | eq. 9, §3.2 |
+//! | [`tangential`] | [`tangential::TangentialSource`]: none, differentiated gyro, any [`AngularAccelSolver`] on the array | eq. 9, §3.2 |
+//! | [`compensate`] | the streaming [`LeverArmCompensator`] | §3 |
+//! | [`error`] | [`ParameterError`], [`ShapeError`], [`LayoutError`] | — |
 //! | [`sim`] | trajectories, sensor error models, seeded parallel Monte Carlo (feature `sim`) | §4 |
 //!
 //! Units are SI throughout: m, s, m/s², rad/s, rad/s². Degrees and g appear only in
-//! constructors whose names say so. `docs/` in the repository holds the derivations and the
-//! list of discrepancies with the paper.
+//! constructors whose names say so. `docs/` in the repository holds the model and its notation
+//! (`docs/model.md`), the derivations and the list of discrepancies with the paper.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 

@@ -182,7 +182,7 @@ fn tolerance(
 }
 
 // ---------------------------------------------------------------------------------------
-// 1. Identifiability of random generic layouts (DESIGN.md §1: rank [F C] = min(N, 9)).
+// 1. Identifiability of random generic layouts (`docs/model.md`: rank [F C] = min(N, 9)).
 // ---------------------------------------------------------------------------------------
 
 /// Assert the generic-geometry facts for one layout: gyro-free nuisance rank min(N, 9),

@@ -1,5 +1,5 @@
 //! Rectification analysis: the DC residual each centripetal strategy leaves, analytically
-//! (eq. 8 generalised to any lever arm and any rate moments, DESIGN.md §1) and numerically
+//! (eq. 8 generalised to any lever arm and any rate moments, `docs/model.md`) and numerically
 //! (by running a strategy over a simulated vibration of eq. 5–6).
 //!
 //! Residual means "estimate − truth" of the reference-point specific force, averaged over
@@ -46,7 +46,7 @@ pub fn low_pass_dc_residual(moments: &RateMoments, lever_arm: &Vector3<f64>) -> 
 }
 
 /// The DC residual of mechanical compensation (with or without low-pass) with a constant
-/// gyro error `Δω` (rad/s), `⟨W(ω) − W(ω + Δω)⟩ r` (m/s², DESIGN.md §1):
+/// gyro error `Δω` (rad/s), `⟨W(ω) − W(ω + Δω)⟩ r` (m/s², `docs/model.md`):
 /// `−(m Δωᵀ + Δω mᵀ − 2 (m·Δω) I + Δω Δωᵀ − |Δω|² I) r`.
 pub fn mechanical_dc_residual(
     moments: &RateMoments,

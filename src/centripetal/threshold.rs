@@ -5,7 +5,7 @@
 //! that of mechanical compensation with a gyro error at most like Ω, so there is a frequency
 //! above which mechanical (+ low-pass) is the better choice. With the DC moments written per
 //! unit frequency, `Σ = Ω² S` and `m = Ω μ` ([`VibrationShape`]), the two residuals of
-//! DESIGN.md §1 are
+//! `docs/model.md` ("Rectification residuals") are
 //!
 //! ```text
 //! e_L(Ω) = Ω² (S − tr S I) r                         |e_L| = a Ω²
@@ -348,7 +348,7 @@ impl ThresholdProblem {
     }
 
     /// The exact residual norms at angular frequency Ω (rad/s), from the exact moments of
-    /// eq. 6 ([`AngularVibration::rate_moments`]) and the general residuals of DESIGN.md §1.
+    /// eq. 6 ([`AngularVibration::rate_moments`]) and the general residuals of `docs/model.md`.
     pub fn residual_norms(&self, angular_frequency: f64) -> ResidualNorms {
         let m = self.vibration(angular_frequency).rate_moments();
         ResidualNorms {

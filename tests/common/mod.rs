@@ -262,7 +262,7 @@ pub fn hcat(blocks: &[&DMatrix<f64>]) -> DMatrix<f64> {
 }
 
 /// An independent (nalgebra) measure of how far a layout is from degenerate geometry: for
-/// each matrix whose generic rank DESIGN.md §1 states, `σ_r / σ_1` with r that rank, after
+/// each matrix whose generic rank `docs/model.md` states, `σ_r / σ_1` with r that rank, after
 /// whitening and column equilibration (the library's own normalisation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Genericity {
