@@ -51,13 +51,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("  general WLS {:?}", general.as_slice());
         let budget = ErrorBudget::new(
             &design,
-            &BudgetInputs {
-                omega,
-                gyro_error: Some(gyro_error),
-                lever_arm: Some(Vector3::new(1.0, 0.0, 0.0)),
-                differentiation: Some((0.01, 1e-3)),
-                accel_bias_std: Some(1e-4 * leverarm::kinematics::STANDARD_GRAVITY),
-            },
+            &BudgetInputs::default()
+                .at_rate(omega)
+                .with_gyro_error(gyro_error)
+                .with_lever_arm(Vector3::new(1.0, 0.0, 0.0))
+                .with_differentiation(0.01, 1e-3)
+                .with_accel_bias_std(1e-4 * leverarm::kinematics::STANDARD_GRAVITY),
         )?;
         println!(
             "  ω̇ noise std (rad/s²)          {:?}",

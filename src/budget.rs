@@ -277,6 +277,7 @@ impl ScaledCrb {
 
 /// What to include in an [`ErrorBudget`] besides the accelerometer noise.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct BudgetInputs {
     /// The true rate ω (rad/s) at which to evaluate the gyro terms (default zero).
     pub omega: Vector3<f64>,
@@ -291,9 +292,39 @@ pub struct BudgetInputs {
     pub accel_bias_std: Option<f64>,
 }
 
+impl BudgetInputs {
+    /// The gyro terms at the true rate `omega` (rad/s).
+    pub fn at_rate(mut self, omega: Vector3<f64>) -> Self {
+        self.omega = omega;
+        self
+    }
+    /// Report the ω̇ effect of the gyro error `delta_omega` (rad/s).
+    pub fn with_gyro_error(mut self, delta_omega: Vector3<f64>) -> Self {
+        self.gyro_error = Some(delta_omega);
+        self
+    }
+    /// Report the tangential-acceleration error at lever arm `r` (m).
+    pub fn with_lever_arm(mut self, r: Vector3<f64>) -> Self {
+        self.lever_arm = Some(r);
+        self
+    }
+    /// Report the differentiation baseline at interval `dt` (s) for a gyro with white noise
+    /// `gyro_noise_std` (rad/s per sample).
+    pub fn with_differentiation(mut self, dt: f64, gyro_noise_std: f64) -> Self {
+        self.differentiation = Some((dt, gyro_noise_std));
+        self
+    }
+    /// Report the ω̇ spread of per-sensor random constant biases of std `std` (m/s²).
+    pub fn with_accel_bias_std(mut self, std: f64) -> Self {
+        self.accel_bias_std = Some(std);
+        self
+    }
+}
+
 /// An error budget for one design (see the module docs for each term).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
 pub struct ErrorBudget {
     /// The mode of the design.
     pub mode: Mode,

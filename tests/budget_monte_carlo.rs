@@ -562,12 +562,10 @@ fn error_budget_stds_are_the_sampled_ones() {
     let r = Vector3::new(1.0, 0.5, -0.3);
     let b = ErrorBudget::new(
         &d,
-        &BudgetInputs {
-            lever_arm: Some(r),
-            differentiation: Some((0.01, 1e-3)),
-            accel_bias_std: Some(sigma),
-            ..Default::default()
-        },
+        &BudgetInputs::default()
+            .with_lever_arm(r)
+            .with_differentiation(0.01, 1e-3)
+            .with_accel_bias_std(sigma),
     )
     .unwrap();
     assert!(b.attains_crb);

@@ -57,11 +57,7 @@ fn input(f_p: Vector3<f64>, omega_gyro: Vector3<f64>) -> CentripetalInput<f64> {
 #[test]
 fn low_pass_residual_matches_the_analytic_dc_residual_under_eq5_vibration() {
     let fs = 200.0;
-    let set = SimulationSettings {
-        sample_rate: fs,
-        settle_time: 20.0,
-        periods: 6,
-    };
+    let set = SimulationSettings::new(fs, 20.0, 6);
     let s = LowPassConfig::new(lpf());
     for &(tm, gm, hz) in &[
         (10.0, 10.0, 2.0),
@@ -96,11 +92,7 @@ fn low_pass_residual_matches_the_analytic_dc_residual_under_eq5_vibration() {
 #[test]
 fn mechanical_residual_scales_with_the_gyro_error() {
     let fs = 200.0;
-    let set = SimulationSettings {
-        sample_rate: fs,
-        settle_time: 20.0,
-        periods: 6,
-    };
+    let set = SimulationSettings::new(fs, 20.0, 6);
     let r = Vector3::new(0.2, 0.5, 1.0);
     let dw = Vector3::new(0.2, -0.1, 0.15).map(f64::to_radians);
     let ml = MechanicalLowPassConfig::new(lpf());
@@ -173,11 +165,8 @@ fn threshold_strategy_is_within_10_percent_of_the_better_method_over_the_sweep()
             let fs = rate_for(hz);
             let s = FrequencyThresholdConfig::from_degrees(spec(2, 0.05), 0.2, 100.0);
             let v = AngularVibration::from_degrees_hz(amp, amp, hz);
-            let set = SimulationSettings {
-                sample_rate: fs,
-                settle_time: 300.0, // warm-up 2τ = 200 s, then settling
-                periods: (20.0 * hz).ceil().max(1.0) as u32,
-            };
+            // warm-up 2τ = 200 s, then settling
+            let set = SimulationSettings::new(fs, 300.0, (20.0 * hz).ceil().max(1.0) as u32);
             let sim = simulate_dc_residual::<f64, _>(&s, &v, &r, &dw, &set).unwrap();
             let (lp, me) = analytic_norms(&v, &r, &dw);
             let best = lp.min(me);
@@ -476,11 +465,7 @@ fn a_guarded_threshold_strategy_drops_non_finite_samples_without_moving() {
 #[test]
 fn f32_strategies_reproduce_the_f64_residuals() {
     let fs = 200.0;
-    let set = SimulationSettings {
-        sample_rate: fs,
-        settle_time: 20.0,
-        periods: 6,
-    };
+    let set = SimulationSettings::new(fs, 20.0, 6);
     let r = Vector3::x();
     let v = AngularVibration::from_degrees_hz(10.0, 10.0, 2.0);
     let lp =

@@ -144,6 +144,7 @@ pub fn tetrahedron(l: f64) -> Result<Layout, LayoutError> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+#[non_exhaustive]
 pub enum Preset {
     /// [`config1`], the paper's skewed gyro-free configuration (eq. 24).
     Config1,

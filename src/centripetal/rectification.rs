@@ -76,6 +76,7 @@ pub fn dc_residual(
 
 /// How to simulate a strategy for [`simulate_dc_residual`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SimulationSettings {
     /// Sample rate, Hz (the strategy is built for it).
     pub sample_rate: f64,
@@ -85,8 +86,21 @@ pub struct SimulationSettings {
     pub periods: u32,
 }
 
+impl SimulationSettings {
+    /// Settings: `sample_rate` (Hz), `settle_time` (s) before averaging, `periods` averaged
+    /// (validated by [`simulate_dc_residual`]).
+    pub const fn new(sample_rate: f64, settle_time: f64, periods: u32) -> Self {
+        Self {
+            sample_rate,
+            settle_time,
+            periods,
+        }
+    }
+}
+
 /// What [`simulate_dc_residual`] measured; `M` is the strategy's mode type.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SimulatedResidual<M> {
     /// The output error averaged over the whole periods after settling, m/s².
     pub dc: Vector3<f64>,

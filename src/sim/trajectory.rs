@@ -378,6 +378,7 @@ impl Scenario {
 
 /// The motion of a [`Scenario`]: a ramp, a vibration, or a sum of motions.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum ScenarioMotion {
     /// Constant angular acceleration (paper 4.2.1–4.2.2).
     Ramp(ConstantAngularAcceleration),

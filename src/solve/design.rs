@@ -59,6 +59,7 @@ use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 
 /// Options of the design.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct DesignOptions {
     /// Relative singular-value tolerance of every rank decision (default `1e-9`): a direction
     /// whose singular value is below `rank_tolerance` times the largest one of its matrix
@@ -93,6 +94,7 @@ impl Default for DesignOptions {
 /// design, made on the equilibrated geometry (see the module docs; the noise weights do not
 /// enter).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Observability {
     /// The mode analysed.
     pub mode: Mode,

@@ -7,6 +7,7 @@ use crate::kinematics::STANDARD_GRAVITY;
 /// White-noise standard deviations of the accelerometers (m/s²), the weights of the least
 /// squares (`R = diag(σ_i²)`).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum AccelNoise {
     /// One std for every sensor that has no `noise_std` of its own; a sensor's own value wins.
     Default(f64),
