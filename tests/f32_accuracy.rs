@@ -94,13 +94,12 @@ where
     let use_array = c64.array_len() > 0;
     let (mut worst, mut max_m, mut disagreements) = (0.0f64, 0.0f64, 0);
     let mut row32 = vec![0.0f32; run.sensors()];
-    for k in 0..run.len() {
+    for (k, (&g, &f)) in run.gyro().iter().zip(triad).enumerate() {
         let a64: &[f64] = if use_array { run.array_row(k) } else { &[] };
         for (d, s) in row32.iter_mut().zip(a64) {
             *d = *s as f32;
         }
         let a32: &[f32] = if use_array { &row32 } else { &[] };
-        let (g, f) = (run.gyro()[k], triad[k]);
         let (o64, o32) = if k == 0 {
             (
                 c64.settle_and_step(&mut s64, CompensatorSample::new(g, f, a64)),
