@@ -16,7 +16,8 @@
 //! 3. subtracts the tangential term, `f_P − ω̇ × r` (nothing for low-pass only: the
 //!    strategy's low-pass filter is what removes an oscillating ω̇ × r there);
 //! 4. hands the result to the centripetal strategy with ω_g ([`CentripetalStrategy`]), which
-//!    removes `ω × (ω × r)` its own way.
+//!    removes `ω × (ω × r)` its own way; a source that estimates the rate itself
+//!    ([`TangentialSource::rate`]) hands the strategy its ω instead of the gyro's.
 //!
 //! The [`CompensatorOutput`] carries the specific force at the reference point, the ω̇ that
 //! was subtracted (`None` when nothing was), the strategy's mode and the sample's
@@ -360,15 +361,20 @@ where
             Some(a) => sample.force - a.cross(r),
             None => sample.force,
         };
+        // the rate of the centripetal term: the source's own estimate when it makes one
+        let omega = self
+            .tangential
+            .rate(&state.tangential)
+            .unwrap_or(sample.gyro);
         if settle {
-            let f0 = f_p - centripetal(&sample.gyro, r);
+            let f0 = f_p - centripetal(&omega, r);
             self.centripetal.settle(&mut state.centripetal, &f0);
         }
         let force = self.centripetal.step(
             &mut state.centripetal,
             CentripetalInput {
                 f_p,
-                omega_gyro: sample.gyro,
+                omega_gyro: omega,
             },
         );
         state.force = force;

@@ -57,6 +57,16 @@ pub trait TangentialSource<T: RealField + Copy>:
     fn subtracts(&self) -> bool {
         true
     }
+
+    /// The source's own estimate of the body rate ω (rad/s) after the last step, if it makes
+    /// one (e.g. an estimator that solves ω, ω̇ and f together from the array and the gyro).
+    /// When `Some`, the compensator hands it to the centripetal strategy instead of the gyro
+    /// reading, so that the centripetal and tangential terms come from one consistent
+    /// solution. The provided implementation makes none.
+    fn rate(&self, state: &Self::State) -> Option<Vector3<T>> {
+        let _ = state;
+        None
+    }
 }
 
 /// A tangential source's configuration, built against the compensator's [`Stream`].
