@@ -1,0 +1,587 @@
+//! The designer's fast criterion and its analytic gradient with respect to every sensor's
+//! axis and position (`docs/designer.md`, "Method").
+//!
+//! A sensor is a [`Row`]: unit axis `u`, position `p` (envelope frame, from the envelope's
+//! centre, over its radius R) and weight `w = σ_ref/σ ≤ 1`. Its whitened regressor rows are
+//! `w uᵀ` (f), `w (p × u)ᵀ` (ω̇) and `w c̃ᵀ` (the centripetal products, in an orthonormal
+//! basis of symmetric matrices, so that a rotation of the body mixes them orthogonally):
+//! `c̃ = [u_x p_x, u_y p_y, u_z p_z, (u_x p_y + u_y p_x)/√2, (u_x p_z + u_z p_x)/√2,
+//! (u_y p_z + u_z p_y)/√2]`. The ω̇ covariance in units of `σ_ref²/R²` is then
+//!
+//! * gyro-aided: the ω̇ block of `J⁻¹`, `J = Σ M_i M_iᵀ`, `M_i = w [u; p × u]`;
+//! * gyro-free: `Σ = S⁻¹`, `S = Tᵀ P T`, where `P = I − U H Uᵀ` removes the nuisance
+//!   `N = w [u; c̃]` (thin SVD `N = U diag(s) Vᵀ`): exactly (`H = 1` on the singular values
+//!   above a relative tolerance, the rank decision of [`crate::solve::Design`]) or
+//!   regularised, `h = τ²s²/(1 + τ²s²)`: the nuisance known a priori to within τ (in units of
+//!   the signal), which is finite for every layout, tends to the exact criterion as τ → ∞, and
+//!   lets the optimiser walk to the rank-deficient layouts that gyro-free designs with fewer
+//!   than 12 sensors need.
+//!
+//! For a criterion `v(Σ)` with `G = ∂v/∂Σ` the gradients are, with `B = J⁻¹ A J⁻¹` (`A` the
+//! blocks of `G` and the force weight) gyro-aided, `∂v/∂M_i = −2 B M_i`; gyro-free, with
+//! `Y = P T Σ G Σ` and `N⁺_τ T = V diag(q) Uᵀ T` (`q = τ²s/(1 + τ²s²)`, or `1/s` exactly),
+//! `∂v/∂T = −2 Y` and `∂v/∂N = 2 Y (N⁺_τ T)ᵀ`. No N × N matrix is formed.
+
+use crate::solve::Mode;
+use core::f64::consts::FRAC_1_SQRT_2;
+use faer::Mat;
+use nalgebra::{DMatrix, Matrix3, Matrix6, SMatrix, SVector, SymmetricEigen, Vector3, Vector6};
+
+/// One sensor as the criterion sees it (scaled, envelope frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Row {
+    /// Unit sensing axis.
+    pub u: Vector3<f64>,
+    /// Position from the envelope's centre over its radius.
+    pub p: Vector3<f64>,
+    /// Weight `σ_ref/σ`.
+    pub w: f64,
+}
+
+/// `c̃(p, u)`, the centripetal row in the orthonormal basis of symmetric matrices.
+pub(crate) fn centripetal(u: &Vector3<f64>, p: &Vector3<f64>) -> SVector<f64, 6> {
+    let h = FRAC_1_SQRT_2;
+    SVector::<f64, 6>::from([
+        u.x * p.x,
+        u.y * p.y,
+        u.z * p.z,
+        (u.x * p.y + u.y * p.x) * h,
+        (u.x * p.z + u.z * p.x) * h,
+        (u.y * p.z + u.z * p.y) * h,
+    ])
+}
+
+/// `∂c̃/∂u` at position `v` (6 × 3); by symmetry also `∂c̃/∂p` at axis `v`.
+pub(crate) fn centripetal_jacobian(v: &Vector3<f64>) -> SMatrix<f64, 6, 3> {
+    let h = FRAC_1_SQRT_2;
+    SMatrix::<f64, 6, 3>::from_row_slice(&[
+        v.x,
+        0.0,
+        0.0,
+        0.0,
+        v.y,
+        0.0,
+        0.0,
+        0.0,
+        v.z,
+        v.y * h,
+        v.x * h,
+        0.0,
+        v.z * h,
+        0.0,
+        v.x * h,
+        0.0,
+        v.z * h,
+        v.y * h,
+    ])
+}
+
+/// The symmetric matrix `G` with `c̃(p, u) · g = uᵀ G p`.
+fn centripetal_form(g: &[f64]) -> Matrix3<f64> {
+    let h = FRAC_1_SQRT_2;
+    Matrix3::new(
+        g[0],
+        g[3] * h,
+        g[4] * h,
+        g[3] * h,
+        g[1],
+        g[5] * h,
+        g[4] * h,
+        g[5] * h,
+        g[2],
+    )
+}
+
+impl Row {
+    /// The whitened nuisance row `w [u; c̃]` (gyro-free).
+    pub(crate) fn nuisance(&self) -> SVector<f64, 9> {
+        let c = centripetal(&self.u, &self.p);
+        SVector::<f64, 9>::from_fn(|k, _| self.w * if k < 3 { self.u[k] } else { c[k - 3] })
+    }
+
+    /// `∂(nuisance)/∂u` and `∂(nuisance)/∂p` (9 × 3 each).
+    pub(crate) fn nuisance_jacobians(&self) -> (SMatrix<f64, 9, 3>, SMatrix<f64, 9, 3>) {
+        let mut du = SMatrix::<f64, 9, 3>::zeros();
+        let mut dp = SMatrix::<f64, 9, 3>::zeros();
+        for k in 0..3 {
+            du[(k, k)] = self.w;
+        }
+        du.fixed_view_mut::<6, 3>(3, 0)
+            .copy_from(&(centripetal_jacobian(&self.p) * self.w));
+        dp.fixed_view_mut::<6, 3>(3, 0)
+            .copy_from(&(centripetal_jacobian(&self.u) * self.w));
+        (du, dp)
+    }
+
+    /// The whitened tangential row `w (p × u)`.
+    fn tangential(&self) -> Vector3<f64> {
+        self.p.cross(&self.u) * self.w
+    }
+}
+
+/// How the gyro-free nuisance is removed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Nuisance {
+    /// Known a priori to within τ (see the module docs).
+    Regularized(f64),
+    /// Projected out exactly; singular values at or below this relative tolerance count as
+    /// absent.
+    Exact(f64),
+}
+
+/// The criterion, as the optimiser evaluates it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Kind {
+    /// `tr Σ`.
+    A,
+    /// `(det Σ)^{1/3}` (the reported value is `log det Σ`).
+    D,
+    /// `λ_max(Σ)`, smoothed as `(tr Σ^p)^{1/p}`.
+    E,
+    /// `tr(W Σ) + w_f tr Σ_f`.
+    Weighted,
+}
+
+/// What to evaluate: mode, criterion, weights and the removal cases.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Spec {
+    pub mode: Mode,
+    pub kind: Kind,
+    /// Weighted: the ω̇ weight matrix (envelope frame, scaled units).
+    pub wdot_weight: Matrix3<f64>,
+    /// Weighted: the weight of `tr Σ_f` (gyro-aided only).
+    pub force_weight: f64,
+    /// The rows that remain in each removal case (one case with every row when no failure
+    /// is tolerated).
+    pub cases: Vec<Vec<usize>>,
+}
+
+/// The smoothing of one optimisation stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Stage {
+    pub nuisance: Nuisance,
+    /// The power p of the smoothed E criterion (infinite: `λ_max` itself).
+    pub e_power: f64,
+    /// The power ρ of the smoothed worst case over removals (infinite: the maximum itself).
+    pub robust_power: f64,
+}
+
+/// The relative rank tolerance of [`Nuisance::Exact`]: a singular value of the nuisance
+/// counts as zero below `1e-12` of the largest. This is stricter than the design's `1e-9`
+/// ([`crate::solve::DesignOptions`]) on purpose: a layout whose nuisance (or that of a failure
+/// case) has a singular value between the two is nearly, but not exactly, rank-deficient, and
+/// its ω̇ variance then depends on the tolerance; the designer counts such a direction as
+/// nuisance (the pessimistic reading), so that it never relies on a near-degeneracy, and the
+/// layouts it returns are decided the same way by both tolerances.
+pub(crate) const RANK_TOLERANCE: f64 = 1e-12;
+
+impl Stage {
+    /// The exact criterion: exact nuisance, `λ_max`, the true worst case.
+    pub(crate) const EXACT: Stage = Stage {
+        nuisance: Nuisance::Exact(RANK_TOLERANCE),
+        e_power: f64::INFINITY,
+        robust_power: f64::INFINITY,
+    };
+}
+
+/// The gradient of the criterion with respect to every row's axis and position.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Gradient {
+    pub u: Vec<Vector3<f64>>,
+    pub p: Vec<Vector3<f64>>,
+}
+
+impl Gradient {
+    pub(crate) fn zeros(n: usize) -> Self {
+        Self {
+            u: vec![Vector3::zeros(); n],
+            p: vec![Vector3::zeros(); n],
+        }
+    }
+
+    fn add_scaled(&mut self, other: &Gradient, c: f64) {
+        for (a, b) in self.u.iter_mut().zip(&other.u) {
+            *a += b * c;
+        }
+        for (a, b) in self.p.iter_mut().zip(&other.p) {
+            *a += b * c;
+        }
+    }
+}
+
+/// The covariances of one removal case, in scaled units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Covariances {
+    /// ω̇ (units `σ_ref²/R²`).
+    pub wdot: Matrix3<f64>,
+    /// f, gyro-aided (units `σ_ref²`).
+    pub force: Option<Matrix3<f64>>,
+}
+
+/// A criterion's value and `G = ∂v/∂Σ`, `∂v/∂Σ_f = force · I`.
+struct Value {
+    v: f64,
+    g: Matrix3<f64>,
+    force: f64,
+}
+
+fn value_of(spec: &Spec, e_power: f64, cov: &Covariances, inverse: &Matrix3<f64>) -> Option<Value> {
+    let sigma = &cov.wdot;
+    let value = match spec.kind {
+        Kind::A => Value {
+            v: sigma.trace(),
+            g: Matrix3::identity(),
+            force: 0.0,
+        },
+        Kind::D => {
+            let det = sigma.determinant();
+            if !(det > 0.0 && det.is_finite()) {
+                return None;
+            }
+            let v = det.cbrt();
+            Value {
+                v,
+                g: inverse * (v / 3.0),
+                force: 0.0,
+            }
+        }
+        Kind::E => {
+            let eig = SymmetricEigen::new(*sigma);
+            let lambda = eig.eigenvalues.map(|l| l.max(0.0));
+            let lmax = lambda.max();
+            if !(lmax > 0.0 && lmax.is_finite()) {
+                return None;
+            }
+            let vec = |k: usize| eig.eigenvectors.column(k).into_owned();
+            if e_power.is_infinite() {
+                let k = lambda.imax();
+                Value {
+                    v: lmax,
+                    g: vec(k) * vec(k).transpose(),
+                    force: 0.0,
+                }
+            } else {
+                let sum: f64 = lambda.iter().map(|l| (l / lmax).powf(e_power)).sum();
+                let v = lmax * sum.powf(1.0 / e_power);
+                let mut g = Matrix3::zeros();
+                for k in 0..3 {
+                    g += vec(k) * vec(k).transpose() * (lambda[k] / v).powf(e_power - 1.0);
+                }
+                Value { v, g, force: 0.0 }
+            }
+        }
+        Kind::Weighted => {
+            let f = cov.force.map_or(0.0, |c| c.trace());
+            Value {
+                v: (spec.wdot_weight * sigma).trace() + spec.force_weight * f,
+                g: spec.wdot_weight,
+                force: spec.force_weight,
+            }
+        }
+    };
+    value.v.is_finite().then_some(value)
+}
+
+/// Smallest eigenvalue allowed of an information matrix relative to its largest (or to that
+/// of the unprojected tangential columns, gyro-free) before a case counts as not
+/// identifiable: a condition number of `1e6` of the whitened reduced design, well inside
+/// what the normal-equation forms here resolve.
+const INFORMATION_FLOOR: f64 = 1e-12;
+
+/// Whether the smallest eigenvalue `min` clears [`INFORMATION_FLOOR`] of `max` (false for
+/// NaN).
+fn above_floor(min: f64, max: f64) -> bool {
+    min > INFORMATION_FLOOR * max
+}
+
+fn cholesky_inverse3(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    m.cholesky().map(|c| c.inverse())
+}
+
+/// The covariances of a gyro-aided case and, with `grad`, the criterion's gradient added
+/// (scaled by `c`) into it.
+fn gyro_aided(
+    rows: &[Row],
+    case: &[usize],
+    spec: &Spec,
+    stage: &Stage,
+    grad: Option<(&mut Gradient, f64)>,
+) -> Option<(f64, Covariances)> {
+    let m: Vec<Vector6<f64>> = case
+        .iter()
+        .map(|&i| {
+            let r = &rows[i];
+            let t = r.tangential();
+            Vector6::new(r.w * r.u.x, r.w * r.u.y, r.w * r.u.z, t.x, t.y, t.z)
+        })
+        .collect();
+    let mut j = Matrix6::zeros();
+    for mi in &m {
+        j += mi * mi.transpose();
+    }
+    let jinv = j.cholesky()?.inverse();
+    let eig = SymmetricEigen::new(j).eigenvalues;
+    if !above_floor(eig.min(), eig.max()) {
+        return None;
+    }
+    let cov = Covariances {
+        wdot: jinv.fixed_view::<3, 3>(3, 3).into_owned(),
+        force: Some(jinv.fixed_view::<3, 3>(0, 0).into_owned()),
+    };
+    let inverse = cholesky_inverse3(&cov.wdot)?;
+    let value = value_of(spec, stage.e_power, &cov, &inverse)?;
+    if let Some((grad, c)) = grad {
+        let mut a = Matrix6::zeros();
+        a.fixed_view_mut::<3, 3>(3, 3).copy_from(&value.g);
+        for k in 0..3 {
+            a[(k, k)] = value.force;
+        }
+        let b = jinv * a * jinv;
+        for (&i, mi) in case.iter().zip(&m) {
+            let g = b * mi * (-2.0 * c);
+            let (gf, gt) = (g.fixed_rows::<3>(0), g.fixed_rows::<3>(3).into_owned());
+            let r = &rows[i];
+            grad.u[i] += (gf + gt.cross(&r.p)) * r.w;
+            grad.p[i] += r.u.cross(&gt) * r.w;
+        }
+    }
+    Some((value.v, cov))
+}
+
+/// The thin SVD `N = U diag(s) Vᵀ` of the whitened nuisance rows of `case` (n × 9): `U`
+/// n × k, `V` 9 × k, `k = min(n, 9)`.
+pub(crate) struct NuisanceSvd {
+    pub u: DMatrix<f64>,
+    pub s: Vec<f64>,
+    pub v: DMatrix<f64>,
+}
+
+pub(crate) fn nuisance_svd(rows: &[Row], case: &[usize]) -> Option<NuisanceSvd> {
+    let n = case.len();
+    let nu: Vec<SVector<f64, 9>> = case.iter().map(|&i| rows[i].nuisance()).collect();
+    let m = Mat::from_fn(n, 9, |i, j| nu[i][j]);
+    let f = if n >= 9 { m.thin_svd() } else { m.svd() }.ok()?;
+    let k = n.min(9);
+    let sv = f.S().column_vector();
+    let s: Vec<f64> = (0..k).map(|j| sv[j]).collect();
+    if s.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let (fu, fv) = (f.U(), f.V());
+    Some(NuisanceSvd {
+        u: DMatrix::from_fn(n, k, |i, j| fu[(i, j)]),
+        s,
+        v: DMatrix::from_fn(9, k, |i, j| fv[(i, j)]),
+    })
+}
+
+/// The regularised gyro-free case in the 9-dimensional nuisance space:
+/// `K = NᵀN + τ⁻² I`, `B = K⁻¹ NᵀT = N⁺_τ T`, `S = TᵀT − (NᵀT)ᵀ B` (`= Tᵀ P T` with
+/// `P = I − N K⁻¹ Nᵀ`); `O(81 n)` and one 9 × 9 Cholesky factorisation. Regularised stages
+/// only steer the search, so the normal-equation form is accurate enough here; the exact
+/// criterion uses the SVD.
+fn gyro_free_regularized(
+    rows: &[Row],
+    case: &[usize],
+    spec: &Spec,
+    stage: &Stage,
+    tau: f64,
+    grad: Option<(&mut Gradient, f64)>,
+) -> Option<(f64, Covariances)> {
+    let mut k = SMatrix::<f64, 9, 9>::identity() / (tau * tau);
+    let mut ntt = SMatrix::<f64, 9, 3>::zeros();
+    let mut ttt = Matrix3::zeros();
+    let rows_nt: Vec<(SVector<f64, 9>, Vector3<f64>)> = case
+        .iter()
+        .map(|&i| (rows[i].nuisance(), rows[i].tangential()))
+        .collect();
+    for (n, t) in &rows_nt {
+        k += n * n.transpose();
+        ntt += n * t.transpose();
+        ttt += t * t.transpose();
+    }
+    let b = k.cholesky()?.solve(&ntt);
+    let s_mat = ttt - ntt.transpose() * b;
+    let s_mat = (s_mat + s_mat.transpose()) * 0.5;
+    let (es, et) = (
+        SymmetricEigen::new(s_mat).eigenvalues,
+        SymmetricEigen::new(ttt).eigenvalues,
+    );
+    if !above_floor(es.min(), et.max()) {
+        return None;
+    }
+    let sigma = cholesky_inverse3(&s_mat)?;
+    let cov = Covariances {
+        wdot: sigma,
+        force: None,
+    };
+    let value = value_of(spec, stage.e_power, &cov, &s_mat)?;
+    if let Some((grad, c)) = grad {
+        let sgs = sigma * value.g * sigma;
+        for (&i, (n, t)) in case.iter().zip(&rows_nt) {
+            let pt = t - b.transpose() * n;
+            let y = sgs * pt;
+            let gn = b * y * (2.0 * c);
+            let gt = y * (-2.0 * c);
+            let r = &rows[i];
+            let form = centripetal_form(&gn.as_slice()[3..]);
+            let gf = Vector3::new(gn[0], gn[1], gn[2]);
+            grad.u[i] += (gf + form * r.p + gt.cross(&r.p)) * r.w;
+            grad.p[i] += (form * r.u + r.u.cross(&gt)) * r.w;
+        }
+    }
+    Some((value.v, cov))
+}
+
+/// The covariance of a gyro-free case by the SVD of the nuisance and, with `grad`, the
+/// gradient added (scaled by `c`); exact, or regularised (the normal form is cheaper there).
+pub(crate) fn gyro_free_svd(
+    rows: &[Row],
+    case: &[usize],
+    spec: &Spec,
+    stage: &Stage,
+    grad: Option<(&mut Gradient, f64)>,
+) -> Option<(f64, Covariances)> {
+    let n = case.len();
+    let svd = nuisance_svd(rows, case)?;
+    let k = svd.s.len();
+    let s0 = svd.s.first().copied().unwrap_or(0.0);
+    // h: how much of each singular direction is removed; q: the pseudo-inverse's factor
+    let (h, q): (Vec<f64>, Vec<f64>) = svd
+        .s
+        .iter()
+        .map(|&s| match stage.nuisance {
+            Nuisance::Regularized(tau) => {
+                let ts = tau * s;
+                (ts * ts / (1.0 + ts * ts), tau * ts / (1.0 + ts * ts))
+            }
+            Nuisance::Exact(tol) => {
+                if s > tol * s0 && s > 0.0 {
+                    (1.0, 1.0 / s)
+                } else {
+                    (0.0, 0.0)
+                }
+            }
+        })
+        .unzip();
+    let t = DMatrix::from_fn(n, 3, |i, j| rows[case[i]].tangential()[j]);
+    let z = svd.u.transpose() * &t; // k × 3
+    // S = (P' T)ᵀ (P' T) with P' = I − U diag(1 − √(1 − h)) Uᵀ, whose square is P
+    let hz = DMatrix::from_fn(k, 3, |a, b| {
+        (1.0 - (1.0 - h[a]).max(0.0).sqrt()) * z[(a, b)]
+    });
+    let pt_half = &t - &svd.u * hz;
+    let s_mat: Matrix3<f64> = Matrix3::from_fn(|a, b| pt_half.column(a).dot(&pt_half.column(b)));
+    let ttt: Matrix3<f64> = Matrix3::from_fn(|a, b| t.column(a).dot(&t.column(b)));
+    let (es, et) = (
+        SymmetricEigen::new(s_mat).eigenvalues,
+        SymmetricEigen::new(ttt).eigenvalues,
+    );
+    if !above_floor(es.min(), et.max()) {
+        return None;
+    }
+    let sigma = cholesky_inverse3(&s_mat)?;
+    let cov = Covariances {
+        wdot: sigma,
+        force: None,
+    };
+    let value = value_of(spec, stage.e_power, &cov, &s_mat)?;
+    if let Some((grad, c)) = grad {
+        let hz = DMatrix::from_fn(k, 3, |a, b| h[a] * z[(a, b)]);
+        let pt = &t - &svd.u * hz; // P T
+        let sgs = sigma * value.g * sigma;
+        let y = pt * DMatrix::from_fn(3, 3, |a, b| sgs[(a, b)]); // n × 3
+        let qz = DMatrix::from_fn(k, 3, |a, b| q[a] * z[(a, b)]);
+        let npt = &svd.v * qz; // 9 × 3: N⁺ T
+        for (row, &i) in case.iter().enumerate() {
+            let yi = Vector3::new(y[(row, 0)], y[(row, 1)], y[(row, 2)]);
+            let gn: SVector<f64, 9> = SVector::<f64, 9>::from_fn(|a, _| {
+                2.0 * c * (0..3).map(|b| npt[(a, b)] * yi[b]).sum::<f64>()
+            });
+            let gt = yi * (-2.0 * c);
+            let r = &rows[i];
+            let form = centripetal_form(&gn.as_slice()[3..]);
+            let gf = Vector3::new(gn[0], gn[1], gn[2]);
+            grad.u[i] += (gf + form * r.p + gt.cross(&r.p)) * r.w;
+            grad.p[i] += (form * r.u + r.u.cross(&gt)) * r.w;
+        }
+    }
+    Some((value.v, cov))
+}
+
+/// The value of one case (`grad`: add its gradient scaled by `c`), `None` when the case is
+/// not identifiable.
+pub(crate) fn case_value(
+    rows: &[Row],
+    case: &[usize],
+    spec: &Spec,
+    stage: &Stage,
+    grad: Option<(&mut Gradient, f64)>,
+) -> Option<(f64, Covariances)> {
+    match spec.mode {
+        Mode::GyroAided => gyro_aided(rows, case, spec, stage, grad),
+        Mode::GyroFree => match stage.nuisance {
+            Nuisance::Regularized(tau) => gyro_free_regularized(rows, case, spec, stage, tau, grad),
+            Nuisance::Exact(_) => gyro_free_svd(rows, case, spec, stage, grad),
+        },
+    }
+}
+
+/// The criterion over every removal case (the worst, smoothed by `stage.robust_power`), its
+/// gradient into `grad` (overwritten), `None` when some case is not identifiable.
+pub(crate) fn evaluate(
+    rows: &[Row],
+    spec: &Spec,
+    stage: &Stage,
+    grad: Option<&mut Gradient>,
+) -> Option<f64> {
+    if spec.cases.len() == 1 {
+        return match grad {
+            Some(g) => {
+                *g = Gradient::zeros(rows.len());
+                case_value(rows, &spec.cases[0], spec, stage, Some((g, 1.0))).map(|v| v.0)
+            }
+            None => case_value(rows, &spec.cases[0], spec, stage, None).map(|v| v.0),
+        };
+    }
+    let want = grad.is_some();
+    let mut values = Vec::with_capacity(spec.cases.len());
+    let mut grads = Vec::new();
+    for case in &spec.cases {
+        if want {
+            let mut g = Gradient::zeros(rows.len());
+            values.push(case_value(rows, case, spec, stage, Some((&mut g, 1.0)))?.0);
+            grads.push(g);
+        } else {
+            values.push(case_value(rows, case, spec, stage, None)?.0);
+        }
+    }
+    let (imax, vmax) =
+        values
+            .iter()
+            .copied()
+            .enumerate()
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |a, (i, v)| if v > a.1 { (i, v) } else { a },
+            );
+    let rho = stage.robust_power;
+    if rho.is_infinite() {
+        if let Some(g) = grad {
+            *g = grads.swap_remove(imax);
+        }
+        return Some(vmax);
+    }
+    let sum: f64 = values.iter().map(|v| (v / vmax).powf(rho)).sum();
+    let psi = vmax * sum.powf(1.0 / rho);
+    if let Some(g) = grad {
+        *g = Gradient::zeros(rows.len());
+        for (v, gc) in values.iter().zip(&grads) {
+            let c = (v / psi).powf(rho - 1.0);
+            if c > 1e-16 {
+                g.add_scaled(gc, c);
+            }
+        }
+    }
+    Some(psi)
+}

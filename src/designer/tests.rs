@@ -1,0 +1,230 @@
+//! Unit tests of the designer: its fast criterion and gradient against [`Design`] and
+//! [`budget::wdot_covariance`], on presets and on its own results.
+
+use super::*;
+use crate::array::{config1, config2, tetrahedron};
+use nalgebra::Rotation3;
+use objective::{Gradient, Nuisance, Stage};
+
+#[test]
+fn fast_criterion_equals_the_design_on_presets() {
+    for (layout, mode) in [
+        (config1(0.05).unwrap(), DesignerMode::GyroFree),
+        (config1(0.05).unwrap(), DesignerMode::GyroAided),
+        (config2(0.05).unwrap(), DesignerMode::GyroAided),
+        (tetrahedron(0.05).unwrap(), DesignerMode::GyroFree),
+    ] {
+        for crit in [Criterion::A, Criterion::D, Criterion::E] {
+            let p = DesignerProblem::new(
+                SensorSpec::Count(layout.len()),
+                Envelope::ball(0.05).unwrap(),
+            )
+            .with_mode(mode)
+            .with_criterion(crit)
+            .with_noise_std(1e-3);
+            let prep = p.prepare().unwrap();
+            let rows: Vec<Row> = layout
+                .sensors()
+                .iter()
+                .map(|s| prep.row_of(s, 1e-3))
+                .collect();
+            let fast =
+                objective::evaluate(&rows, &prep.spec, &objective::Stage::EXACT, None).unwrap();
+            let truth = p.evaluate(&layout).unwrap();
+            let fast_reported = reported(&crit, fast * prep.scale());
+            assert!(
+                (fast_reported - truth.criterion).abs() <= 1e-9 * truth.criterion.abs(),
+                "{mode:?} {crit:?}: fast {fast_reported} truth {}",
+                truth.criterion
+            );
+        }
+    }
+}
+
+/// The truth (from `Design::new` + `budget`) of a body-frame layout.
+fn truth(p: &DesignerProblem, sensors: &[Accelerometer]) -> f64 {
+    p.evaluate(sensors).unwrap().criterion
+}
+
+/// On the designer's own results the fast criterion equals the truth to 1e-9, and its
+/// gradient (positions and axes, mapped to the body frame) equals central differences of the
+/// truth, wherever the criterion is smooth (gyro-aided, and gyro-free with a nuisance of full
+/// rank; a rank-deficient gyro-free optimum is only defined on its rank-deficient set).
+#[test]
+fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
+    let rot = Rotation3::from_euler_angles(0.3, 0.5, -0.7);
+    let cases = [
+        (
+            8,
+            Envelope::cuboid(Vector3::new(0.03, 0.04, 0.05)).unwrap(),
+            DesignerMode::GyroAided,
+            Criterion::A,
+            true,
+        ),
+        (
+            8,
+            Envelope::ball(0.05).unwrap().rotated(&rot),
+            DesignerMode::GyroAided,
+            Criterion::D,
+            true,
+        ),
+        (
+            14,
+            Envelope::cube(0.05).unwrap().rotated(&rot),
+            DesignerMode::GyroFree,
+            Criterion::A,
+            true,
+        ),
+        (
+            6,
+            Envelope::ball(0.05).unwrap(),
+            DesignerMode::GyroFree,
+            Criterion::A,
+            false,
+        ),
+        (
+            7,
+            Envelope::two_boards(0.04, 0.05, 0.03).unwrap(),
+            DesignerMode::GyroAided,
+            Criterion::Weighted {
+                wdot: Vector3::new(1.0, 0.5, 2.0),
+                force: 1e-3,
+            },
+            true,
+        ),
+    ];
+    for (n, env, mode, crit, smooth) in cases {
+        let p = DesignerProblem::new(SensorSpec::Count(n), env)
+            .with_mode(mode)
+            .with_criterion(crit)
+            .with_noise_std(1e-3)
+            .with_starts(2);
+        let r = p.run().unwrap();
+        let prep = p.prepare().unwrap();
+        let sensors = r.layout.sensors().to_vec();
+        let rows: Vec<Row> = sensors.iter().map(|s| prep.row_of(s, 1e-3)).collect();
+        let mut g = Gradient::zeros(n);
+        let fast = objective::evaluate(&rows, &prep.spec, &Stage::EXACT, Some(&mut g)).unwrap();
+        let sv = manifold::nuisance_singular_values(&rows).unwrap();
+        let scale = prep.scale();
+        assert!(
+            (reported(&crit, fast * scale) / r.evaluation.criterion - 1.0).abs() < 1e-9,
+            "{n} {mode:?} {crit:?}"
+        );
+        // a rank-deficient gyro-free optimum is only smooth along its rank-deficient set
+        let degenerate = mode == DesignerMode::GyroFree && sv[sv.len() - 1] < 1e-9 * sv[0];
+        assert_eq!(degenerate, !smooth, "{n} {mode:?}: nuisance {sv:?}");
+        if degenerate {
+            continue;
+        }
+        let env = &p.envelope;
+        let rmat = env.rotation();
+        let radius = prep.radius;
+        // the reported value's derivative: chain through `reported` (D: 3 ln v)
+        let dreport = match crit {
+            Criterion::D => 3.0 / fast,
+            _ => scale,
+        };
+        let h = 1e-6 * radius;
+        let mut worst: f64 = 0.0;
+        let mut largest: f64 = 0.0;
+        for i in 0..n {
+            let dl = rmat * g.p[i] / radius * dreport;
+            let u = rows[i].u;
+            let du = rmat * ((Matrix3::identity() - u * u.transpose()) * g.u[i]) * dreport;
+            for k in 0..3 {
+                let mut e = Vector3::zeros();
+                e[k] = 1.0;
+                // central differences with one Richardson step: error O(h⁴), so that layouts
+                // close to a rank-deficient one (a short scale of variation) pass too
+                let along = |f: &dyn Fn(f64) -> Vec<Accelerometer>, h: f64| {
+                    let d = |h: f64| (truth(&p, &f(h)) - truth(&p, &f(-h))) / (2.0 * h);
+                    (4.0 * d(h / 2.0) - d(h)) / 3.0
+                };
+                let moved = |t: f64| {
+                    let mut s = sensors.clone();
+                    s[i] = Accelerometer::new(
+                        sensors[i].position() + e * t,
+                        sensors[i].axis().into_inner(),
+                    )
+                    .unwrap();
+                    s
+                };
+                let fd = along(&moved, h);
+                worst = worst.max((fd - dl[k]).abs());
+                largest = largest.max(dl[k].abs());
+                let turned = |t: f64| {
+                    let mut s = sensors.clone();
+                    s[i] = Accelerometer::new(
+                        *sensors[i].position(),
+                        sensors[i].axis().into_inner() + e * t,
+                    )
+                    .unwrap();
+                    s
+                };
+                let fd = along(&turned, 1e-6);
+                worst = worst.max((fd - du[k]).abs() * radius);
+                largest = largest.max(du[k].abs() * radius);
+            }
+        }
+        let value = r.evaluation.criterion.abs();
+        assert!(
+            worst <= 1e-5 * largest.max(value / radius * radius),
+            "{n} {mode:?} {crit:?}: gradient off by {worst:e} (largest {largest:e}); nuisance {sv:?}"
+        );
+    }
+}
+
+/// The regularised gyro-free criterion by the SVD of the nuisance and by the 9 × 9 normal
+/// form agree, value and gradient.
+#[test]
+fn regularised_forms_agree() {
+    let mut rng = rng::SplitMix64::new(9);
+    for n in [6usize, 9, 13] {
+        let rows: Vec<Row> = (0..n)
+            .map(|_| Row {
+                u: rng.unit_vector(),
+                p: rng.in_unit_ball(),
+                w: rng.range(0.2, 1.0),
+            })
+            .collect();
+        let spec = Spec {
+            mode: Mode::GyroFree,
+            kind: Kind::A,
+            wdot_weight: Matrix3::zeros(),
+            force_weight: 0.0,
+            cases: vec![(0..n).collect()],
+        };
+        for tau in [0.5, 30.0, 1e4] {
+            let stage = Stage {
+                nuisance: Nuisance::Regularized(tau),
+                e_power: f64::INFINITY,
+                robust_power: f64::INFINITY,
+            };
+            let mut g1 = Gradient::zeros(n);
+            let mut g2 = Gradient::zeros(n);
+            let a =
+                objective::case_value(&rows, &spec.cases[0], &spec, &stage, Some((&mut g1, 1.0)))
+                    .unwrap()
+                    .0;
+            let b = objective::gyro_free_svd(
+                &rows,
+                &spec.cases[0],
+                &spec,
+                &stage,
+                Some((&mut g2, 1.0)),
+            )
+            .unwrap()
+            .0;
+            // the normal form loses what the cancellation in S = TᵀT − (NᵀT)ᵀB costs,
+            // about ε tr(TᵀT) relative to S's smallest eigenvalue (≈ ε n a)
+            let tol = 1e-9 + 4.0 * f64::EPSILON * a * n as f64;
+            assert!((a / b - 1.0).abs() < tol, "n {n} tau {tau}: {a} vs {b}");
+            for i in 0..n {
+                let gt = 1e-7 + 1e3 * tol;
+                assert!((g1.u[i] - g2.u[i]).norm() <= gt * (1.0 + g2.u[i].norm()));
+                assert!((g1.p[i] - g2.p[i]).norm() <= gt * (1.0 + g2.p[i].norm()));
+            }
+        }
+    }
+}
