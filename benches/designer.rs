@@ -1,0 +1,38 @@
+//! The layout designer (issue 10): one design of N = 12 single-axis sensors in a box.
+//!
+//! * `design_N12_box/{gyro_free|gyro_aided}`: [`DesignerProblem::run`] with the defaults
+//!   (criterion A, any axis, 12 random starts plus the presets that fit, seed 0) for twelve
+//!   sensors in a 10 × 8 × 6 cm box (half-extents 5, 4, 3 cm), accelerometer noise
+//!   1e-3 m/s². Each iteration is a whole search: starts, refinement, and the final check
+//!   against `Design::new`.
+//!
+//! Run briefly with `cargo bench -p leverarm --bench designer -- --quick`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use leverarm::designer::{DesignerMode, DesignerProblem, Envelope, SensorSpec};
+use nalgebra::Vector3;
+use std::hint::black_box;
+use std::time::Duration;
+
+fn design(c: &mut Criterion) {
+    let mut g = c.benchmark_group("design_N12_box");
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(20))
+        .warm_up_time(Duration::from_secs(1));
+    let envelope = Envelope::cuboid(Vector3::new(0.05, 0.04, 0.03)).expect("positive half-extents");
+    for (name, mode) in [
+        ("gyro_free", DesignerMode::GyroFree),
+        ("gyro_aided", DesignerMode::GyroAided),
+    ] {
+        let problem = DesignerProblem::new(SensorSpec::Count(12), envelope.clone())
+            .with_mode(mode)
+            .with_noise_std(1e-3);
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(problem.run().expect("an identifiable layout")))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, design);
+criterion_main!(benches);
