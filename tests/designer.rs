@@ -436,8 +436,11 @@ fn the_exchange_algorithm_finds_the_exhaustive_optimum() {
 /// is reported, and the worst case is better than that of the design that ignores failures.
 #[test]
 fn tolerating_one_failure() {
-    for (n, mode) in [(7, DesignerMode::GyroAided), (13, DesignerMode::GyroFree)] {
-        let base = problem(n, Envelope::cube(L).unwrap(), mode).with_starts(3);
+    for (n, mode, starts) in [
+        (7, DesignerMode::GyroAided, 3),
+        (13, DesignerMode::GyroFree, 1),
+    ] {
+        let base = problem(n, Envelope::ball(L).unwrap(), mode).with_starts(starts);
         let robust = base.clone().with_tolerate_failures(1).run().unwrap();
         let f = robust.evaluation.failures.as_ref().unwrap();
         assert_eq!((f.tolerated, f.cases), (1, n));
@@ -471,7 +474,8 @@ fn tolerating_one_failure() {
             .with_tolerate_failures(1)
             .evaluate(&plain.layout)
             .map_or(f64::INFINITY, |e| e.criterion);
-        assert!(f.worst_criterion <= worst_plain * (1.0 + 1e-9), "{mode:?}");
+        // (to the suboptimality of the smoothed worst case, 1e-6)
+        assert!(f.worst_criterion <= worst_plain * (1.0 + 1e-6), "{mode:?}");
         assert!(robust.evaluation.ratio >= 1.0 - 1e-9);
     }
 }

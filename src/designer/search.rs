@@ -419,33 +419,53 @@ fn refine(
     control: &Control<'_>,
 ) -> Option<f64> {
     let spec = &prep.spec;
-    if prep.mode == Mode::GyroFree {
+    let full = prep.mode == Mode::GyroAided || {
         let rows = space.rows(pt);
         let s = manifold::nuisance_singular_values(&rows)?;
-        let full = s.iter().filter(|&&v| v > RANK_GAP * s[0]).count() == rows.len().min(9);
-        if !full {
-            return None;
-        }
-    }
+        s.iter().filter(|&&v| v > RANK_GAP * s[0]).count() == rows.len().min(9)
+    };
     let mut rng = SplitMix64::for_start(base_seed ^ 0x5EED_5EED, index);
     let opts = Lbfgs {
         max_iter: 600,
         ..Lbfgs::default()
     };
     let mut trial = pt.clone();
-    if !reinsert(
-        space,
-        spec,
-        &final_stage(spec, true),
-        &mut trial,
-        &mut rng,
-        &opts,
-        control,
-    ) {
+    let (v, end) = if full {
+        if !reinsert(
+            space,
+            spec,
+            &final_stage(spec, true),
+            &mut trial,
+            &mut rng,
+            &opts,
+            control,
+        ) {
+            return None;
+        }
+        (
+            evaluate(&space.rows(&trial), spec, &Stage::EXACT, None)?,
+            trial,
+        )
+    } else {
+        // a rank-deficient gyro-free layout: exchange on the regularised criterion (an
+        // exchange breaks the rank deficiency), then finish as a start does
+        let (p, rho) = *ramp(spec).last().expect("non-empty");
+        let stage = Stage {
+            nuisance: Nuisance::Regularized(TAUS[TAUS.len() - 1]),
+            e_power: p,
+            robust_power: rho,
+        };
+        if !reinsert(space, spec, &stage, &mut trial, &mut rng, &opts, control) {
+            return None;
+        }
+        let (end, v) = gyro_free_finish(prep, space, &trial, control)?;
+        (v, end)
+    };
+    let before = evaluate(&space.rows(pt), spec, &Stage::EXACT, None).unwrap_or(f64::INFINITY);
+    if v >= before {
         return None;
     }
-    let v = evaluate(&space.rows(&trial), spec, &Stage::EXACT, None)?;
-    *pt = trial;
+    *pt = end;
     Some(v)
 }
 
@@ -530,6 +550,71 @@ fn preset_extra(space: &Space, preset: Preset) -> usize {
     space.units.saturating_sub(units) * space.rows_per_unit()
 }
 
+/// The end of a gyro-free start, from the last regularised stage: decide the nuisance's
+/// rank at the optimum (by the gap [`RANK_GAP`] and by the widest gap of the spectrum), and
+/// for each candidate rank relax the regularisation (full rank) or project onto the
+/// rank-deficient set, then polish on the exact criterion; the best point and its exact value.
+fn gyro_free_finish(
+    prep: &Prepared,
+    space: &Space,
+    pt: &Point,
+    control: &Control<'_>,
+) -> Option<(Point, f64)> {
+    let spec = &prep.spec;
+    let ramp = ramp(spec);
+    let early = Lbfgs {
+        max_iter: 150,
+        ..Lbfgs::default()
+    };
+    let last = Lbfgs {
+        max_iter: 600,
+        ..Lbfgs::default()
+    };
+    let rows = space.rows(pt);
+    let s = manifold::nuisance_singular_values(&rows)?;
+    // every failure case must keep 3 rows outside the nuisance
+    let most = rows.len().checked_sub(3 + prep.tolerate)?;
+    let mut ranks = vec![s.iter().filter(|&&v| v > RANK_GAP * s[0]).count().min(most)];
+    // and the rank at the widest gap of the spectrum, when it is a clear one
+    if let Some((j, ratio)) = s
+        .windows(2)
+        .enumerate()
+        .map(|(j, w)| (j + 1, w[0] / w[1].max(f64::MIN_POSITIVE)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        && ratio > 100.0
+        && j.min(most) != ranks[0]
+    {
+        ranks.push(j.min(most));
+    }
+    let mut best: Option<(Point, f64)> = None;
+    for r in ranks {
+        let mut start = pt.clone();
+        let full_rank = r == rows.len().min(9);
+        if full_rank {
+            // the exact criterion is reached smoothly: relax the regularisation further
+            for &tau in &LATE_TAUS {
+                let stage = Stage {
+                    nuisance: Nuisance::Regularized(tau),
+                    e_power: ramp[ramp.len() - 1].0,
+                    robust_power: ramp[ramp.len() - 1].1,
+                };
+                optimise(space, spec, &stage, &mut start, &early, control)?;
+            }
+        }
+        let stage = final_stage(spec, full_rank);
+        let Some((end, _)) = manifold::polish(space, spec, &stage, &start, r, &last, control)
+        else {
+            continue;
+        };
+        if let Some(v) = evaluate(&space.rows(&end), spec, &Stage::EXACT, None)
+            && best.as_ref().is_none_or(|b| v < b.1)
+        {
+            best = Some((end, v));
+        }
+    }
+    best
+}
+
 /// One continuous start; the point it ends on and the exact criterion there.
 fn continuous(
     prep: &Prepared,
@@ -588,50 +673,7 @@ fn continuous(
                 };
                 optimise(space, spec, &stage, &mut pt, &early, control)?;
             }
-            let rows = space.rows(&pt);
-            let s = manifold::nuisance_singular_values(&rows)?;
-            // every failure case must keep 3 rows outside the nuisance
-            let most = rows.len().checked_sub(3 + prep.tolerate)?;
-            let mut ranks = vec![s.iter().filter(|&&v| v > RANK_GAP * s[0]).count().min(most)];
-            // and the rank at the widest gap of the spectrum, when it is a clear one
-            if let Some((j, ratio)) = s
-                .windows(2)
-                .enumerate()
-                .map(|(j, w)| (j + 1, w[0] / w[1].max(f64::MIN_POSITIVE)))
-                .max_by(|a, b| a.1.total_cmp(&b.1))
-                && ratio > 100.0
-                && j.min(most) != ranks[0]
-            {
-                ranks.push(j.min(most));
-            }
-            let mut best: Option<(Point, f64)> = None;
-            for r in ranks {
-                let mut start = pt.clone();
-                let full_rank = r == rows.len().min(9);
-                if full_rank {
-                    // the exact criterion is reached smoothly: relax the regularisation further
-                    for &tau in &LATE_TAUS {
-                        let stage = Stage {
-                            nuisance: Nuisance::Regularized(tau),
-                            e_power: ramp[ramp.len() - 1].0,
-                            robust_power: ramp[ramp.len() - 1].1,
-                        };
-                        optimise(space, spec, &stage, &mut start, &early, control)?;
-                    }
-                }
-                let stage = final_stage(spec, full_rank);
-                let Some((end, _)) =
-                    manifold::polish(space, spec, &stage, &start, r, &last, control)
-                else {
-                    continue;
-                };
-                if let Some(v) = evaluate(&space.rows(&end), spec, &Stage::EXACT, None)
-                    && best.as_ref().is_none_or(|b| v < b.1)
-                {
-                    best = Some((end, v));
-                }
-            }
-            return best;
+            return gyro_free_finish(prep, space, &pt, control);
         }
     }
     let rows = space.rows(&pt);

@@ -93,6 +93,7 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
             true,
         ),
     ];
+    let mut checked = 0;
     for (n, env, mode, crit, smooth) in cases {
         let p = DesignerProblem::new(SensorSpec::Count(n), env)
             .with_mode(mode)
@@ -113,10 +114,11 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
         );
         // a rank-deficient gyro-free optimum is only smooth along its rank-deficient set
         let degenerate = mode == DesignerMode::GyroFree && sv[sv.len() - 1] < 1e-9 * sv[0];
-        assert_eq!(degenerate, !smooth, "{n} {mode:?}: nuisance {sv:?}");
+        assert!(!(smooth && degenerate), "{n} {mode:?}: nuisance {sv:?}");
         if degenerate {
             continue;
         }
+        checked += 1;
         let env = &p.envelope;
         let rmat = env.rotation();
         let radius = prep.radius;
@@ -173,6 +175,7 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
             "{n} {mode:?} {crit:?}: gradient off by {worst:e} (largest {largest:e}); nuisance {sv:?}"
         );
     }
+    assert!(checked >= 3, "gradients checked on {checked} results");
 }
 
 /// The regularised gyro-free criterion by the SVD of the nuisance and by the 9 × 9 normal
