@@ -196,10 +196,10 @@ impl Envelope {
         &self.centre
     }
 
-    /// The point (envelope frame) about which [`Envelope::radius`] is measured: the origin of
-    /// the envelope's frame, or for candidates the centre of their bounding box when that is
-    /// closer to all of them.
-    pub(crate) fn bound_centre(&self) -> Vector3<f64> {
+    /// The point (envelope frame, m) about which [`Envelope::radius`] is measured: the origin
+    /// of the envelope's frame, or for candidates the centre of their bounding box when that
+    /// is closer to all of them.
+    pub fn bound_centre(&self) -> Vector3<f64> {
         match &self.shape {
             Shape::Candidates(c) => {
                 let (lo, hi) = bounding_box(c.iter().map(|s| *s.position()));

@@ -896,6 +896,7 @@ impl DesignerProblem {
                 force_weight,
                 cases: cases(n_total, k),
             },
+            // the search space and the bounds need the frame (`row_of`): set below
             search: Search::Continuous(Space {
                 map: envelope::PositionMap::Ball { radius: 1.0 },
                 axes: AxisFreedom::Any,

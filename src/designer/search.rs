@@ -717,10 +717,7 @@ fn fedorov(
     base_seed: u64,
     control: &Control<'_>,
 ) -> Option<(Vec<usize>, f64)> {
-    let fixed = match &prep.search {
-        Search::Discrete(_) => fixed_rows(prep),
-        Search::Continuous(_) => unreachable!("a candidate search"),
-    };
+    let fixed = fixed_rows(prep);
     let mut rng = SplitMix64::for_start(base_seed, index as u64);
     let n = pool.units.len();
     // a random selection: a partial Fisher–Yates shuffle

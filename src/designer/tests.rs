@@ -73,7 +73,14 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
             Envelope::cube(0.05).unwrap().rotated(&rot),
             DesignerMode::GyroFree,
             Criterion::A,
-            true,
+            false,
+        ),
+        (
+            13,
+            Envelope::ball(0.05).unwrap(),
+            DesignerMode::GyroFree,
+            Criterion::E,
+            false,
         ),
         (
             6,
@@ -94,6 +101,8 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
         ),
     ];
     let mut checked = 0;
+    // `smooth`: the result must be smooth there (gyro-aided); gyro-free results may be
+    // rank-deficient, whose gradients are then not compared
     for (n, env, mode, crit, smooth) in cases {
         let p = DesignerProblem::new(SensorSpec::Count(n), env)
             .with_mode(mode)
