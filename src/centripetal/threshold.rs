@@ -87,10 +87,80 @@ impl<T: RealField + Copy> VibrationShape<T> {
 
     /// `b = |B(μ, Δω) r| = |μ (Δω·r) + Δω (μ·r) − 2 (μ·Δω) r|`.
     pub(crate) fn mechanical_linear(&self, r: &Vector3<T>, dw: &Vector3<T>) -> T {
+        self.mechanical_linear_vector(r, dw).norm()
+    }
+
+    /// `b⃗ = B(μ, Δω) r`.
+    pub(crate) fn mechanical_linear_vector(&self, r: &Vector3<T>, dw: &Vector3<T>) -> Vector3<T> {
         let two = T::one() + T::one();
         let mu = &self.mean;
-        (mu * dw.dot(r) + dw * mu.dot(r) - r * (two * mu.dot(dw))).norm()
+        mu * dw.dot(r) + dw * mu.dot(r) - r * (two * mu.dot(dw))
     }
+
+    /// The threshold from the exact residual norms (rad/s): the largest root of the quartic
+    /// `a² Ω⁴ − |Ω b⃗ + c⃗|² = 0` (module docs) for lever arm `r` (m) and gyro error `Δω`
+    /// (rad/s), i.e. the frequency above which a vibration of this shape leaves a smaller DC
+    /// residual with mechanical compensation than with low-pass filtering.
+    ///
+    /// Newton's method from the closed form ([`ResidualCoefficients::threshold`], never below
+    /// the root), safeguarded by bisection. `None` when `a = 0` (low-pass leaves nothing);
+    /// `Some(0)` when `b⃗ = c⃗ = 0`. With [`Self::exact`] this is
+    /// [`ThresholdProblem::numeric`] (the exact moments of eq. 6 scale exactly with Ω).
+    pub fn exact_norm_threshold(
+        &self,
+        lever_arm: &Vector3<T>,
+        gyro_error: &Vector3<T>,
+    ) -> Option<T> {
+        let r = lever_arm;
+        largest_root(
+            self.low_pass_norm(r),
+            &self.mechanical_linear_vector(r, gyro_error),
+            &(gyro_error * gyro_error.dot(r) - r * gyro_error.norm_squared()),
+        )
+    }
+}
+
+/// The largest root of `a² Ω⁴ − |Ω b⃗ + c⃗|²` (Ω ≥ 0): Newton from the triangle bound
+/// `(|b⃗| + √(|b⃗|² + 4a|c⃗|)) / (2a)`, where the quartic is ≥ 0 and above every root, kept in
+/// a bracket `[lo, hi]` with bisection as the fallback. `None` when `a = 0`.
+pub(crate) fn largest_root<T: RealField + Copy>(
+    a: T,
+    bv: &Vector3<T>,
+    cv: &Vector3<T>,
+) -> Option<T> {
+    let (b2, bc, c2) = (bv.norm_squared(), bv.dot(cv), cv.norm_squared());
+    let closed = ResidualCoefficients {
+        low_pass: a,
+        mechanical_linear: b2.sqrt(),
+        mechanical_constant: c2.sqrt(),
+    }
+    .threshold()?;
+    let two = T::one() + T::one();
+    let four = two + two;
+    let a2 = a * a;
+    let f = |w: T| a2 * w * w * w * w - b2 * w * w - two * bc * w - c2;
+    let df = |w: T| four * a2 * w * w * w - two * b2 * w - two * bc;
+    // f(0) = −|c⃗|² ≤ 0 ≤ f(closed): the largest root is in [lo, hi]
+    let (mut lo, mut hi) = (T::zero(), closed);
+    let mut w = closed;
+    for _ in 0..64 {
+        let fw = f(w);
+        if fw >= T::zero() {
+            hi = w;
+        } else {
+            lo = w;
+        }
+        let d = df(w);
+        let mut next = if d > T::zero() { w - fw / d } else { w };
+        if !(next > lo && next < hi) {
+            next = (lo + hi) / two;
+        }
+        if next == w || hi - lo <= T::default_epsilon() * hi {
+            break;
+        }
+        w = next;
+    }
+    Some(hi)
 }
 
 /// `c = |W(Δω) r| = |Δω (Δω·r) − |Δω|² r|`.
@@ -482,6 +552,36 @@ mod tests {
                 assert!((ce / n - 1.0).abs() < 0.02, "{amp} {r:?}: {ce} vs {n}");
             }
         }
+    }
+
+    #[test]
+    fn exact_norm_threshold_is_the_numeric_root() {
+        for r in [Vector3::x(), Vector3::z(), Vector3::new(0.3, -0.5, 0.8)] {
+            for amp in [1.0, 5.0, 10.0] {
+                let p = paper(amp, r);
+                let shape = VibrationShape::exact(p.pitch_amplitude(), p.roll_amplitude());
+                let got = shape.exact_norm_threshold(&r, p.gyro_error()).unwrap();
+                assert_relative_eq!(got, p.numeric().unwrap(), max_relative = 1e-9);
+                assert!(got <= p.closed_form_exact_moments().unwrap());
+            }
+        }
+        // f32 follows
+        let s32 = VibrationShape::small_angle(0.1f32, 0.08);
+        let s64 = VibrationShape::small_angle(0.1f64, 0.08);
+        let t32 = s32.exact_norm_threshold(&Vector3::x(), &Vector3::repeat(0.0035f32));
+        let t64 = s64.exact_norm_threshold(&Vector3::x(), &Vector3::repeat(0.0035));
+        assert_relative_eq!(t32.unwrap() as f64, t64.unwrap(), max_relative = 1e-5);
+        // degenerate: no gyro error, no low-pass residual
+        let s = VibrationShape::small_angle(0.1, 0.1);
+        assert_eq!(
+            s.exact_norm_threshold(&Vector3::x(), &Vector3::zeros()),
+            Some(0.0)
+        );
+        let s = VibrationShape::small_angle(0.0, 0.0);
+        assert_eq!(
+            s.exact_norm_threshold(&Vector3::x(), &Vector3::repeat(0.003)),
+            None
+        );
     }
 
     #[test]
