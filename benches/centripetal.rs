@@ -97,8 +97,7 @@ fn bench_type<T: RealField + Copy>(c: &mut Criterion, name: &str) {
         b.iter(|| run(&ml, &mut st, &buf))
     });
 
-    let cfg =
-        FrequencyThresholdConfig::from_degrees(r, nalgebra::convert(0.2), nalgebra::convert(5.0));
+    let cfg = FrequencyThresholdConfig::from_degrees(r, nalgebra::convert(0.2));
     let ft = FrequencyThreshold::new(cfg, lpf).expect("valid config");
     g.bench_function(BenchmarkId::new("frequency_threshold", "order4"), |b| {
         let mut st = ft.init();

@@ -218,8 +218,7 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
         &array,
         bufs,
     );
-    let cfg =
-        FrequencyThresholdConfig::from_degrees(r, nalgebra::convert(0.2), nalgebra::convert(5.0));
+    let cfg = FrequencyThresholdConfig::from_degrees(r, nalgebra::convert(0.2));
     pair(
         &mut g,
         "frequency_threshold",

@@ -30,6 +30,7 @@ use leverarm::tangential::{ArraySolved, Differentiated, LowPassOnly, TangentialS
 use nalgebra::{RealField, Vector3};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use std::f64::consts::TAU;
 
 type V3 = Vector3<f64>;
 
@@ -269,14 +270,14 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
     let e = expect(&|k, m| through(m, k), &out);
     assert!(e < EXACT, "low-pass: {e:e}");
 
-    // the threshold strategy: a steady 0.6 rad/s turn trips its rate guard after the 2τ
-    // warm-up, so it runs low-pass first and mechanical + low-pass after; its one filter
-    // takes whichever input the mode selects
+    // the threshold strategy: a steady 0.6 rad/s turn is not periodic, so it stays in the
+    // mechanical + low-pass mode it starts in; its one filter takes whichever input the mode
+    // selects
     let turn = Scenario::Ramp { alpha_deg_s2: 20.0 };
     let run = perfect(&layout, r(), &turn, 3.0);
     let f = run.true_specific_force();
     let w = run.true_rate();
-    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 0.5);
+    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2);
     let c = LeverArmCompensator::new(
         r(),
         DT,
@@ -287,9 +288,11 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
     let mut st = c.init();
     c.settle(&mut st, &f[0]);
     let out = compensate_from(&c, &mut st, &run);
-    assert_eq!(out[0].mode, CentripetalMode::LowPass);
-    assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
-    assert_eq!(st.centripetal().switches(), 1);
+    assert!(
+        out.iter()
+            .all(|o| o.mode == CentripetalMode::MechanicalLowPass)
+    );
+    assert_eq!(st.centripetal().switches(), 0);
     let input = |k: usize, m: CentripetalMode| match m {
         CentripetalMode::LowPass => f[k] + centripetal(&w[k], &r()),
         _ => f[k],
@@ -447,19 +450,24 @@ fn every_strategy_runs_with_every_source() {
     with_every_source("mechanical", mech, &run, &layout, 0.1);
     let ml = MechanicalLowPass::new(r(), lpf).unwrap();
     with_every_source("mechanical + low-pass", ml, &run, &layout, ac + 0.05);
-    // the threshold strategy runs low-pass for its 2τ = 2 s warm-up, then switches (5 Hz is
-    // far above Ω*/2π for 1°) and glides to the mechanical + low-pass output
-    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 1.0);
+    // the threshold strategy starts in mechanical + low-pass and, 5 Hz being far above
+    // Ω*/2π for 1°, stays there once its estimate is trusted (after about 3 periods)
+    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2);
     let ft = FrequencyThreshold::new(cfg, lpf).unwrap();
-    with_every_source("threshold", ft, &run, &layout, low);
+    with_every_source("threshold", ft, &run, &layout, ac + 0.05);
     let c = LeverArmCompensator::new(r(), DT, ft, array_source(&layout, false)).unwrap();
     let mut st = c.init();
     let out = compensate_from(&c, &mut st, &run);
-    assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
-    assert_eq!(st.centripetal().switches(), 1);
-    let tail = rms(&out, &run, SETTLED + 2 * FS as usize);
-    println!("threshold + array after the switch: rms error {tail:.3e} m/s²");
-    assert!(tail < ac + 0.05, "threshold after the switch: {tail}");
+    assert!(
+        out.iter()
+            .all(|o| o.mode == CentripetalMode::MechanicalLowPass)
+    );
+    assert_eq!(st.centripetal().switches(), 0);
+    let e = st.centripetal().estimate().expect("a trusted estimate");
+    assert!((e.angular_frequency / (TAU * 5.0) - 1.0).abs() < 1e-3);
+    let tail = rms(&out, &run, SETTLED);
+    println!("threshold + array: rms error {tail:.3e} m/s²");
+    assert!(tail < ac + 0.05, "threshold: {tail}");
 }
 
 /// No NaN or infinity anywhere in a state (its `Debug` form lists every field).
@@ -523,7 +531,7 @@ fn non_finite_samples_are_skipped_and_recovery_is_exact() {
     let layout = config1(0.05).unwrap();
     let run = noisy(&layout, &busy(), 2.0, 1e-3);
     let lpf = ButterworthLowPass::new(4, 2.0, FS).unwrap();
-    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2, 0.2);
+    let cfg = FrequencyThresholdConfig::from_degrees(r(), 0.2);
     let ft = FrequencyThreshold::new(cfg, lpf).unwrap();
     let ml = MechanicalLowPass::new(r(), lpf).unwrap();
     let c = LeverArmCompensator::new(r(), DT, ft, array_source(&layout, false)).unwrap();
@@ -690,11 +698,8 @@ fn every_configuration_error_has_its_variant() {
         LeverArmCompensator::new(
             r(),
             DT,
-            FrequencyThreshold::new(
-                FrequencyThresholdConfig::from_degrees(other, 0.2, 1.0),
-                lpf(FS),
-            )
-            .unwrap(),
+            FrequencyThreshold::new(FrequencyThresholdConfig::from_degrees(other, 0.2), lpf(FS))
+                .unwrap(),
             d,
         )
         .unwrap_err(),
@@ -729,11 +734,8 @@ fn every_configuration_error_has_its_variant() {
     let e = LeverArmCompensator::new(
         r(),
         DT,
-        FrequencyThreshold::new(
-            FrequencyThresholdConfig::from_degrees(r(), 0.2, 1.0),
-            lpf(400.0),
-        )
-        .unwrap(),
+        FrequencyThreshold::new(FrequencyThresholdConfig::from_degrees(r(), 0.2), lpf(400.0))
+            .unwrap(),
         d,
     )
     .unwrap_err();

@@ -218,7 +218,8 @@ fn defaults_and_synonyms() {
         a.extend_from_slice(extra);
         ok(&leverarm(dir.path(), &a))
     };
-    // default: threshold strategy (starts in low-pass), array source with a layout
+    // default: threshold strategy (starts in mechanical + low-pass), array source with a
+    // layout
     let default = with(&["--preset", "config1", "--arm", "0.05"]);
     let bound = 0.2f64.to_radians().to_string();
     let explicit = with(&[
@@ -238,23 +239,26 @@ fn defaults_and_synonyms() {
         "2",
         "--gyro-error-bound",
         &bound,
-        "--time-constant",
-        "10",
+        "--trust-periods",
+        "2",
+        "--max-period",
+        "200",
     ]);
     assert_eq!(default, explicit);
     let out = parse_output(&default);
     assert!(
-        out.modes.iter().all(|m| m == "low-pass"),
-        "still warming up"
+        out.modes.iter().all(|m| m == "mechanical-low-pass"),
+        "still deciding"
     );
     // the filters start settled on the first row's f − ω̇ × r − ω × (ω × r), which perfect
-    // sensors make the truth: the first output moves from there by a 6e-5 fraction of the
-    // centripetal term the low-pass mode keeps in its input
+    // sensors make the truth, and that is also what the mechanical + low-pass mode feeds
+    // them: the first output is the truth, where low-pass would have kept a centripetal term
+    // of over 1 m/s²
     let first = V3::new(out.rows[0][1], out.rows[0][2], out.rows[0][3]);
     let (truth, w) = (run.true_specific_force()[0], run.gyro()[0]);
     let kept = w.cross(&w.cross(&r())).norm();
     assert!(kept > 1.0);
-    assert!((first - truth).norm() < 1e-4 * kept, "{first} vs {truth}");
+    assert!((first - truth).norm() < 1e-9 * kept, "{first} vs {truth}");
     // ω̇ comes from the array
     let (_, ewd, _) = worst(&out, &run, 0);
     assert!(ewd < 1e-9, "{ewd}");
@@ -273,7 +277,7 @@ fn defaults_and_synonyms() {
         let out = parse_output(&with(&["--centripetal", c]));
         assert!(out.modes.iter().all(|x| x == m), "{c}");
     }
-    // a steady turn trips the threshold strategy's rate guard after its 2τ warm-up
+    // a steady turn is not periodic: the threshold strategy stays in mechanical + low-pass
     let turn = perfect(
         &config1(0.05).unwrap(),
         r(),
@@ -288,14 +292,11 @@ fn defaults_and_synonyms() {
             LEVER_ARM,
             "--rate",
             "200",
-            "--time-constant",
-            "0.25",
             "--input",
             "turn.csv",
         ],
     )));
-    assert_eq!(out.modes[0], "low-pass");
-    assert_eq!(out.modes.last().unwrap(), "mechanical-low-pass");
+    assert!(out.modes.iter().all(|m| m == "mechanical-low-pass"));
 }
 
 #[test]
@@ -506,8 +507,12 @@ fn bad_inputs_are_one_line_errors_without_output() {
             vec!["'--gyro-error-bound <RAD_S>'", "non-negative"],
         ),
         (
-            vec!["--time-constant", "0.01"],
-            vec!["--time-constant", "time_constant must be in [0.02"],
+            vec!["--max-period", "0.01"],
+            vec!["--max-period", "max_period must be in [0.02"],
+        ),
+        (
+            vec!["--trust-periods", "9"],
+            vec!["--trust-periods", "trust_periods must be in [1, 9), got 9"],
         ),
         (
             vec!["--centripetal", "fast"],
@@ -559,13 +564,12 @@ fn bad_inputs_are_one_line_errors_without_output() {
             vec!["--gyro-error-bound: only applies to --centripetal threshold"],
         ),
         (
-            vec![
-                "--centripetal",
-                "mechanical-low-pass",
-                "--time-constant",
-                "5",
-            ],
-            vec!["--time-constant: only applies to --centripetal threshold"],
+            vec!["--centripetal", "mechanical-low-pass", "--max-period", "5"],
+            vec!["--max-period: only applies to --centripetal threshold"],
+        ),
+        (
+            vec!["--centripetal", "low-pass", "--trust-periods", "3"],
+            vec!["--trust-periods: only applies to --centripetal threshold"],
         ),
     ] {
         input_error(&run_cli(&args("good.csv", &extra)), &needles);

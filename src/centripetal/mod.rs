@@ -44,7 +44,8 @@ pub mod strategies;
 pub mod threshold;
 
 pub use online::{
-    FrequencyThreshold, FrequencyThresholdConfig, FrequencyThresholdState, VibrationEstimate,
+    FrequencyThreshold, FrequencyThresholdConfig, FrequencyThresholdState, MAX_TRUST_PERIODS,
+    VibrationEstimate,
 };
 pub use rectification::{
     SimulatedResidual, SimulationSettings, dc_residual, low_pass_dc_residual,

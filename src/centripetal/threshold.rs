@@ -234,13 +234,6 @@ impl<T: RealField + Copy> ResidualCoefficients<T> {
     pub fn mechanical_bound(&self, angular_frequency: T) -> T {
         self.mechanical_linear * angular_frequency + self.mechanical_constant
     }
-
-    /// `q(Ω) = a Ω² − b Ω − c`: positive exactly when `Ω > Ω*` (for Ω ≥ 0); lets the run
-    /// time compare with Ω\* without dividing by `a`.
-    #[inline]
-    pub(crate) fn quadratic(&self, angular_frequency: T) -> T {
-        self.low_pass_norm(angular_frequency) - self.mechanical_bound(angular_frequency)
-    }
 }
 
 /// The closed-form threshold Ω\* (rad/s) for a vibration `shape`, lever arm `r` (m) and gyro
@@ -270,7 +263,8 @@ pub(crate) fn sign_vertices<T: RealField + Copy>(bound: &Vector3<T>) -> [Vector3
 /// The threshold for a gyro error known only by a per-axis bound `|Δω_i| ≤ bound_i` (rad/s):
 /// the largest closed-form threshold over the sign patterns (vertices of the box), i.e. the
 /// frequency above which mechanical compensation is better whatever the signs of the errors.
-/// This is what [`super::FrequencyThreshold`] uses at run time.
+/// (At run time [`super::FrequencyThreshold`] compares the general residuals of the measured
+/// moments instead.)
 pub fn worst_sign_threshold<T: RealField + Copy>(
     shape: &VibrationShape<T>,
     lever_arm: &Vector3<T>,

@@ -13,8 +13,10 @@
 //! improved method), `--tangential array` when a layout is given, else `differentiate`;
 //! `--tangential none` and `low-pass` are synonyms (nothing is subtracted; the strategy's
 //! filter removes an oscillating tangential term); a Butterworth filter of `--order 2` at
-//! `--cutoff` 0.5 Hz (or rate/10 when lower); `--gyro-error-bound` 0.2 °/s per axis and
-//! `--time-constant` 10 s for the threshold strategy; the array estimator gyro-free when the
+//! `--cutoff` 0.5 Hz (or rate/10 when lower); `--gyro-error-bound` 0.2 °/s per axis,
+//! `--trust-periods` 2 and `--max-period` 200 s for the threshold strategy (it starts in
+//! mechanical + low-pass and decides after that many vibration periods); the array estimator
+//! gyro-free when the
 //! layout allows it, else gyro-aided (`--mode` forces one). The filters start settled at the
 //! first row's `f − ω̇ × r − ω × (ω × r)`
 //! ([`LeverArmCompensator::settle_and_step`]), so there is no start-up transient.
@@ -50,8 +52,6 @@ pub const DEFAULT_CUTOFF_HZ: f64 = 0.5;
 pub const DEFAULT_ORDER: usize = 2;
 /// The default gyro error bound, °/s per axis (the paper's gyro, §4.1).
 pub const DEFAULT_GYRO_ERROR_BOUND_DEG_S: f64 = 0.2;
-/// The default averaging time constant of the threshold strategy's estimator, s.
-pub const DEFAULT_TIME_CONSTANT_S: f64 = 10.0;
 /// How far a time step may be from `1/rate`, relative.
 pub const TIME_STEP_TOLERANCE: f64 = 0.5;
 
@@ -116,10 +116,15 @@ pub struct Args {
     /// (default 0.2 °/s = 0.0034906585; --centripetal threshold only).
     #[arg(long, value_name = "RAD_S", value_parser = parse_non_negative, allow_hyphen_values = true)]
     pub gyro_error_bound: Option<f64>,
-    /// Averaging time constant of the threshold strategy's online vibration estimator, s,
-    /// at least 4/rate (default 10; it warms up for two; --centripetal threshold only).
+    /// Vibration periods of agreeing length the threshold strategy measures before it
+    /// trusts its estimate and decides, 1–8 (default 2; mechanical + low-pass until then;
+    /// --centripetal threshold only).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub trust_periods: Option<u32>,
+    /// The longest vibration period the threshold strategy tracks, s, at least 4/rate
+    /// (default 200; --centripetal threshold only).
     #[arg(long, value_name = "S", value_parser = parse_positive, allow_hyphen_values = true)]
-    pub time_constant: Option<f64>,
+    pub max_period: Option<f64>,
     /// The accelerometer array (--tangential array only).
     #[command(flatten)]
     pub layout: LayoutArgs,
@@ -232,8 +237,11 @@ impl Args {
             if self.gyro_error_bound.is_some() {
                 return Err(only("--gyro-error-bound", "--centripetal threshold"));
             }
-            if self.time_constant.is_some() {
-                return Err(only("--time-constant", "--centripetal threshold"));
+            if self.trust_periods.is_some() {
+                return Err(only("--trust-periods", "--centripetal threshold"));
+            }
+            if self.max_period.is_some() {
+                return Err(only("--max-period", "--centripetal threshold"));
             }
         }
         Ok(())
@@ -306,11 +314,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             let bound = args
                 .gyro_error_bound
                 .unwrap_or(DEFAULT_GYRO_ERROR_BOUND_DEG_S.to_radians());
-            let cfg = FrequencyThresholdConfig::new(
-                r,
-                Vector3::repeat(bound),
-                args.time_constant.unwrap_or(DEFAULT_TIME_CONSTANT_S),
-            );
+            let mut cfg = FrequencyThresholdConfig::new(r, Vector3::repeat(bound));
+            if let Some(n) = args.trust_periods {
+                cfg.trust_periods = n;
+            }
+            if let Some(t) = args.max_period {
+                cfg.max_period = t;
+            }
             let s = FrequencyThreshold::new(cfg, args.filter()?).map_err(strategy_error)?;
             with_source(args, s, source)
         }
@@ -325,7 +335,8 @@ fn strategy_error(e: StrategyError) -> CliError {
         | StrategyError::OutOfRange { field, .. } => match *field {
             "lever_arm" => "--lever-arm",
             "gyro_error_bound" => "--gyro-error-bound",
-            "time_constant" => "--time-constant",
+            "trust_periods" => "--trust-periods",
+            "max_period" => "--max-period",
             _ => "--centripetal",
         },
         _ => "--centripetal",

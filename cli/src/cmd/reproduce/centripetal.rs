@@ -35,10 +35,9 @@ const F_MAX: f64 = 20.0;
 /// The simulation's low-pass filter: order and cutoff (Hz).
 const LPF_ORDER: usize = 2;
 const LPF_CUTOFF_HZ: f64 = 0.05;
-/// Settling time before averaging, s (four time constants: at 2.5–5 Hz the online estimate
-/// needs more than two before it switches), and the online estimator's time constant, s.
+/// Settling time before averaging, s: four periods at the lowest simulated frequency,
+/// 0.01 Hz (the threshold strategy decides after about three, then the filter settles).
 pub const SETTLE_S: f64 = 400.0;
-const TIME_CONSTANT_S: f64 = 100.0;
 
 /// The threshold of one amplitude.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,7 +106,7 @@ fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, CliError> {
         .map_err(|e| err(&e))?;
     let ml = MechanicalLowPass::new(r, filter).map_err(|e| err(&e))?;
     let me = simulate_dc_residual(&ml, &vibration, &r, &dw, &set).map_err(|e| err(&e))?;
-    let cfg = FrequencyThresholdConfig::new(r, bound, TIME_CONSTANT_S);
+    let cfg = FrequencyThresholdConfig::new(r, bound);
     let th = FrequencyThreshold::new(cfg, filter).map_err(|e| err(&e))?;
     let t = simulate_dc_residual(&th, &vibration, &r, &dw, &set).map_err(|e| err(&e))?;
     Ok(Simulated {
