@@ -108,8 +108,7 @@ fn bench_type<T: RealField + Copy>(c: &mut Criterion, name: &str) {
         b.iter(|| run(&ml, &mut st, &buf))
     });
 
-    let cfg =
-        FrequencyThresholdConfig::from_degrees(lpf, nalgebra::convert(0.2), nalgebra::convert(5.0));
+    let cfg = FrequencyThresholdConfig::from_degrees(lpf, 0.2);
     let ft = cfg.build(&stream).expect("valid config");
     g.bench_function(BenchmarkId::new("frequency_threshold", "order4"), |b| {
         let mut st = ft.init();

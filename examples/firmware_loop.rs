@@ -73,7 +73,7 @@ mod device {
             let low_pass = LowPassSpec::new(2, 0.5).map_err(BootError::Parameter)?;
             let compensator = LeverArmCompensator::new(
                 stream,
-                FrequencyThresholdConfig::from_degrees(low_pass, 0.2, 10.0),
+                FrequencyThresholdConfig::from_degrees(low_pass, 0.2),
                 ArraySolved::new(estimator).map_err(BootError::Shape)?,
             )
             .map_err(BootError::Parameter)?;

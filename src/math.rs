@@ -38,9 +38,3 @@ pub(crate) fn tan(x: f64) -> f64 {
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     Float::sin_cos(x)
 }
-
-/// `x.exp_m1()`, accurate for small `x`.
-#[inline]
-pub(crate) fn exp_m1(x: f64) -> f64 {
-    Float::exp_m1(x)
-}

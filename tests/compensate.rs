@@ -305,18 +305,23 @@ fn perfect_sensors_give_the_filtered_reference_force_for_the_low_pass_variants()
     let e = expect(&|k, m| through(m, k), &out);
     assert!(e < EXACT, "low-pass: {e:e}");
 
-    // the threshold strategy on a steady turn ends in mechanical + low-pass; its one filter
-    // takes whichever input the mode selects, sample by sample
+    // the threshold strategy: a steady 0.6 rad/s turn is not periodic, so it stays in the
+    // mechanical + low-pass mode it starts in; its one filter takes whichever input the mode
+    // selects, sample by sample
     let turn = Scenario::Ramp { alpha_deg_s2: 20.0 };
     let run = perfect(&layout, r(), &turn, 3.0);
     let f = run.true_specific_force();
     let w = run.true_rate();
-    let cfg = FrequencyThresholdConfig::from_degrees(lp, 0.2, 0.5);
+    let cfg = FrequencyThresholdConfig::from_degrees(lp, 0.2);
     let c = LeverArmCompensator::new(stream(), cfg, array_source(&layout, false)).unwrap();
     let mut st = c.init();
     c.settle(&mut st, &f[0]);
     let out = compensate_from(&c, &mut st, &run);
-    assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
+    assert!(
+        out.iter()
+            .all(|o| o.mode == CentripetalMode::MechanicalLowPass)
+    );
+    assert_eq!(st.centripetal().switches(), 0);
     let input = |k: usize, m: CentripetalMode| match m {
         CentripetalMode::LowPass => f[k] + centripetal(&w[k], &r()),
         _ => f[k],
@@ -483,17 +488,23 @@ fn every_strategy_runs_with_every_source() {
     with_every_source("mechanical", MechanicalConfig, false, &run, &layout, 0.1);
     let ml = MechanicalLowPassConfig::new(lp);
     with_every_source("mechanical + low-pass", ml, true, &run, &layout, ac + 0.05);
-    // the threshold strategy ends in mechanical + low-pass (5 Hz is far above Ω*/2π for
-    // 1°) and then leaves what that strategy leaves
-    let cfg = FrequencyThresholdConfig::from_degrees(lp, 0.2, 1.0);
-    with_every_source("threshold", cfg, true, &run, &layout, low);
+    // the threshold strategy starts in mechanical + low-pass and, 5 Hz being far above
+    // Ω*/2π for 1°, stays there once its estimate is trusted (after about 3 periods)
+    let cfg = FrequencyThresholdConfig::from_degrees(lp, 0.2);
+    with_every_source("threshold", cfg, true, &run, &layout, ac + 0.05);
     let c = LeverArmCompensator::new(stream(), cfg, array_source(&layout, false)).unwrap();
     let mut st = c.init();
     let out = compensate_from(&c, &mut st, &run);
-    assert_eq!(out.last().unwrap().mode, CentripetalMode::MechanicalLowPass);
-    let tail = rms(&out, &run, SETTLED + 2 * FS as usize);
-    println!("threshold + array in mechanical + low-pass: rms error {tail:.3e} m/s²");
-    assert!(tail < ac + 0.05, "threshold after the switch: {tail}");
+    assert!(
+        out.iter()
+            .all(|o| o.mode == CentripetalMode::MechanicalLowPass)
+    );
+    assert_eq!(st.centripetal().switches(), 0);
+    let e = st.centripetal().estimate().expect("a trusted estimate");
+    assert!((e.angular_frequency / (std::f64::consts::TAU * 5.0) - 1.0).abs() < 1e-3);
+    let tail = rms(&out, &run, SETTLED);
+    println!("threshold + array: rms error {tail:.3e} m/s²");
+    assert!(tail < ac + 0.05, "threshold: {tail}");
 }
 
 /// No NaN or infinity anywhere in a state (its `Debug` form lists every field).
@@ -559,7 +570,7 @@ fn inadmissible_samples_are_dropped_and_recovery_is_exact() {
     let layout = config1(0.05).unwrap();
     let run = noisy(&layout, &busy(), 2.0, 1e-3);
     let lp = spec(4, 2.0);
-    let ft = FrequencyThresholdConfig::from_degrees(lp, 0.2, 0.2);
+    let ft = FrequencyThresholdConfig::from_degrees(lp, 0.2);
     let ml = MechanicalLowPassConfig::new(lp);
     let c = LeverArmCompensator::new(stream(), ft, array_source(&layout, false)).unwrap();
     recovery("threshold + array", &c, &run);
@@ -736,7 +747,7 @@ fn every_configuration_error_names_its_field() {
         .unwrap_err(),
         LeverArmCompensator::new(
             stream(),
-            FrequencyThresholdConfig::from_degrees(high, 0.2, 1.0),
+            FrequencyThresholdConfig::from_degrees(high, 0.2),
             DifferentiatedConfig,
         )
         .unwrap_err(),
@@ -747,13 +758,10 @@ fn every_configuration_error_names_its_field() {
             "{e}"
         );
     }
-    let e = LeverArmCompensator::new(
-        stream(),
-        FrequencyThresholdConfig::from_degrees(spec(2, 1.0), 0.2, 1e-3),
-        DifferentiatedConfig,
-    )
-    .unwrap_err();
-    assert_eq!(e.field, "time_constant");
+    let mut short = FrequencyThresholdConfig::from_degrees(spec(2, 1.0), 0.2);
+    short.max_period = 1e-3; // under 4 sample intervals at 200 Hz
+    let e = LeverArmCompensator::new(stream(), short, DifferentiatedConfig).unwrap_err();
+    assert_eq!(e.field, "max_period");
     // a mechanical strategy with a differentiator, in f32 too
     let s32 = Stream::new(r().cast::<f32>(), FS).unwrap();
     assert!(LeverArmCompensator::new(s32, MechanicalConfig, DifferentiatedConfig).is_ok());
