@@ -3,16 +3,21 @@
 //!
 //! # Structure
 //!
-//! * this file: the clap top level ([`Cli`], [`Command`]), the dispatch ([`run`]) and the one
-//!   error type [`CliError`] with its exit codes;
-//! * [`io`]: the shared pieces every subcommand builds on — the layout source
-//!   (`--layout FILE | --preset P --arm L`), a by-name CSV reader, an atomic output writer,
-//!   round-trip number formatting and option value parsers;
+//! * this file: the clap top level ([`Cli`], [`Command`]), the dispatch ([`run`]) and the
+//!   one-line error report;
+//! * [`error`]: the one error type [`CliError`] with its exit codes;
+//! * the shared pieces, one job each: [`options`] (value parsers and the physical range of
+//!   every quantity), [`layouts`] (`--layout FILE | --preset P --arm L`), [`design`]
+//!   (`--mode`, `--accel-noise`), [`csv_in`] (the strict by-name CSV reader), [`output`]
+//!   (outputs that never destroy data, and the CSV writer), [`cleanup`] (temporary files
+//!   removed on SIGINT/SIGTERM), [`json`], [`num`] (round-trip numbers), [`text`] (bounded
+//!   quoting of input in messages);
 //! * [`cmd`]: one module per subcommand, each an `Args` struct and a `run` function.
 //!
 //! To add a subcommand: write `cmd/<name>.rs` with `pub struct Args` (clap `Args`, flattening
-//! [`io::LayoutArgs`] if it takes a layout) and `pub fn run(args: &Args) -> Result<(), CliError>`,
-//! add a variant to [`Command`] and an arm to [`run`].
+//! [`layouts::LayoutArgs`] if it takes a layout) and
+//! `pub fn run(args: &Args) -> Result<(), CliError>`, add a variant to [`Command`] and an arm
+//! to [`run`].
 //!
 //! # Exit codes
 //!
@@ -24,16 +29,29 @@
 //! * `1`: any other failure — the output cannot be written, or a numerical factorisation
 //!   failed.
 //!
-//! Every error is printed as a single line `error: <message>` on stderr, and no output file is
-//! left behind.
+//! Every error is printed as a single line `error: <message>` on stderr (bounded: echoed input
+//! is cut), and no output file is left behind.
 
+mod cleanup;
 mod cmd;
-mod io;
+mod csv_in;
+mod design;
+mod error;
+mod json;
+mod layouts;
+mod num;
+mod options;
+mod output;
+mod text;
+
+pub use error::CliError;
 
 use clap::{Parser, Subcommand};
-use leverarm::{LayoutError, SolveError};
-use std::path::PathBuf;
+use std::io::Write;
 use std::process::ExitCode;
+
+/// The most characters of an error message (a last guard: messages cap what they quote).
+const MAX_MESSAGE_CHARS: usize = 400;
 
 /// Lever-arm effect compensation for accelerometer arrays: layouts, angular-acceleration
 /// solves and error budgets (SI units: m, m/s², rad/s, rad/s²).
@@ -80,139 +98,6 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
     }
 }
 
-/// Everything that can go wrong in the CLI. `Display` is one line that names the option,
-/// file, line, column or sensor at fault; [`CliError::exit_code`] maps it to the process exit
-/// code.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum CliError {
-    /// The command line could not be parsed (clap's message, flattened to one line).
-    #[error("{0}")]
-    Usage(String),
-    /// An option value is out of its domain or options contradict each other; `option`
-    /// names the flag (e.g. `--dt`).
-    #[error("{option}: {message}")]
-    Option {
-        /// The option at fault, with its dashes.
-        option: &'static str,
-        /// What is wrong.
-        message: String,
-    },
-    /// An input file cannot be opened or read.
-    #[error("cannot read {what} `{}`: {source}", path.display())]
-    Read {
-        /// What the file is for (`layout file`, `input CSV`, ...).
-        what: &'static str,
-        /// The file.
-        path: PathBuf,
-        /// The operating system's reason.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A layout file does not parse or does not describe a valid layout.
-    #[error(
-        "layout file `{}`{}{}: {message}",
-        path.display(),
-        read_as.map(|f| format!(" (read as {f})")).unwrap_or_default(),
-        position(*line, *column)
-    )]
-    LayoutFile {
-        /// The file.
-        path: PathBuf,
-        /// The format tried, when the extension did not name one (`JSON`, `TOML`).
-        read_as: Option<&'static str>,
-        /// 1-based line of the error, when the parser knows it.
-        line: Option<usize>,
-        /// 1-based column of the error, when the parser knows it.
-        column: Option<usize>,
-        /// The parser's or validator's message (a sensor is named `a1` … `aN`).
-        message: String,
-    },
-    /// A preset layout could not be built (e.g. a bad `--arm`).
-    #[error("layout: {0}")]
-    Layout(#[from] LayoutError),
-    /// A CSV input is malformed: missing columns, wrong field counts, unparsable or
-    /// non-finite values.
-    #[error("{}{}: {message}", path.display(), csv_position(*line, column.as_deref()))]
-    Csv {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line (the header is line 1), when the error belongs to one.
-        line: Option<u64>,
-        /// Name of the column at fault, when the error belongs to one.
-        column: Option<String>,
-        /// What is wrong.
-        message: String,
-    },
-    /// The estimator cannot be designed for this layout and mode (or a budget term failed).
-    #[error("{0}{hint}", hint = solve_hint(.0))]
-    Solve(#[from] SolveError),
-    /// The output cannot be written.
-    #[error("cannot write {}: {source}", describe_output(path.as_deref()))]
-    Write {
-        /// The output file; `None` for stdout.
-        path: Option<PathBuf>,
-        /// The operating system's reason.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A result cannot be produced (e.g. it cannot be serialised).
-    #[error("{0}")]
-    Compute(String),
-}
-
-fn position(line: Option<usize>, column: Option<usize>) -> String {
-    match (line, column) {
-        (Some(l), Some(c)) => format!(", line {l}, column {c}"),
-        (Some(l), None) => format!(", line {l}"),
-        _ => String::new(),
-    }
-}
-
-fn csv_position(line: Option<u64>, column: Option<&str>) -> String {
-    match (line, column) {
-        (Some(l), Some(c)) => format!(", line {l}, column `{c}`"),
-        (Some(l), None) => format!(", line {l}"),
-        (None, Some(c)) => format!(", column `{c}`"),
-        (None, None) => String::new(),
-    }
-}
-
-fn describe_output(path: Option<&std::path::Path>) -> String {
-    match path {
-        Some(p) => format!("output file `{}`", p.display()),
-        None => "to stdout".to_owned(),
-    }
-}
-
-fn solve_hint(e: &SolveError) -> &'static str {
-    match e {
-        SolveError::NotIdentifiable {
-            mode: leverarm::Mode::GyroFree,
-            ..
-        } => "; use --mode gyro-aided (the input then needs the gyro columns wx, wy, wz)",
-        _ => "",
-    }
-}
-
-impl CliError {
-    /// The process exit code: 2 for usage and input errors, 1 for the rest (see the crate
-    /// docs).
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            CliError::Usage(_)
-            | CliError::Option { .. }
-            | CliError::Read { .. }
-            | CliError::LayoutFile { .. }
-            | CliError::Layout(_)
-            | CliError::Csv { .. } => 2,
-            CliError::Solve(SolveError::Factorization) => 1,
-            CliError::Solve(_) => 2,
-            CliError::Write { .. } | CliError::Compute(_) => 1,
-        }
-    }
-}
-
 /// Flatten a message to one line: every line trimmed, empty lines dropped, joined by spaces.
 fn one_line(message: &str) -> String {
     message
@@ -224,8 +109,21 @@ fn one_line(message: &str) -> String {
 }
 
 /// clap's error as one line: its first paragraph (the usage and "For more information"
-/// paragraphs dropped), without the leading `error: `.
+/// paragraphs dropped), without the leading `error: `, and with a rejected value quoted
+/// within bounds ([`text::quote`]).
 fn clap_message(e: &clap::Error) -> String {
+    use clap::error::{ContextKind, ContextValue};
+    if let (Some(ContextValue::String(arg)), Some(ContextValue::String(value))) = (
+        e.get(ContextKind::InvalidArg),
+        e.get(ContextKind::InvalidValue),
+    ) && let Some(why) = std::error::Error::source(e)
+    {
+        return format!(
+            "invalid value '{}' for '{arg}': {}",
+            text::quote(value),
+            one_line(&why.to_string())
+        );
+    }
     let rendered = e.render().to_string();
     let first = rendered.split("\n\n").next().unwrap_or_default();
     let msg = one_line(first);
@@ -236,6 +134,7 @@ fn clap_message(e: &clap::Error) -> String {
 }
 
 fn main() -> ExitCode {
+    cleanup::install();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -258,8 +157,11 @@ fn main() -> ExitCode {
     }
 }
 
+/// Print `e` as one bounded line on stderr and return its exit code. A stderr that cannot
+/// be written (closed, full) does not change the exit code.
 fn report(e: &CliError) -> ExitCode {
-    eprintln!("error: {}", one_line(&e.to_string()));
+    let line = text::cap(&one_line(&e.to_string()), MAX_MESSAGE_CHARS);
+    let _ = writeln!(std::io::stderr().lock(), "error: {line}");
     ExitCode::from(e.exit_code())
 }
 
@@ -280,16 +182,14 @@ mod tests {
         assert!(!m.contains('\n'), "{m}");
         assert!(m.contains("--arm"), "{m}");
         assert!(!m.starts_with("error"), "{m}");
-    }
-
-    #[test]
-    fn exit_codes() {
-        assert_eq!(CliError::Usage("x".into()).exit_code(), 2);
-        assert_eq!(CliError::Solve(SolveError::Factorization).exit_code(), 1);
-        let w = CliError::Write {
-            path: None,
-            source: std::io::Error::other("x"),
-        };
-        assert_eq!(w.exit_code(), 1);
+        let long = "7".repeat(100_000);
+        let e = Cli::try_parse_from(["leverarm", "layout", "--preset", "config1", "--arm", &long])
+            .unwrap_err();
+        let m = clap_message(&e);
+        assert!(
+            m.starts_with("invalid value '7777") && m.contains("for '--arm <L>': "),
+            "{m}"
+        );
+        assert!(m.len() < 300, "{m}");
     }
 }

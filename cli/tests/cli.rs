@@ -781,11 +781,11 @@ fn bad_option_values() {
     let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
         (
             vec!["budget", "--preset", "config1", "--arm", "-0.05"],
-            vec!["--arm", "positive"],
+            vec!["--arm", "must be in [1e-6, 1000] m"],
         ),
         (
             vec!["budget", "--preset", "config1", "--arm=-0.05"],
-            vec!["--arm", "positive"],
+            vec!["--arm", "must be in [1e-6, 1000] m"],
         ),
         (
             vec!["budget", "--preset", "config1", "--arm", "0"],
@@ -805,7 +805,7 @@ fn bad_option_values() {
                 "--accel-noise",
                 "0",
             ],
-            vec!["--accel-noise", "positive"],
+            vec!["--accel-noise", "must be in"],
         ),
         (
             vec![
@@ -847,7 +847,7 @@ fn bad_option_values() {
                 "--gyro-noise",
                 "1",
             ],
-            vec!["--dt", "positive"],
+            vec!["--dt", "must be in"],
         ),
         (
             vec!["budget", "--preset", "config3", "--arm", "0.05"],

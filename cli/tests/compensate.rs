@@ -494,20 +494,24 @@ fn bad_inputs_are_one_line_errors_without_output() {
     for (extra, needles) in [
         (
             vec!["--cutoff", "150"],
-            vec!["--cutoff", "below Nyquist", "100"],
+            vec!["--cutoff", "below half of --rate", "100 Hz"],
         ),
         (
             vec!["--cutoff", "0"],
-            vec!["'--cutoff <HZ>'", "finite and positive"],
+            vec!["'--cutoff <HZ>'", "must be in [1e-6, 10000000] Hz"],
         ),
         (vec!["--order", "9"], vec!["'--order <N>'", "from 1 to 8"]),
         (
             vec!["--gyro-error-bound", "-1e-3"],
-            vec!["'--gyro-error-bound <RAD_S>'", "non-negative"],
+            vec!["'--gyro-error-bound <RAD_S>'", "must be in [0, 100] rad/s"],
         ),
         (
             vec!["--time-constant", "0.01"],
-            vec!["--time-constant", "time_constant must be in [0.02"],
+            vec![
+                "--time-constant",
+                "at least four sample intervals",
+                "0.02 s",
+            ],
         ),
         (
             vec!["--centripetal", "fast"],
@@ -525,8 +529,8 @@ fn bad_inputs_are_one_line_errors_without_output() {
         input_error(&run_cli(&args("good.csv", &extra)), &needles);
     }
     for (rate, needle) in [
-        ("0", "finite and positive"),
-        ("-5", "finite and positive"),
+        ("0", "must be in [0.001, 10000000] Hz"),
+        ("-5", "must be in"),
         ("nan", "not finite"),
     ] {
         let mut a = args("good.csv", &[]);

@@ -26,12 +26,17 @@
 //! `force_covariance`, `gyro_sensitivity`, `gyro_induced_wdot_error`, `tangential_error_std`,
 //! `crb_wdot_std`, `attains_crb`); `differentiation_wdot_std` does not depend on the layout
 //! and is still given.
+//!
+//! Every option value must be in its physical range (`docs/cli.md`), so every number of the
+//! report is finite; a value that is not (which the ranges should make impossible) is an
+//! error naming its key, never a `null` (which means "not requested" or "not identifiable").
 
 use crate::CliError;
-use crate::io::{
-    DesignArgs, LayoutArgs, Output, arr3, finite, parse_non_negative, parse_positive, parse_vec3,
-    rows, to_json,
-};
+use crate::design::{DesignArgs, design_error};
+use crate::json::{arr3, finite, rows, to_json};
+use crate::layouts::{LayoutArgs, load_layout};
+use crate::options::{DT, GYRO_ERROR, GYRO_STD, POSITION, RATE};
+use crate::output::Output;
 use leverarm::budget::{BudgetInputs, ErrorBudget, differentiation_variance};
 use leverarm::{Mode, SolveError};
 use nalgebra::Vector3;
@@ -46,30 +51,32 @@ pub struct Args {
     /// How to design the estimator.
     #[command(flatten)]
     pub design: DesignArgs,
-    /// True body rate ω at which to evaluate the gyro terms, rad/s (default 0,0,0).
-    /// Negative values: --omega=-1,2,3 (or --omega -1,2,3).
-    #[arg(long, value_name = "WX,WY,WZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// True body rate ω at which to evaluate the gyro terms, rad/s, each in [-1e4, 1e4]
+    /// (default 0,0,0). Negative values: --omega=-1,2,3 (or --omega -1,2,3).
+    #[arg(long, value_name = "WX,WY,WZ", value_parser = |s: &str| RATE.parse_vec3(s), allow_hyphen_values = true)]
     pub omega: Option<Vector3<f64>>,
-    /// Gyro error Δω whose ω̇ effect to report, rad/s.
-    #[arg(long, value_name = "DX,DY,DZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Gyro error Δω whose ω̇ effect to report, rad/s, each in [-100, 100].
+    #[arg(long, value_name = "DX,DY,DZ", value_parser = |s: &str| GYRO_ERROR.parse_vec3(s), allow_hyphen_values = true)]
     pub gyro_error: Option<Vector3<f64>>,
-    /// Lever arm r at which to report the tangential-acceleration error, m.
-    #[arg(long, value_name = "RX,RY,RZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Lever arm r at which to report the tangential-acceleration error, m, each in
+    /// [-1000, 1000].
+    #[arg(long, value_name = "RX,RY,RZ", value_parser = |s: &str| POSITION.parse_vec3(s), allow_hyphen_values = true)]
     pub lever_arm: Option<Vector3<f64>>,
-    /// Sample interval of the gyro-differentiation baseline, s (with --gyro-noise).
+    /// Sample interval of the gyro-differentiation baseline, s, in [1e-9, 1e6] (with
+    /// --gyro-noise).
     #[arg(
         long,
         value_name = "DT",
-        value_parser = parse_positive,
+        value_parser = |s: &str| DT.parse(s),
         allow_hyphen_values = true,
         requires = "gyro_noise"
     )]
     pub dt: Option<f64>,
-    /// Gyro white-noise std per sample of the baseline, rad/s (with --dt).
+    /// Gyro white-noise std per sample of the baseline, rad/s, in [0, 100] (with --dt).
     #[arg(
         long,
         value_name = "SIGMA",
-        value_parser = parse_non_negative,
+        value_parser = |s: &str| GYRO_STD.parse(s),
         allow_hyphen_values = true,
         requires = "dt"
     )]
@@ -128,10 +135,17 @@ impl Args {
 /// # Errors
 /// Layout errors, an unusable noise model, a failed factorisation.
 pub fn report(args: &Args) -> Result<BudgetReport, CliError> {
-    let layout = args.layout.load()?;
-    let obs = args.design.analyse(&layout)?;
+    let r = compute(args)?;
+    check_finite(&r)?;
+    Ok(r)
+}
+
+fn compute(args: &Args) -> Result<BudgetReport, CliError> {
+    let source = args.layout.source()?;
+    let layout = load_layout(&source)?;
+    let obs = args.design.analyse(&layout, &source)?;
     let design = if obs.is_identifiable() {
-        match args.design.design(&layout) {
+        match args.design.design(&layout, &source) {
             Ok(d) => Some(d),
             // the design's own rank test can be stricter than the analysis (rank [F T] < 6
             // although ω̇ and f are each observable): report as not identifiable
@@ -167,7 +181,8 @@ pub fn report(args: &Args) -> Result<BudgetReport, CliError> {
             observable_directions: Some(obs.observable_directions.iter().map(arr3).collect()),
         });
     };
-    let b = ErrorBudget::new(&design, &inputs)?;
+    let b = ErrorBudget::new(&design, &inputs)
+        .map_err(|e| design_error(e, &source, args.design.mode()))?;
     Ok(BudgetReport {
         mode: b.mode,
         sensors: b.sensors,
@@ -187,6 +202,33 @@ pub fn report(args: &Args) -> Result<BudgetReport, CliError> {
     })
 }
 
+/// Refuse a report with a non-finite number (JSON would print it as `null`), naming its key.
+fn check_finite(r: &BudgetReport) -> Result<(), CliError> {
+    let flat = |m: &Option<[[f64; 3]; 3]>| m.iter().flatten().flatten().copied().collect();
+    let vec = |v: &Option<[f64; 3]>| v.iter().flatten().copied().collect();
+    let keys: [(&str, Vec<f64>); 8] = [
+        ("wdot_covariance", flat(&r.wdot_covariance)),
+        ("wdot_std", vec(&r.wdot_std)),
+        ("force_covariance", flat(&r.force_covariance)),
+        ("gyro_sensitivity", flat(&r.gyro_sensitivity)),
+        ("gyro_induced_wdot_error", vec(&r.gyro_induced_wdot_error)),
+        ("tangential_error_std", vec(&r.tangential_error_std)),
+        (
+            "differentiation_wdot_std",
+            r.differentiation_wdot_std.into_iter().collect(),
+        ),
+        ("crb_wdot_std", vec(&r.crb_wdot_std)),
+    ];
+    for (key, values) in keys {
+        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+            return Err(CliError::Compute(format!(
+                "budget: `{key}` is not finite ({v}) for these options; no report was printed"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Print the budget JSON on stdout.
 ///
 /// # Errors
@@ -194,7 +236,7 @@ pub fn report(args: &Args) -> Result<BudgetReport, CliError> {
 pub fn run(args: &Args) -> Result<(), CliError> {
     let r = report(args)?;
     let json = to_json(&r)?;
-    let mut out = Output::create(None)?;
+    let mut out = Output::stdout();
     out.emit(format_args!("{json}\n"))?;
     out.finish()
 }

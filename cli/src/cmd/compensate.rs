@@ -25,10 +25,12 @@
 //! column and the output appears only when the whole input has been processed.
 
 use crate::CliError;
-use crate::io::{
-    CsvReader, DesignArgs, LayoutArgs, ModeArg, Num, Output, parse_non_negative, parse_positive,
-    parse_vec3, reading_columns,
-};
+use crate::csv_in::CsvReader;
+use crate::design::{DesignArgs, ModeArg, reading_columns};
+use crate::layouts::{LayoutArgs, LayoutSource};
+use crate::num::Num;
+use crate::options::{ACCEL_STD, CUTOFF, GYRO_STD, POSITION, SAMPLE_RATE, TIME_CONSTANT};
+use crate::output::{CsvOut, Input, Output};
 use leverarm::CompensateError;
 use leverarm::array::Layout;
 use leverarm::centripetal::{
@@ -41,7 +43,6 @@ use leverarm::solve::Estimator;
 use leverarm::tangential::{ArraySolved, Differentiated, LowPassOnly, TangentialSource};
 use leverarm::{Mode, SolveError};
 use nalgebra::Vector3;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// The default low-pass cutoff, Hz (lowered to rate/10 for slow inputs).
@@ -91,12 +92,12 @@ pub enum TangentialArg {
 #[derive(Debug, Clone, clap::Args)]
 #[command(mut_group("layout_source", |g| g.required(false)))]
 pub struct Args {
-    /// Lever arm r of the triad from the reference point, m. Negative values:
-    /// --lever-arm=-1,0,0 (or --lever-arm -1,0,0).
-    #[arg(long, value_name = "RX,RY,RZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Lever arm r of the triad from the reference point, m, each in [-1000, 1000]. Negative
+    /// values: --lever-arm=-1,0,0 (or --lever-arm -1,0,0).
+    #[arg(long, value_name = "RX,RY,RZ", value_parser = |s: &str| POSITION.parse_vec3(s), allow_hyphen_values = true)]
     pub lever_arm: Vector3<f64>,
-    /// Sample rate of the input, Hz (the rows must be 1/rate apart).
-    #[arg(long, value_name = "HZ", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// Sample rate of the input, Hz, in [0.001, 1e7] (the rows must be 1/rate apart).
+    #[arg(long, value_name = "HZ", value_parser = |s: &str| SAMPLE_RATE.parse(s), allow_hyphen_values = true)]
     pub rate: f64,
     /// How the centripetal term ω × (ω × r) is removed.
     #[arg(long, value_enum, default_value_t = CentripetalArg::Threshold)]
@@ -107,18 +108,18 @@ pub struct Args {
     pub tangential: Option<TangentialArg>,
     /// Low-pass cutoff, Hz, below rate/2 (default 0.5, or rate/10 when lower; not with
     /// --centripetal mechanical).
-    #[arg(long, value_name = "HZ", value_parser = parse_positive, allow_hyphen_values = true)]
+    #[arg(long, value_name = "HZ", value_parser = |s: &str| CUTOFF.parse(s), allow_hyphen_values = true)]
     pub cutoff: Option<f64>,
     /// Butterworth filter order, 1–8 (default 2; not with --centripetal mechanical).
     #[arg(long, value_name = "N", value_parser = parse_order, allow_hyphen_values = true)]
     pub order: Option<usize>,
     /// Bound on the gyro error per axis, rad/s, from which the threshold is derived
-    /// (default 0.2 °/s = 0.0034906585; --centripetal threshold only).
-    #[arg(long, value_name = "RAD_S", value_parser = parse_non_negative, allow_hyphen_values = true)]
+    /// in [0, 100] (default 0.2 °/s = 0.0034906585; --centripetal threshold only).
+    #[arg(long, value_name = "RAD_S", value_parser = |s: &str| GYRO_STD.parse(s), allow_hyphen_values = true)]
     pub gyro_error_bound: Option<f64>,
     /// Averaging time constant of the threshold strategy's online vibration estimator, s,
     /// at least 4/rate (default 10; it warms up for two; --centripetal threshold only).
-    #[arg(long, value_name = "S", value_parser = parse_positive, allow_hyphen_values = true)]
+    #[arg(long, value_name = "S", value_parser = |s: &str| TIME_CONSTANT.parse(s), allow_hyphen_values = true)]
     pub time_constant: Option<f64>,
     /// The accelerometer array (--tangential array only).
     #[command(flatten)]
@@ -128,14 +129,15 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub mode: Option<ModeArg>,
     /// Accelerometer white-noise std of the array, m/s², for sensors without their own
-    /// noise_std (default 1e-4 g; --tangential array only).
-    #[arg(long, value_name = "SIGMA", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// noise_std, in [1e-12, 10000] (default 1e-4 g; --tangential array only).
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| ACCEL_STD.parse(s), allow_hyphen_values = true)]
     pub accel_noise: Option<f64>,
     /// Input CSV with a header row: t, wx,wy,wz, fx,fy,fz and, with --tangential array,
     /// a1..aN.
     #[arg(long, value_name = "CSV")]
     pub input: PathBuf,
-    /// Output CSV (default: stdout). Written atomically: it appears only on success.
+    /// Output CSV (default: stdout). A file is written atomically: it appears only on
+    /// success; a FIFO or device is written as rows come. Never one of the inputs.
     #[arg(long, value_name = "CSV")]
     pub output: Option<PathBuf>,
 }
@@ -186,7 +188,7 @@ impl Args {
 
     /// Whether a layout option is given.
     pub fn has_layout(&self) -> bool {
-        self.layout.layout.is_some() || self.layout.preset.is_some()
+        self.layout.is_given()
     }
 
     /// The low-pass cutoff, Hz.
@@ -236,6 +238,55 @@ impl Args {
                 return Err(only("--time-constant", "--centripetal threshold"));
             }
         }
+        self.check_against_rate()
+    }
+
+    /// The values that `--rate` bounds, checked here so that the message names the option
+    /// the user gave: `--cutoff` below half the rate, `--time-constant` at least four sample
+    /// intervals, and `--rate` itself when a default no longer fits it.
+    fn check_against_rate(&self) -> Result<(), CliError> {
+        let rate = self.rate;
+        if let Some(c) = self.cutoff
+            && c >= rate / 2.0
+        {
+            return Err(option(
+                "--cutoff",
+                format!(
+                    "must be below half of --rate {} Hz (Nyquist, {} Hz), got {}",
+                    Num(rate),
+                    short(rate / 2.0),
+                    Num(c)
+                ),
+            ));
+        }
+        if self.centripetal == CentripetalArg::Threshold {
+            let min = 4.0 / rate;
+            match self.time_constant {
+                Some(tau) if tau < min => {
+                    return Err(option(
+                        "--time-constant",
+                        format!(
+                            "must be at least four sample intervals, 4/--rate = {} s, got {}",
+                            short(min),
+                            Num(tau)
+                        ),
+                    ));
+                }
+                None if DEFAULT_TIME_CONSTANT_S < min => {
+                    return Err(option(
+                        "--rate",
+                        format!(
+                            "at {} Hz the threshold strategy needs --time-constant of at least \
+                             4/rate = {} s, above its default {DEFAULT_TIME_CONSTANT_S} s: give \
+                             --time-constant (or another --centripetal)",
+                            Num(rate),
+                            short(min)
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+        }
         Ok(())
     }
 
@@ -254,13 +305,17 @@ impl Args {
 
     /// The array estimator: `--mode` if given, else gyro-free when the layout allows it and
     /// gyro-aided otherwise.
-    fn estimator(&self, layout: &Layout) -> Result<Estimator<f64>, CliError> {
+    fn estimator(
+        &self,
+        layout: &Layout,
+        source: &LayoutSource,
+    ) -> Result<Estimator<f64>, CliError> {
         let design = |mode: ModeArg| {
             DesignArgs {
                 mode,
                 accel_noise: self.accel_noise,
             }
-            .design(layout)
+            .design(layout, source)
         };
         let d = match self.mode {
             Some(m) => design(m)?,
@@ -287,8 +342,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         TangentialArg::None | TangentialArg::LowPass => Source::None,
         TangentialArg::Differentiate => Source::Differentiate,
         TangentialArg::Array => {
-            let layout = args.layout.load()?;
-            Source::Array(Box::new(args.estimator(&layout)?))
+            let source = args.layout.source()?;
+            let layout = crate::layouts::load_layout(&source)?;
+            Source::Array(Box::new(args.estimator(&layout, &source)?))
         }
     };
     let r = args.lever_arm;
@@ -387,8 +443,18 @@ where
     // one call, so that a message names every missing column
     let columns = csv.columns(&names)?;
 
-    let mut out = Output::create(args.output.as_deref())?;
-    out.emit(format_args!("{HEADER}\n"))?;
+    let mut inputs = vec![Input {
+        option: "--input",
+        path: &args.input,
+    }];
+    if let Some(l) = &args.layout.layout {
+        inputs.push(Input {
+            option: "--layout",
+            path: l,
+        });
+    }
+    let out = Output::create_or_stdout("--output", args.output.as_deref(), &inputs)?;
+    let mut out = CsvOut::new(out, &HEADER.split(',').collect::<Vec<_>>())?;
     let mut state = comp.init();
     let mut row = vec![0.0; 7 + n];
     let mut previous_t: Option<f64> = None;
@@ -434,8 +500,7 @@ where
         }
         let wd = o.angular_acceleration.unwrap_or_else(Vector3::zeros);
         let level = o.level();
-        write_row(
-            &mut out,
+        out.row(
             &[
                 t,
                 o.force.x,
@@ -447,9 +512,8 @@ where
                 level.roll,
                 level.pitch,
             ],
-            o.mode.as_str(),
-        )
-        .map_err(|e| out.error(e))?;
+            &[o.mode.as_str()],
+        )?;
     }
     drop(csv);
     out.finish()
@@ -458,15 +522,6 @@ where
 /// `x` to 6 significant digits, for messages (`0.010000000000000009` reads `0.01`).
 fn short(x: f64) -> Num {
     Num(format!("{x:.5e}").parse().unwrap_or(x))
-}
-
-/// Write `values` and the mode as one CSV line, numbers in round-trip form.
-fn write_row(out: &mut Output, values: &[f64], mode: &str) -> std::io::Result<()> {
-    for v in values {
-        write!(out, "{},", Num(*v))?;
-    }
-    out.write_all(mode.as_bytes())?;
-    out.write_all(b"\n")
 }
 
 #[cfg(test)]

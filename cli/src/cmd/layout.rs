@@ -5,7 +5,9 @@
 //! JSON. The output reads back with `--layout` to the same layout, bit for bit.
 
 use crate::CliError;
-use crate::io::{LayoutArgs, Output, to_json};
+use crate::json::to_json;
+use crate::layouts::LayoutArgs;
+use crate::output::Output;
 
 /// Options of `leverarm layout`.
 #[derive(Debug, Clone, clap::Args)]
@@ -22,7 +24,7 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<(), CliError> {
     let layout = args.layout.load()?;
     let json = to_json(&layout)?;
-    let mut out = Output::create(None)?;
+    let mut out = Output::stdout();
     out.emit(format_args!("{json}\n"))?;
     out.finish()
 }

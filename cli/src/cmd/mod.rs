@@ -1,5 +1,6 @@
 //! One module per subcommand: each has a clap `Args` struct and a `run` function returning
-//! `Result<(), CliError>`. Shared options and I/O live in [`crate::io`].
+//! `Result<(), CliError>`. The shared options, layouts, CSV input and
+//! output live in the crate's other modules.
 
 pub mod budget;
 pub mod compensate;

@@ -28,7 +28,12 @@
 //! onto `--output` only when the whole run is written.
 
 use crate::CliError;
-use crate::io::{LayoutArgs, Output, parse_non_negative, parse_positive, parse_vec3, write_row};
+use crate::layouts::LayoutArgs;
+use crate::options::{
+    ACCEL_STD_OR_ZERO, AMPLITUDE_DEG, DURATION, GYRO_ERROR, GYRO_STD, POSITION, SAMPLE_RATE,
+    VIBRATION_FREQ,
+};
+use crate::output::{CsvOut, Input, Output, check_space};
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, SimError, Simulation,
     TriadModel, Trial,
@@ -53,17 +58,20 @@ pub struct Args {
     /// The motion.
     #[arg(long, value_enum)]
     pub scenario: ScenarioArg,
-    /// Vibration frequency Ω/2π, Hz (required with --scenario vibration, only there).
-    #[arg(long, value_name = "HZ", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// Vibration frequency Ω/2π, Hz, in [1e-6, 10000] (required with --scenario vibration,
+    /// only there).
+    #[arg(long, value_name = "HZ", value_parser = |s: &str| VIBRATION_FREQ.parse(s), allow_hyphen_values = true)]
     pub freq: Option<f64>,
-    /// Vibration amplitude θ_m = γ_m, degrees (default 10, the paper's; vibration only).
-    #[arg(long, value_name = "DEG", value_parser = parse_non_negative, allow_hyphen_values = true)]
+    /// Vibration amplitude θ_m = γ_m, degrees, in [0, 90] (default 10, the paper's;
+    /// vibration only).
+    #[arg(long, value_name = "DEG", value_parser = |s: &str| AMPLITUDE_DEG.parse(s), allow_hyphen_values = true)]
     pub amplitude: Option<f64>,
-    /// Simulated time, s (the paper: 650 for the ramps, 40 for the vibration).
-    #[arg(long, value_name = "S", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// Simulated time, s, in [1e-6, 1e10] (the paper: 650 for the ramps, 40 for the
+    /// vibration).
+    #[arg(long, value_name = "S", value_parser = |s: &str| DURATION.parse(s), allow_hyphen_values = true)]
     pub duration: f64,
-    /// Sample rate, Hz; samples at t = k/rate for k = 0 … ⌊duration·rate⌋.
-    #[arg(long, value_name = "HZ", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// Sample rate, Hz, in [0.001, 1e7]; samples at t = k/rate for k = 0 … ⌊duration·rate⌋.
+    #[arg(long, value_name = "HZ", value_parser = |s: &str| SAMPLE_RATE.parse(s), allow_hyphen_values = true)]
     pub rate: f64,
     /// Seed of every random draw (the run is trial 0 of this seed).
     #[arg(long, value_name = "N")]
@@ -72,28 +80,35 @@ pub struct Args {
     #[command(flatten)]
     pub layout: LayoutArgs,
     /// Position of the triad from the reference point, m (default 1,0,0: the paper's outer
-    /// lever arm r = 1 m along body x). Negative values: --lever-arm=-1,0,0.
-    #[arg(long, value_name = "RX,RY,RZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// lever arm r = 1 m along body x), each in [-1000, 1000]. Negative values:
+    /// --lever-arm=-1,0,0.
+    #[arg(long, value_name = "RX,RY,RZ", value_parser = |s: &str| POSITION.parse_vec3(s), allow_hyphen_values = true)]
     pub lever_arm: Option<Vector3<f64>>,
     /// Constant gyro error Δω, rad/s per axis (default 0.2 °/s = 0.00349 rad/s on every
-    /// axis, the paper's).
-    #[arg(long, value_name = "DX,DY,DZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// axis, the paper's), each in [-100, 100].
+    #[arg(long, value_name = "DX,DY,DZ", value_parser = |s: &str| GYRO_ERROR.parse_vec3(s), allow_hyphen_values = true)]
     pub gyro_error: Option<Vector3<f64>>,
-    /// Gyro white-noise std per sample and axis, rad/s (default 0, as the paper).
-    #[arg(long, value_name = "SIGMA", value_parser = parse_non_negative, allow_hyphen_values = true)]
+    /// Gyro white-noise std per sample and axis, rad/s, in [0, 100] (default 0, as the
+    /// paper).
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| GYRO_STD.parse(s), allow_hyphen_values = true)]
     pub gyro_noise: Option<f64>,
     /// Std of the constant accelerometer bias drawn per sensor and triad axis, m/s² (default
-    /// 1e-4 g = 9.80665e-4, the paper's).
-    #[arg(long, value_name = "SIGMA", value_parser = parse_non_negative, allow_hyphen_values = true)]
+    /// 1e-4 g = 9.80665e-4, the paper's), in [0, 10000].
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| ACCEL_STD_OR_ZERO.parse(s), allow_hyphen_values = true)]
     pub accel_bias: Option<f64>,
     /// Accelerometer white-noise std per sample, m/s², array and triad (default 0, as the
-    /// paper; a layout file's own noise_std wins for its sensor).
-    #[arg(long, value_name = "SIGMA", value_parser = parse_non_negative, allow_hyphen_values = true)]
+    /// paper; a layout file's own noise_std wins for its sensor), in [0, 10000].
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| ACCEL_STD_OR_ZERO.parse(s), allow_hyphen_values = true)]
     pub accel_noise: Option<f64>,
-    /// Output CSV, written atomically (it appears only when complete).
+    /// Output CSV, written atomically (it appears only when complete; a FIFO or device is
+    /// written as rows come). Never the layout file.
     #[arg(long, value_name = "CSV")]
     pub output: PathBuf,
 }
+
+/// About how many bytes a cell of the output takes, with its separator (a full-precision
+/// number such as `-0.0015206483008498208` takes 22, a zero 2), for [`check_space`].
+pub const BYTES_PER_CELL: f64 = 18.0;
 
 /// The scenario the options name.
 ///
@@ -202,9 +217,30 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .with_triad(triad);
     let sim = Simulation::from_scenario(&scenario, sampling, sensors).map_err(sim_error)?;
 
-    let mut out = Output::create(Some(&args.output))?;
     let n = layout.sensors().len();
-    out.emit(format_args!("{}\n", header(n).join(",")))?;
+    let header = header(n);
+    let rows = sampling.samples();
+    check_space(
+        "--duration",
+        &args.output,
+        rows as f64 * header.len() as f64 * BYTES_PER_CELL,
+        &format!(
+            "{rows} rows of {} numbers at --rate {}",
+            header.len(),
+            crate::num::Num(args.rate)
+        ),
+    )?;
+    let inputs: Vec<Input<'_>> = args
+        .layout
+        .layout
+        .iter()
+        .map(|path| Input {
+            option: "--layout",
+            path,
+        })
+        .collect();
+    let out = Output::create("--output", &args.output, &inputs)?;
+    let mut out = CsvOut::new(out, &header)?;
     let mut sampler = sim.sampler(Trial::new(args.seed, 0));
     let mut row = Vec::with_capacity(n + 16);
     while let Some(s) = sampler.next_sample() {
@@ -217,7 +253,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         row.extend(s.truth.rate.iter());
         row.extend(s.truth.angular_acceleration.iter());
         row.extend(s.truth.specific_force.iter());
-        write_row(&mut out, &row).map_err(|e| out.error(e))?;
+        out.row(&row, &[])?;
     }
     out.finish()
 }

@@ -12,8 +12,12 @@
 //! read without error.
 
 use crate::CliError;
-use crate::io::{CsvReader, DesignArgs, LayoutArgs, Output, reading_columns, write_row};
+use crate::csv_in::CsvReader;
+use crate::design::{DesignArgs, reading_columns};
+use crate::layouts::LayoutArgs;
+use crate::output::{CsvOut, Input, Output};
 use leverarm::Mode;
+use leverarm::solve::Estimator;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -29,31 +33,48 @@ pub struct Args {
     /// Input CSV with a header row: t (optional), wx,wy,wz (gyro-aided), a1..aN.
     #[arg(long, value_name = "CSV")]
     pub input: PathBuf,
-    /// Output CSV (default: stdout). Written atomically: it appears only on success.
+    /// Output CSV (default: stdout). A file is written atomically: it appears only on
+    /// success; a FIFO or device is written as rows come. Never one of the inputs.
     #[arg(long, value_name = "CSV")]
     pub output: Option<PathBuf>,
+}
+
+/// The estimator of the options' layout and mode.
+fn estimator(args: &Args) -> Result<Estimator<f64>, CliError> {
+    let source = args.layout.source()?;
+    let layout = crate::layouts::load_layout(&source)?;
+    Ok(args.design.design(&layout, &source)?.into_estimator())
 }
 
 /// Run the solve.
 ///
 /// # Errors
 /// Layout and design errors (e.g. a layout that is not gyro-free identifiable: the message
-/// suggests `--mode gyro-aided`), CSV errors naming line and column, write errors.
+/// suggests `--mode gyro-aided`), CSV errors naming line and column, an output that is an
+/// input, write errors.
 pub fn run(args: &Args) -> Result<(), CliError> {
-    let layout = args.layout.load()?;
-    let design = args.design.design(&layout)?;
-    let estimator = design.estimator();
+    let estimator = estimator(args)?;
     let mode = estimator.mode();
 
     let mut csv = CsvReader::open(&args.input)?;
-    let accel = csv.columns(&reading_columns(layout.sensors().len()))?;
+    let accel = csv.columns(&reading_columns(estimator.sensors()))?;
     let gyro = match mode {
         Mode::GyroAided => Some(csv.columns(&["wx", "wy", "wz"])?),
         Mode::GyroFree => None,
     };
     let time = csv.optional_columns(&["t"])?;
 
-    let mut out = Output::create(args.output.as_deref())?;
+    let mut inputs = vec![Input {
+        option: "--input",
+        path: &args.input,
+    }];
+    if let Some(l) = &args.layout.layout {
+        inputs.push(Input {
+            option: "--layout",
+            path: l,
+        });
+    }
+    let out = Output::create_or_stdout("--output", args.output.as_deref(), &inputs)?;
     let mut header = Vec::with_capacity(7);
     if time.is_some() {
         header.push("t");
@@ -62,7 +83,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if mode == Mode::GyroAided {
         header.extend(["fx", "fy", "fz"]);
     }
-    out.emit(format_args!("{}\n", header.join(",")))?;
+    let mut out = CsvOut::new(out, &header)?;
 
     let mut a = vec![0.0; accel.len()];
     let mut w = [0.0; 3];
@@ -98,7 +119,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 message: "the estimate is not finite (readings too large)".to_owned(),
             });
         }
-        write_row(&mut out, values).map_err(|e| out.error(e))?;
+        out.row(values, &[])?;
     }
     drop(csv);
     out.finish()

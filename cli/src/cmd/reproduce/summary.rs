@@ -20,7 +20,8 @@ use super::ramps::{At650, Ramps, SingleRun};
 use super::ratio::Ratio;
 use super::vibration::Fig8;
 use crate::CliError;
-use crate::io::{Num, to_json};
+use crate::json::to_json;
+use crate::num::Num;
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 

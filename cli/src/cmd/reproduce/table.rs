@@ -1,7 +1,7 @@
 //! The CSV behind each figure: a header and rows of numbers (shortest round-trip form,
 //! [`Num`]), text, or empty cells.
 
-use crate::io::Num;
+use crate::num::Num;
 use std::fmt::Write;
 
 /// One cell of a [`Table`].

@@ -1,0 +1,67 @@
+//! Interrupted runs leave no temporary file: the paths of the temporary files in flight are
+//! kept in one registry, and on SIGINT, SIGTERM or SIGHUP a watcher thread removes them and
+//! then ends the process as the signal would have (so the shell sees the signal).
+//!
+//! A file is registered and renamed into place while the registry is locked
+//! ([`Pending::lock`]), so an interruption finds either the temporary file (and removes it)
+//! or the finished output (and leaves it).
+
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+/// The registry of temporary files to remove on an interruption.
+#[derive(Debug)]
+pub struct Pending(Vec<PathBuf>);
+
+static PENDING: Mutex<Pending> = Mutex::new(Pending(Vec::new()));
+
+impl Pending {
+    /// Lock the registry (a poisoned lock is still usable: it only holds paths).
+    pub fn lock() -> MutexGuard<'static, Pending> {
+        PENDING.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Remove `path` on an interruption.
+    pub fn add(&mut self, path: &Path) {
+        self.0.push(path.to_path_buf());
+    }
+
+    /// Forget `path` (renamed into place, or already removed).
+    pub fn remove(&mut self, path: &Path) {
+        self.0.retain(|p| p != path);
+    }
+
+    /// Whether nothing is registered.
+    #[cfg(test)]
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    fn remove_all(&mut self) {
+        for p in self.0.drain(..) {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
+}
+
+/// Start the watcher thread (once, at start-up). Without signal support (not Unix) this
+/// does nothing.
+pub fn install() {
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+        use signal_hook::iterator::Signals;
+        let Ok(mut signals) = Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+            return;
+        };
+        std::thread::spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                let mut pending = Pending::lock();
+                pending.remove_all();
+                // end as the signal would have; exit in case the default action is ignored
+                let _ = signal_hook::low_level::emulate_default_handler(signal);
+                std::process::exit(128 + signal);
+            }
+        });
+    }
+}
