@@ -150,6 +150,33 @@ pub fn gyro_induced_error(
     out
 }
 
+/// The mean square per axis (rad²/s⁴) of the ω̇ error that the gyro causes over a
+/// trajectory's true rates `rates` (rad/s): `⟨g(ω)² + σ_g² |∂g/∂ω (ω + Δω)|²⟩`, with `g` the
+/// exact error of the constant gyro error `gyro_error` ([`gyro_induced_error`]) and the
+/// second term the gyro's white noise of std `gyro_noise_std` (rad/s per sample) through the
+/// sensitivity ([`gyro_sensitivity`]) at the measured rate, to first order in `σ_g` (the
+/// neglected term is `O(σ_g⁴)`). This is the gyro part of eq. 27 averaged over a run, e.g.
+/// configuration 2 over the paper's ramps or vibration; add the bias part
+/// ([`bias_covariance`]) for the whole budget. Zero gyro-free, and for no rates.
+pub fn gyro_mean_square_error(
+    design: &Design,
+    rates: impl IntoIterator<Item = Vector3<f64>>,
+    gyro_error: &Vector3<f64>,
+    gyro_noise_std: f64,
+) -> Vector3<f64> {
+    let (mut sum, mut n) = (Vector3::zeros(), 0.0);
+    let var = gyro_noise_std * gyro_noise_std;
+    for w in rates {
+        let g = gyro_induced_error(design, &w, gyro_error);
+        let s = gyro_sensitivity(design, &(w + gyro_error));
+        for axis in 0..3 {
+            sum[axis] += g[axis] * g[axis] + var * s.row(axis).norm_squared();
+        }
+        n += 1.0;
+    }
+    if n > 0.0 { sum / n } else { sum }
+}
+
 /// Covariance (m²/s⁴) of the tangential-acceleration error `δω̇ × r` at lever arm `r` (m),
 /// from an ω̇ covariance: `[r]× Cov [r]×ᵀ`.
 pub fn tangential_error_covariance(
@@ -453,5 +480,43 @@ mod tests {
         let c =
             tangential_error_covariance(&(Matrix3::identity() * 4.0), &Vector3::new(1.0, 0.0, 0.0));
         assert_relative_eq!(sqrt_diag(&c), Vector3::new(0.0, 2.0, 2.0), epsilon = 1e-12);
+    }
+
+    #[test]
+    fn gyro_mean_square_over_rates_is_the_mean_of_the_terms() {
+        let layout = config2(0.05).unwrap();
+        let design = Design::gyro_aided(&layout, &AccelNoise::default()).unwrap();
+        let dw = Vector3::repeat(0.2f64.to_radians());
+        let rates: Vec<Vector3<f64>> = (0..5)
+            .map(|k| Vector3::new(0.1, -0.2, 0.3) * f64::from(k))
+            .collect();
+        let sigma = 1e-3;
+        let ms = gyro_mean_square_error(&design, rates.iter().copied(), &dw, sigma);
+        for axis in 0..3 {
+            let direct: f64 = rates
+                .iter()
+                .map(|w| {
+                    let g = gyro_induced_error(&design, w, &dw)[axis];
+                    let s = gyro_sensitivity(&design, &(w + dw));
+                    g * g + sigma * sigma * s.row(axis).norm_squared()
+                })
+                .sum::<f64>()
+                / 5.0;
+            assert!(
+                (ms[axis] - direct).abs() <= 1e-15 * direct.max(1e-30),
+                "{axis}"
+            );
+            assert!(ms[axis] > 0.0);
+        }
+        // no rates, or a gyro-free design: zero
+        assert_eq!(
+            gyro_mean_square_error(&design, std::iter::empty(), &dw, sigma),
+            Vector3::zeros()
+        );
+        let free = Design::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
+        assert_eq!(
+            gyro_mean_square_error(&free, rates.iter().copied(), &dw, sigma),
+            Vector3::zeros()
+        );
     }
 }

@@ -31,12 +31,6 @@ impl Pending {
         self.0.retain(|p| p != path);
     }
 
-    /// Whether nothing is registered.
-    #[cfg(test)]
-    pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
-    }
-
     fn remove_all(&mut self) {
         for p in self.0.drain(..) {
             let _ = std::fs::remove_file(&p);

@@ -79,8 +79,6 @@ pub enum Command {
     Compensate(cmd::compensate::Args),
     /// Simulate a paper scenario (section 4) through the sensor models and write it as CSV.
     Simulate(cmd::simulate::Args),
-    /// Reproduce the paper's figures and numbers (SVG, CSV, summary.json/md) into a directory.
-    Reproduce(cmd::reproduce::Args),
 }
 
 /// Run one parsed command line.
@@ -94,7 +92,6 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Budget(args) => cmd::budget::run(args),
         Command::Compensate(args) => cmd::compensate::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
-        Command::Reproduce(args) => cmd::reproduce::run(args),
     }
 }
 

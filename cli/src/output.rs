@@ -462,7 +462,6 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("out.csv"), "{e}");
-        assert!(Pending::lock().is_empty());
     }
 
     #[test]

@@ -578,7 +578,7 @@ fn bad_input_exits_non_zero_with_one_line_and_no_output() {
             "--scenario",
             "low-dynamic",
             "--duration",
-            "1e12",
+            "1e9",
             "--rate",
             "1e3",
         ]),

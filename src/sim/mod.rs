@@ -19,7 +19,8 @@
 //!   [`Simulation::run`] collects a [`SimRun`] (struct-of-arrays).
 //! - [`MonteCarlo`] runs trials in parallel (rayon); trial `i` of base seed `s` draws only
 //!   from ChaCha8 streams derived from `(s, i)`, so results are bit-identical whatever the
-//!   thread count ([`montecarlo`] module docs).
+//!   thread count ([`montecarlo`] module docs); [`MeanSquare`] accumulates RMS errors across
+//!   trials in a fixed merge order.
 //!
 //! The model behind every reading is the measurement model (*) of DESIGN.md §1 through
 //! [`crate::model::readings_into`], with the specific force at the (non-translating)
@@ -64,7 +65,7 @@ pub mod sensors;
 pub mod trajectory;
 
 pub use error::{Requirement, SimError};
-pub use montecarlo::{MonteCarlo, Trial};
+pub use montecarlo::{MeanSquare, MonteCarlo, Trial};
 pub use sampler::{Sample, Sampler, Sampling, SimRun, Simulation, Truth};
 pub use sensors::{AccelErrorModel, GyroErrorModel, SensorErrors, SensorModel, TriadModel};
 pub use trajectory::{

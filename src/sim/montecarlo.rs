@@ -200,6 +200,68 @@ impl MonteCarlo {
     }
 }
 
+/// A running mean square `Σ e² / n` of errors over samples and trials, to merge across
+/// Monte Carlo trials ([`MonteCarlo::map_reduce`]) in a fixed order: the sums are plain
+/// `f64` additions, so a fixed merge order gives bit-identical results.
+///
+/// ```
+/// use leverarm::sim::MeanSquare;
+///
+/// let mut a = MeanSquare::default();
+/// a.add(3.0);
+/// let mut b = MeanSquare::default();
+/// b.add(-4.0);
+/// let m = MeanSquare::merge(a, b);
+/// assert_eq!(m.count(), 2.0);
+/// assert_eq!(m.mean_square(), 12.5);
+/// assert_eq!(MeanSquare::default().rms().is_nan(), true);
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MeanSquare {
+    n: f64,
+    sum: f64,
+}
+
+impl MeanSquare {
+    /// Add one error.
+    pub fn add(&mut self, e: f64) {
+        self.n += 1.0;
+        self.sum += e * e;
+    }
+
+    /// The merge of two partial accumulators (`a` first).
+    pub fn merge(a: Self, b: Self) -> Self {
+        Self {
+            n: a.n + b.n,
+            sum: a.sum + b.sum,
+        }
+    }
+
+    /// Number of errors added.
+    pub fn count(&self) -> f64 {
+        self.n
+    }
+
+    /// `Σ e²`.
+    pub fn sum_of_squares(&self) -> f64 {
+        self.sum
+    }
+
+    /// `Σ e² / n`; NaN when empty.
+    pub fn mean_square(&self) -> f64 {
+        if self.n > 0.0 {
+            self.sum / self.n
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// The root mean square `√(Σ e² / n)`; NaN when empty.
+    pub fn rms(&self) -> f64 {
+        self.mean_square().sqrt()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,5 +316,20 @@ mod tests {
             MonteCarlo::new(3, 0).map_reduce(|_| 1, || 5, |a, b| a + b),
             5
         );
+    }
+
+    #[test]
+    fn mean_square_merges_in_order() {
+        let mut a = MeanSquare::default();
+        for e in [1.0, -2.0] {
+            a.add(e);
+        }
+        let mut b = MeanSquare::default();
+        b.add(3.0);
+        let m = MeanSquare::merge(a, b);
+        assert_eq!((m.count(), m.sum_of_squares()), (3.0, 14.0));
+        assert_eq!(m.mean_square(), 14.0 / 3.0);
+        assert_eq!(m.rms(), (14.0f64 / 3.0).sqrt());
+        assert!(MeanSquare::default().mean_square().is_nan());
     }
 }

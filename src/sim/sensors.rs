@@ -16,7 +16,7 @@
 use crate::array::{AccelArray, Layout};
 use crate::kinematics::STANDARD_GRAVITY;
 use crate::sim::SimError;
-use crate::sim::error::{check_non_negative, check_vector};
+use crate::sim::error::{check_non_negative, check_positive, check_vector};
 use crate::sim::montecarlo::{Substream, Trial};
 use nalgebra::Vector3;
 use rand::Rng;
@@ -183,6 +183,19 @@ impl GyroErrorModel {
     pub fn with_noise_std(mut self, std: f64) -> Result<Self, SimError> {
         self.noise_std = check_non_negative("gyro.noise_std", std)?;
         Ok(self)
+    }
+
+    /// The white-noise std per sample (rad/s) of a gyro of noise density `density`
+    /// (rad/s/√Hz) sampled at `rate_hz` (Hz) with the anti-alias bandwidth `rate_hz / 2`:
+    /// `σ = N √(f_s / 2)`. Give it to [`GyroErrorModel::with_noise_std`].
+    ///
+    /// # Errors
+    /// [`SimError::InvalidParameter`] naming `gyro.noise_density` (negative or not finite)
+    /// or `rate_hz` (not positive or not finite).
+    pub fn noise_std_from_density(density: f64, rate_hz: f64) -> Result<f64, SimError> {
+        let n = check_non_negative("gyro.noise_density", density)?;
+        let fs = check_positive("rate_hz", rate_hz)?;
+        Ok(n * (fs / 2.0).sqrt())
     }
 
     /// The same model with a random constant bias drawn per trial and axis from N(0, `std`),
@@ -547,5 +560,17 @@ mod tests {
         );
         // different trials draw different biases
         assert_ne!(a.draw_errors(&Trial::new(11, 5)).array_bias, ea.array_bias);
+    }
+
+    #[test]
+    fn noise_density_gives_the_per_sample_std() {
+        // σ = N √(f_s/2): 0.01 °/s/√Hz at 100 Hz is 0.0707 °/s per sample
+        let n = 0.01f64.to_radians();
+        let s = GyroErrorModel::noise_std_from_density(n, 100.0).unwrap();
+        assert!((s - n * 50f64.sqrt()).abs() < 1e-18);
+        assert_eq!(GyroErrorModel::noise_std_from_density(0.0, 10.0), Ok(0.0));
+        assert!(GyroErrorModel::noise_std_from_density(-1.0, 10.0).is_err());
+        assert!(GyroErrorModel::noise_std_from_density(1.0, 0.0).is_err());
+        assert!(GyroErrorModel::noise_std_from_density(f64::NAN, 1.0).is_err());
     }
 }

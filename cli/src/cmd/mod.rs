@@ -5,6 +5,5 @@
 pub mod budget;
 pub mod compensate;
 pub mod layout;
-pub mod reproduce;
 pub mod simulate;
 pub mod solve;

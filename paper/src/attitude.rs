@@ -13,7 +13,7 @@ use super::Settings;
 use super::Staging;
 use super::plot::{Axis, Legend, PALETTE, Panel, Series, render};
 use super::table::{Cell, Table};
-use crate::CliError;
+use crate::PaperError;
 use leverarm::kinematics::{attitude_error, centripetal, tangential};
 use nalgebra::Vector3;
 
@@ -40,7 +40,7 @@ pub fn errors_deg(x: f64, r: f64) -> (f64, f64) {
 ///
 /// # Errors
 /// Write or drawing errors.
-pub fn run(settings: &Settings, staging: &mut Staging) -> Result<(), CliError> {
+pub fn run(settings: &Settings, staging: &mut Staging) -> Result<(), PaperError> {
     let arms = &settings.fig2_lever_arms_m;
     let mut header = vec!["x".to_owned()];
     header.extend(arms.iter().map(|r| format!("dgamma1_deg_r{r}m")));

@@ -13,7 +13,7 @@ use super::Staging;
 use super::common::{Arrays, Methods, Pair, Progress, Squares, gyro, internal, stream};
 use super::plot::{Axis, Legend, Mark, PALETTE, Panel, Series, render};
 use super::table::Table;
-use crate::CliError;
+use crate::PaperError;
 use leverarm::sim::{AccelErrorModel, GyroErrorModel, MonteCarlo, Sampling, Scenario};
 use rayon::prelude::*;
 
@@ -47,7 +47,7 @@ pub fn run(
     settings: &Settings,
     staging: &mut Staging,
     progress: &Progress,
-) -> Result<Fig8, CliError> {
+) -> Result<Fig8, PaperError> {
     let err = internal("vibration runs");
     let rate = settings.vibration_rate_hz;
     let sampling = Sampling::new(rate, settings.vibration_duration_s).map_err(&err)?;

@@ -1,13 +1,20 @@
-//! End-to-end tests of `leverarm reproduce` in `--quick` mode: every file is written, the
+//! End-to-end tests of `leverarm-paper` in `--quick` mode: every file is written, the
 //! summary has every key, the simulated numbers agree with the analytic budget and with
-//! independent formulas, a seed gives the same bytes, and bad output paths leave nothing.
+//! independent formulas, a seed gives the same bytes, bad output paths leave nothing, and an
+//! existing output directory is replaced whole or not at all.
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::Output;
+use std::process::{Command, Output};
 
-mod common;
-use common::leverarm;
+/// Run `leverarm-paper` with `args` in `dir`.
+fn paper(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_leverarm-paper"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
 
 const FILES: [&str; 16] = [
     "fig2_attitude_error.csv",
@@ -33,9 +40,9 @@ fn stderr(o: &Output) -> String {
 }
 
 fn quick(dir: &Path, out: &str, extra: &[&str]) -> Output {
-    let mut args = vec!["reproduce", "--quick", "--out", out];
+    let mut args = vec!["--quick", "--out", out];
     args.extend_from_slice(extra);
-    let o = leverarm(dir, &args);
+    let o = paper(dir, &args);
     assert!(
         o.status.success(),
         "exit {:?}, stderr: {}",
@@ -291,34 +298,18 @@ fn bad_options_and_unwritable_outputs_fail_cleanly() {
     std::fs::write(dir.path().join("a_file"), "").unwrap();
     let cases: [(&[&str], i32, &str); 6] = [
         (
-            &["reproduce", "--out", "missing/deeper/out", "--quick"],
+            &["--out", "missing/deeper/out", "--quick"],
             1,
             "does not exist",
         ),
-        (
-            &["reproduce", "--out", "a_file", "--quick"],
-            1,
-            "not a directory",
-        ),
-        (
-            &["reproduce", "--out", "a_file/sub", "--quick"],
-            1,
-            "a_file",
-        ),
-        (
-            &["reproduce", "--out", "x", "--trials", "10"],
-            2,
-            "--trials",
-        ),
-        (
-            &["reproduce", "--out", "x", "--trials", "0", "--quick"],
-            2,
-            "--trials",
-        ),
-        (&["reproduce", "--trials", "200"], 2, "--out"),
+        (&["--out", "a_file", "--quick"], 1, "not a directory"),
+        (&["--out", "a_file/sub", "--quick"], 1, "a_file"),
+        (&["--out", "x", "--trials", "10"], 2, "--trials"),
+        (&["--out", "x", "--trials", "0", "--quick"], 2, "--trials"),
+        (&["--trials", "200"], 2, "--out"),
     ];
     for (args, code, needle) in cases {
-        let o = leverarm(dir.path(), args);
+        let o = paper(dir.path(), args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
         assert!(o.stdout.is_empty(), "{args:?}");
@@ -333,5 +324,65 @@ fn bad_options_and_unwritable_outputs_fail_cleanly() {
             ["a_file"],
             "{args:?} left files behind"
         );
+    }
+}
+
+#[test]
+fn an_output_that_cannot_be_replaced_whole_is_refused_before_writing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    // a directory where summary.json would go: the old run's files must stay as they are
+    std::fs::create_dir_all(out.join("summary.json")).unwrap();
+    std::fs::write(out.join("summary.md"), "old").unwrap();
+    std::fs::write(out.join("fig2_attitude_error.csv"), "old").unwrap();
+    let o = paper(dir.path(), &["--quick", "--out", "out"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("summary.json") && err.contains("directory"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for f in ["summary.md", "fig2_attitude_error.csv"] {
+        assert_eq!(std::fs::read_to_string(out.join(f)).unwrap(), "old", "{f}");
+    }
+    assert_eq!(
+        listing(&out),
+        ["fig2_attitude_error.csv", "summary.json", "summary.md"]
+    );
+    assert_eq!(listing(dir.path()), ["out"]);
+}
+
+#[test]
+fn an_interrupted_run_leaves_no_staging_directory() {
+    for signal in ["-INT", "-TERM"] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_leverarm-paper"))
+            .args(["--out", "out", "--trials", "400"])
+            .current_dir(dir.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = std::time::Instant::now();
+        while listing(dir.path()).is_empty() && start.elapsed() < std::time::Duration::from_secs(20)
+        {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(
+            !listing(dir.path()).is_empty(),
+            "no staging directory appeared"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        let pid = child.id().to_string();
+        assert!(
+            Command::new("kill")
+                .args([signal, &pid])
+                .status()
+                .unwrap()
+                .success()
+        );
+        assert!(!child.wait().unwrap().success());
+        assert_eq!(listing(dir.path()), Vec::<String>::new(), "{signal}");
     }
 }

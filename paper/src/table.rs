@@ -1,8 +1,8 @@
 //! The CSV behind each figure: a header and rows of numbers (shortest round-trip form,
-//! [`Num`]), text, or empty cells.
+//! [`Num`]), text, or empty cells, written through `csv::Writer` (text is quoted when it
+//! needs it).
 
 use crate::num::Num;
-use std::fmt::Write;
 
 /// One cell of a [`Table`].
 #[derive(Debug, Clone, PartialEq)]
@@ -10,7 +10,7 @@ pub enum Cell {
     /// A number, written so that it parses back to the same `f64`; a non-finite number is
     /// written as an empty cell.
     Num(f64),
-    /// Text (must not contain commas, quotes or newlines; the tables here only hold names).
+    /// Text (quoted when it holds a comma, quote or newline).
     Text(String),
     /// Nothing (a point the column does not have).
     Empty,
@@ -70,24 +70,22 @@ impl Table {
 
     /// The CSV text, `\n` line ends.
     pub fn to_csv(&self) -> String {
-        let mut s = self.header.join(",");
-        s.push('\n');
+        let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+        // writing to memory cannot fail
+        let _ = w.write_record(&self.header);
         for row in &self.rows {
-            for (i, c) in row.iter().enumerate() {
-                if i > 0 {
-                    s.push(',');
-                }
-                match c {
-                    Cell::Num(v) if v.is_finite() => {
-                        let _ = write!(s, "{}", Num(*v));
-                    }
-                    Cell::Num(_) | Cell::Empty => {}
-                    Cell::Text(t) => s.push_str(t),
-                }
+            for c in row {
+                let cell = match c {
+                    Cell::Num(v) if v.is_finite() => Num(*v).to_string(),
+                    Cell::Num(_) | Cell::Empty => String::new(),
+                    Cell::Text(t) => t.clone(),
+                };
+                let _ = w.write_field(cell);
             }
-            s.push('\n');
+            let _ = w.write_record(None::<&[u8]>);
         }
-        s
+        let bytes = w.into_inner().unwrap_or_default();
+        String::from_utf8(bytes).unwrap_or_default()
     }
 }
 
@@ -103,5 +101,15 @@ mod tests {
         assert_eq!(t.len(), 2);
         let csv = t.to_csv();
         assert_eq!(csv, "a,b,c\n0.1,,x\n0.3333333333333333,,7\n");
+    }
+
+    #[test]
+    fn text_with_commas_and_quotes_round_trips() {
+        let mut t = Table::new(["name", "v"]);
+        t.push(vec!["a, \"b\"\nc".into(), 1.5.into()]);
+        let csv = t.to_csv();
+        let mut r = csv::Reader::from_reader(csv.as_bytes());
+        let rec = r.records().next().unwrap().unwrap();
+        assert_eq!((&rec[0], &rec[1]), ("a, \"b\"\nc", "1.5"));
     }
 }

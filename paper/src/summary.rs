@@ -19,7 +19,7 @@ use super::common::Methods;
 use super::ramps::{At650, Ramps, SingleRun};
 use super::ratio::Ratio;
 use super::vibration::Fig8;
-use crate::CliError;
+use crate::PaperError;
 use crate::json::to_json;
 use crate::num::Num;
 use serde::Serialize;
@@ -658,7 +658,7 @@ pub fn write(
     fig8: &Fig8,
     ratio: &Ratio,
     staging: &mut Staging,
-) -> Result<(), CliError> {
+) -> Result<(), PaperError> {
     let rows = comparison(s, fig6, ramps, fig8, ratio);
     let assumptions = assumptions(s);
     let checks = checks(s, fig6, ramps, fig8);

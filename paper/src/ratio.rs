@@ -14,8 +14,10 @@ use super::Staging;
 use super::common::{Arrays, Progress, gyro, gyro_noise_std, internal};
 use super::plot::{Axis, GREY, INK, Legend, Mark, PALETTE, Panel, Series, render};
 use super::table::{Cell, Table};
-use crate::CliError;
-use leverarm::sim::{AccelErrorModel, MonteCarlo, Sampling, Scenario, SensorModel, Simulation};
+use crate::PaperError;
+use leverarm::sim::{
+    AccelErrorModel, MeanSquare, MonteCarlo, Sampling, Scenario, SensorModel, Simulation,
+};
 use leverarm::solve::GyroDifferentiator;
 
 /// One (density, rate) point.
@@ -65,7 +67,7 @@ pub fn run(
     settings: &Settings,
     staging: &mut Staging,
     progress: &Progress,
-) -> Result<Ratio, CliError> {
+) -> Result<Ratio, PaperError> {
     let err = internal("ratio runs");
     let arrays = Arrays::new(settings.inner_arm_m)?;
     let c1_analytic = Arrays::bias_std_x(&arrays.design1, AccelErrorModel::PAPER_BIAS_STD);
@@ -87,10 +89,10 @@ pub fn run(
     }
     let est = arrays.design1.estimator();
     let m = grid.len();
-    // per point: samples, Σ e²(differentiation), Σ e²(configuration 1)
+    // per point: the mean squares of differentiation and configuration 1
     let sums = MonteCarlo::new(settings.seed, settings.trials).map_reduce(
         |trial| {
-            let mut out = vec![[0.0f64; 3]; m];
+            let mut out = vec![[MeanSquare::default(); 2]; m];
             for (j, (_, _, sim, diff)) in grid.iter().enumerate() {
                 let mut state = diff.init();
                 let mut sampler = sim.sampler(trial);
@@ -99,20 +101,19 @@ pub fn run(
                     let d = diff.step(&mut state, &s.gyro).x - wd;
                     let c = est.angular_acceleration(s.array, &s.gyro).x - wd;
                     if s.index >= 1 {
-                        out[j][0] += 1.0;
-                        out[j][1] += d * d;
-                        out[j][2] += c * c;
+                        out[j][0].add(d);
+                        out[j][1].add(c);
                     }
                 }
                 progress.inc(sim.sampling().samples() as u64);
             }
             out
         },
-        || vec![[0.0f64; 3]; m],
+        || vec![[MeanSquare::default(); 2]; m],
         |a, b| {
             a.into_iter()
                 .zip(b)
-                .map(|(x, y)| [x[0] + y[0], x[1] + y[1], x[2] + y[2]])
+                .map(|(x, y)| [MeanSquare::merge(x[0], y[0]), MeanSquare::merge(x[1], y[1])])
                 .collect()
         },
     );
@@ -123,8 +124,8 @@ pub fn run(
         .map(|((n, fs, _, _), s)| RatioPoint {
             density: *n,
             rate_hz: *fs,
-            differentiation: (s[1] / s[0]).sqrt(),
-            config1: (s[2] / s[0]).sqrt(),
+            differentiation: s[0].rms(),
+            config1: s[1].rms(),
             analytic: analytic(*n, *fs, c1_analytic),
         })
         .collect();

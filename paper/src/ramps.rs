@@ -25,7 +25,7 @@ use super::Staging;
 use super::common::{Arrays, Methods, Pair, Progress, Squares, decimation, gyro, internal, stream};
 use super::plot::{Axis, GREY, INK, Legend, PALETTE, Panel, Series, render};
 use super::table::Table;
-use crate::CliError;
+use crate::PaperError;
 use leverarm::budget::{bias_effect, differentiation_variance, gyro_induced_error};
 use leverarm::motion::AngularMotion;
 use leverarm::sim::{AccelErrorModel, GyroErrorModel, MonteCarlo, Sampling, Scenario, Trial};
@@ -112,7 +112,7 @@ fn delta_omega() -> Vector3<f64> {
 }
 
 /// The analytic RMS of the three methods for `pair` (eq. 11, 25, 27).
-fn analytic(arrays: &Arrays, pair: &Pair, sigma_g: f64) -> Result<Methods, CliError> {
+fn analytic(arrays: &Arrays, pair: &Pair, sigma_g: f64) -> Result<Methods, PaperError> {
     let sb = AccelErrorModel::PAPER_BIAS_STD;
     let dt = pair.config1.sampling().dt();
     let b2 = Arrays::bias_std_x(&arrays.design2, sb);
@@ -131,7 +131,7 @@ fn sweep(
     arrays: &[Arrays],
     pairs: &[Pair],
     progress: &Progress,
-) -> Result<Vec<Squares>, CliError> {
+) -> Result<Vec<Squares>, PaperError> {
     let diffs = pairs
         .iter()
         .map(Pair::differentiator)
@@ -175,7 +175,7 @@ fn single_run(
     legend: Legend,
     staging: &mut Staging,
     progress: &Progress,
-) -> Result<(SingleRun, Squares), CliError> {
+) -> Result<(SingleRun, Squares), PaperError> {
     let trial = Trial::new(settings.seed, 0);
     let diff = pair.differentiator()?;
     let samples = pair.config1.sampling().samples();
@@ -290,7 +290,7 @@ fn at_650(
     settings: &Settings,
     arrays: &Arrays,
     progress: &Progress,
-) -> Result<(At650Partial, Squares), CliError> {
+) -> Result<(At650Partial, Squares), PaperError> {
     let err = internal("650 s run");
     let sampling = Sampling::new(1.0, settings.ramp_duration_s).map_err(&err)?;
     let paper = arrays.sims(
@@ -376,7 +376,7 @@ pub fn run(
     settings: &Settings,
     staging: &mut Staging,
     progress: &Progress,
-) -> Result<Ramps, CliError> {
+) -> Result<Ramps, PaperError> {
     let err = internal("ramp runs");
     let rate = settings.ramp_rate_hz;
     let sampling = Sampling::new(rate, settings.ramp_duration_s).map_err(&err)?;
@@ -519,7 +519,7 @@ fn fig9(
     points: &[ArmPoint],
     sigma_g: f64,
     staging: &mut Staging,
-) -> Result<(), CliError> {
+) -> Result<(), PaperError> {
     let mut table = Table::new([
         "inner_arm_cm",
         "config1",

@@ -1,7 +1,9 @@
-//! `leverarm reproduce --out DIR`: the paper's figures 2, 6, 7(a), 7(b), 8 and 9 as SVG with
-//! the CSV behind each, a figure of the differentiation-to-configuration-1 ratio against
-//! sample rate and gyro noise, and `summary.json` / `summary.md` with every number the paper
-//! states beside ours (`docs/reproduction.md` explains each figure).
+//! `leverarm-paper --out DIR`: the reproduction of Tan et al. 2020 with the `leverarm`
+//! library — the paper's figures 2, 6, 7(a), 7(b), 8 and 9 as SVG with the CSV behind each,
+//! a figure of the differentiation-to-configuration-1 ratio against sample rate and gyro
+//! noise, and `summary.json` / `summary.md` with every number the paper states beside ours
+//! (`docs/reproduction.md` explains each figure). A research artefact of the workspace, not
+//! published; the published tool is the `leverarm` command line.
 //!
 //! Every estimate comes from the library's estimators applied to simulated sensor data
 //! ([`leverarm::sim`]): the general least-squares designs ([`leverarm::solve::Design`];
@@ -18,10 +20,15 @@
 //! names its seed. Monte Carlo results are RMS over samples and `--trials` trials (at least
 //! 200 unless `--quick`); results are bit-identical for a seed whatever the thread count.
 //!
-//! **Output.** Everything is written into a temporary directory beside `DIR`, which is
-//! renamed onto `DIR` at the end when `DIR` does not exist; when it does, the new files are
-//! renamed into it one by one (each atomically) and other files in it are left alone. On any
-//! failure the temporary directory is removed and `DIR` is untouched.
+//! **Output** ([`Staging`]). Before anything is computed, `DIR` is checked: its parent must
+//! exist, and where `DIR` exists, each of the [`FILES`] in it must be absent or a regular
+//! file; otherwise the run is refused naming the file at fault. Everything is then written
+//! into a hidden staging directory (beside `DIR` when it does not exist, inside it when it
+//! does, so that every rename stays on one file system) and swapped in whole at the end: the
+//! staging directory is renamed to `DIR`, or the files it replaces are moved aside, the new
+//! ones moved in, and on any failure the old ones put back. Other files in `DIR` are left
+//! alone. On a failure or an interruption (SIGINT, SIGTERM) the staging directory is removed
+//! and `DIR` is as it was.
 //!
 //! **Cost.** About 200 million simulated samples for the full run; trials run in parallel on
 //! rayon's pool. `--quick` keeps every figure and key but lowers sample rates, shortens the
@@ -29,7 +36,11 @@
 
 mod attitude;
 mod centripetal;
+mod cleanup;
 mod common;
+mod error;
+mod json;
+mod num;
 mod plot;
 mod ramps;
 mod ratio;
@@ -37,10 +48,15 @@ mod summary;
 mod table;
 mod vibration;
 
-use crate::CliError;
+pub use error::PaperError;
+
+use clap::Parser;
+use cleanup::Pending;
 use common::Progress;
 use serde::Serialize;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::time::Instant;
 
 /// The default base seed (the paper's year).
@@ -50,8 +66,10 @@ pub const DEFAULT_TRIALS: usize = 200;
 /// Trials of a `--quick` run unless `--trials` says otherwise.
 pub const QUICK_TRIALS: usize = 16;
 
-/// Options of `leverarm reproduce`.
-#[derive(Debug, Clone, clap::Args)]
+/// Reproduce the figures and numbers of Tan et al. 2020 (SVG, CSV, summary.json/md) into a
+/// directory.
+#[derive(Debug, Clone, Parser)]
+#[command(name = "leverarm-paper", version)]
 pub struct Args {
     /// Directory for the figures (SVG + CSV) and summary.json / summary.md; created if it
     /// does not exist (its parent must), files of the same names in it are replaced.
@@ -180,14 +198,14 @@ impl Settings {
     /// The settings `args` ask for.
     ///
     /// # Errors
-    /// [`CliError::Option`] for fewer than 200 trials without `--quick`.
-    pub fn from_args(args: &Args) -> Result<Self, CliError> {
+    /// [`PaperError::Option`] for fewer than 200 trials without `--quick`.
+    pub fn from_args(args: &Args) -> Result<Self, PaperError> {
         if args.quick {
             return Ok(Self::quick(args.seed, args.trials.unwrap_or(QUICK_TRIALS)));
         }
         let trials = args.trials.unwrap_or(DEFAULT_TRIALS);
         if trials < DEFAULT_TRIALS {
-            return Err(CliError::Option {
+            return Err(PaperError::Option {
                 option: "--trials",
                 message: format!(
                     "a reproduction needs at least {DEFAULT_TRIALS} trials, got {trials} \
@@ -229,28 +247,92 @@ impl Settings {
     }
 }
 
-/// The files of a reproduction, staged in a temporary directory beside the destination.
+/// Every file a reproduction writes, in the order it writes them.
+pub const FILES: [&str; 16] = [
+    "fig2_attitude_error.csv",
+    "fig2_attitude_error.svg",
+    "fig6_centripetal_residual.csv",
+    "fig6_centripetal_residual.svg",
+    "fig7a_low_dynamic.csv",
+    "fig7a_low_dynamic.svg",
+    "fig7b_high_dynamic.csv",
+    "fig7b_high_dynamic.svg",
+    "fig9_inner_arm.csv",
+    "fig9_inner_arm.svg",
+    "fig8_vibration.csv",
+    "fig8_vibration.svg",
+    "fig_ratio_differentiation.csv",
+    "fig_ratio_differentiation.svg",
+    "summary.json",
+    "summary.md",
+];
+
+/// The files of a reproduction, staged in a hidden directory and swapped into the
+/// destination whole (module docs, *Output*).
 #[derive(Debug)]
 pub struct Staging {
-    dir: tempfile::TempDir,
+    /// `None` once committed.
+    dir: Option<tempfile::TempDir>,
     dest: PathBuf,
     files: Vec<String>,
 }
 
+impl Drop for Staging {
+    fn drop(&mut self) {
+        // abandoned (an error on the way): remove the directory, then forget it
+        if let Some(dir) = self.dir.take() {
+            let path = dir.path().to_path_buf();
+            let mut pending = Pending::lock();
+            drop(dir);
+            pending.remove(&path);
+        }
+    }
+}
+
+fn write_error(path: PathBuf) -> impl Fn(std::io::Error) -> PaperError {
+    move |source| PaperError::Write {
+        path: path.clone(),
+        source,
+    }
+}
+
+/// Refuse a destination where one of [`FILES`] exists and is not a regular file (it could
+/// not be replaced, or replacing it would destroy what it is), naming it.
+fn preflight(dest: &Path) -> Result<(), PaperError> {
+    for name in FILES {
+        let path = dest.join(name);
+        if let Ok(m) = std::fs::symlink_metadata(&path)
+            && !m.is_file()
+        {
+            let what = if m.is_dir() {
+                "a directory"
+            } else if m.file_type().is_symlink() {
+                "a symbolic link"
+            } else {
+                "not a regular file"
+            };
+            return Err(write_error(path)(std::io::Error::other(format!(
+                "it is {what}, so it would not be replaced; move it away first"
+            ))));
+        }
+    }
+    Ok(())
+}
+
 impl Staging {
-    /// Stage for `dest`: its parent must be an existing, writable directory and `dest` must
-    /// not be anything but a directory.
+    /// Stage for `dest`: its parent must be an existing directory, `dest` must not be
+    /// anything but a directory, and no file of [`FILES`] in it anything but a regular file
+    /// ([`preflight`]).
     ///
     /// # Errors
-    /// [`CliError::Write`] naming `dest`.
-    pub fn create(dest: &Path) -> Result<Self, CliError> {
-        let err = |source| CliError::Write {
-            path: Some(dest.to_path_buf()),
-            source,
+    /// [`PaperError::Write`] naming `dest` or the file at fault.
+    pub fn create(dest: &Path) -> Result<Self, PaperError> {
+        let err = write_error(dest.to_path_buf());
+        let exists = match std::fs::metadata(dest) {
+            Ok(m) if m.is_dir() => true,
+            Ok(_) => return Err(err(std::io::Error::other("exists and is not a directory"))),
+            Err(_) => false,
         };
-        if dest.exists() && !dest.is_dir() {
-            return Err(err(std::io::Error::other("exists and is not a directory")));
-        }
         let parent = match dest.parent() {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => Path::new("."),
@@ -261,17 +343,26 @@ impl Staging {
                 parent.display()
             ))));
         }
+        if exists {
+            preflight(dest)?;
+        }
         let name = dest
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "reproduction".to_owned());
-        let dir = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(".tmp")
-            .tempdir_in(parent)
-            .map_err(err)?;
+        let prefix = format!(".{name}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        let mut pending = Pending::lock();
+        let dir = if exists {
+            builder.tempdir_in(dest)
+        } else {
+            builder.tempdir_in(parent)
+        }
+        .map_err(err)?;
+        pending.add(dir.path());
         Ok(Self {
-            dir,
+            dir: Some(dir),
             dest: dest.to_path_buf(),
             files: Vec::new(),
         })
@@ -280,15 +371,18 @@ impl Staging {
     /// Write one file into the staging directory.
     ///
     /// # Errors
-    /// [`CliError::Write`].
-    pub fn write(&mut self, name: &str, contents: &str) -> Result<(), CliError> {
-        let path = self.dir.path().join(name);
-        std::fs::write(&path, contents).map_err(|source| CliError::Write {
-            path: Some(self.dest.join(name)),
-            source,
-        })?;
+    /// [`PaperError::Write`].
+    pub fn write(&mut self, name: &str, contents: &str) -> Result<(), PaperError> {
+        debug_assert!(FILES.contains(&name), "{name} is not in FILES");
+        let path = self.staged().join(name);
+        std::fs::write(&path, contents).map_err(write_error(self.dest.join(name)))?;
         self.files.push(name.to_owned());
         Ok(())
+    }
+
+    /// The staging directory.
+    fn staged(&self) -> &Path {
+        self.dir.as_ref().map_or(Path::new(""), |d| d.path())
     }
 
     /// The names written so far, in order.
@@ -296,52 +390,94 @@ impl Staging {
         &self.files
     }
 
-    /// Move the staged files to the destination: rename the directory when the destination
-    /// does not exist, else rename each file into it.
+    /// Swap the staged files into the destination whole: rename the staging directory when
+    /// the destination does not exist; else move the files it replaces aside, move the new
+    /// ones in, and on a failure put everything back.
     ///
     /// # Errors
-    /// [`CliError::Write`]; the staging directory is removed.
-    pub fn commit(self) -> Result<PathBuf, CliError> {
-        let err = |source| CliError::Write {
-            path: Some(self.dest.clone()),
-            source,
-        };
-        if !self.dest.exists() {
+    /// [`PaperError::Write`] naming the file at fault; the destination is as it was and the
+    /// staging directory is removed.
+    pub fn commit(mut self) -> Result<PathBuf, PaperError> {
+        let mut pending = Pending::lock();
+        let staged = self.staged().to_path_buf();
+        let result = self.swap(&staged);
+        if let Some(dir) = self.dir.take() {
+            if matches!(result, Ok(true)) {
+                // renamed into place: nothing left to remove
+                let _ = dir.keep();
+            } else {
+                drop(dir);
+            }
+        }
+        pending.remove(&staged);
+        result.map(|_| self.dest.clone())
+    }
+
+    /// The swap of [`Staging::commit`]; `true` when the staging directory became the
+    /// destination.
+    fn swap(&self, staged: &Path) -> Result<bool, PaperError> {
+        let dest = &self.dest;
+        if !dest.exists() {
             #[cfg(unix)]
             {
                 use std::os::unix::fs::PermissionsExt;
                 // a temporary directory is private (0o700); the result should not be
-                std::fs::set_permissions(self.dir.path(), std::fs::Permissions::from_mode(0o755))
-                    .map_err(err)?;
+                std::fs::set_permissions(staged, std::fs::Permissions::from_mode(0o755))
+                    .map_err(write_error(dest.clone()))?;
             }
-            let staged = self.dir.path().to_path_buf();
-            match std::fs::rename(&staged, &self.dest) {
-                Ok(()) => {
-                    // the directory is gone from its temporary name; nothing to clean up
-                    let _ = self.dir.keep();
-                    return Ok(self.dest);
-                }
-                Err(e) if self.dest.exists() => {
-                    // created meanwhile: fall through to the file-by-file move
-                    let _ = e;
-                }
-                Err(e) => return Err(err(e)),
+            match std::fs::rename(staged, dest) {
+                Ok(()) => return Ok(true),
+                // created meanwhile: swap file by file below
+                Err(_) if dest.is_dir() => {}
+                Err(e) => return Err(write_error(dest.clone())(e)),
             }
         }
+        // the staging directory is then inside `dest` (or beside it if `dest` was created
+        // meanwhile; a rename across file systems fails and is rolled back)
+        preflight(dest)?;
+        let aside = staged.join(".replaced");
+        std::fs::create_dir(&aside).map_err(write_error(dest.clone()))?;
+        let mut moved_aside = Vec::new();
+        let mut moved_in = Vec::new();
+        let mut outcome = Ok(());
         for name in &self.files {
-            std::fs::rename(self.dir.path().join(name), self.dest.join(name)).map_err(err)?;
+            let target = dest.join(name);
+            if target.exists() {
+                if let Err(e) = std::fs::rename(&target, aside.join(name)) {
+                    outcome = Err(write_error(target)(e));
+                    break;
+                }
+                moved_aside.push(name);
+            }
         }
-        Ok(self.dest)
+        if outcome.is_ok() {
+            for name in &self.files {
+                if let Err(e) = std::fs::rename(staged.join(name), dest.join(name)) {
+                    outcome = Err(write_error(dest.join(name))(e));
+                    break;
+                }
+                moved_in.push(name);
+            }
+        }
+        if outcome.is_err() {
+            for name in moved_in {
+                let _ = std::fs::rename(dest.join(name), staged.join(name));
+            }
+            for name in moved_aside {
+                let _ = std::fs::rename(aside.join(name), dest.join(name));
+            }
+        }
+        outcome.map(|()| false)
     }
 }
 
 /// Run the reproduction.
 ///
 /// # Errors
-/// [`CliError::Option`] for too few trials, [`CliError::Write`] when `--out` cannot be
-/// written (checked before any computation), [`CliError::Compute`] if a figure cannot be
+/// [`PaperError::Option`] for too few trials, [`PaperError::Write`] when `--out` cannot be
+/// written (checked before any computation), [`PaperError::Compute`] if a figure cannot be
 /// drawn.
-pub fn run(args: &Args) -> Result<(), CliError> {
+pub fn run(args: &Args) -> Result<(), PaperError> {
     let settings = Settings::from_args(args)?;
     let mut staging = Staging::create(&args.out)?;
     let start = Instant::now();
@@ -374,8 +510,57 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     for f in &files {
         text.push_str(&format!("  {}\n", dest.join(f).display()));
     }
-    print!("{text}");
-    Ok(())
+    // a closed stdout is an error to report, not a panic
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(write_error(PathBuf::from("stdout")))
+}
+
+/// Flatten a message to one line: every line trimmed, empty lines dropped, joined by spaces.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn main() -> ExitCode {
+    cleanup::install();
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            let rendered = e.render().to_string();
+            let first = rendered.split("\n\n").next().unwrap_or_default();
+            let msg = one_line(first);
+            let msg = msg
+                .strip_prefix("error:")
+                .map_or(msg.as_str(), str::trim_start);
+            return report(&PaperError::Usage(msg.to_owned()));
+        }
+    };
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => report(&e),
+    }
+}
+
+/// Print `e` as one line on stderr (a stderr that cannot be written does not matter) and
+/// return its exit code.
+fn report(e: &PaperError) -> ExitCode {
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "error: {}",
+        one_line(&e.to_string())
+    );
+    ExitCode::from(e.exit_code())
 }
 
 #[cfg(test)]
@@ -404,27 +589,61 @@ mod tests {
         let root = tempfile::tempdir().unwrap();
         let dest = root.path().join("out");
         let mut s = Staging::create(&dest).unwrap();
-        s.write("a.txt", "1").unwrap();
+        s.write("summary.md", "1").unwrap();
         assert!(!dest.exists());
         s.commit().unwrap();
-        assert_eq!(std::fs::read_to_string(dest.join("a.txt")).unwrap(), "1");
-        // into an existing directory: replace a.txt, keep other files
+        assert_eq!(
+            std::fs::read_to_string(dest.join("summary.md")).unwrap(),
+            "1"
+        );
+        // into an existing directory: replace summary.md, keep other files
         std::fs::write(dest.join("keep.txt"), "k").unwrap();
         let mut s = Staging::create(&dest).unwrap();
-        s.write("a.txt", "2").unwrap();
+        s.write("summary.md", "2").unwrap();
         s.commit().unwrap();
-        assert_eq!(std::fs::read_to_string(dest.join("a.txt")).unwrap(), "2");
+        assert_eq!(
+            std::fs::read_to_string(dest.join("summary.md")).unwrap(),
+            "2"
+        );
         assert!(dest.join("keep.txt").exists());
+        assert_eq!(std::fs::read_dir(&dest).unwrap().count(), 2);
         // nothing but the destination is left in the parent
         assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
         // an abandoned staging leaves nothing
         let mut s = Staging::create(&root.path().join("other")).unwrap();
-        s.write("b.txt", "3").unwrap();
+        s.write("summary.json", "3").unwrap();
+        let staged = s.staged().to_path_buf();
+        assert!(Pending::lock().contains(&staged));
         drop(s);
         assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+        assert!(!Pending::lock().contains(&staged));
         // a file in the way, a missing parent
         std::fs::write(root.path().join("file"), "").unwrap();
         assert!(Staging::create(&root.path().join("file")).is_err());
         assert!(Staging::create(&root.path().join("no/such/dir")).is_err());
+    }
+
+    #[test]
+    fn a_destination_that_cannot_take_a_file_is_refused_before_writing() {
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("out");
+        std::fs::create_dir_all(dest.join("summary.json")).unwrap();
+        std::fs::write(dest.join("summary.md"), "old").unwrap();
+        let e = Staging::create(&dest).unwrap_err().to_string();
+        assert!(e.contains("summary.json") && e.contains("directory"), "{e}");
+        assert_eq!(std::fs::read_dir(&dest).unwrap().count(), 2);
+        // the same found at commit time: nothing is replaced
+        std::fs::remove_dir(dest.join("summary.json")).unwrap();
+        let mut s = Staging::create(&dest).unwrap();
+        s.write("summary.md", "new").unwrap();
+        s.write("summary.json", "new").unwrap();
+        std::fs::create_dir(dest.join("summary.json")).unwrap();
+        let e = s.commit().unwrap_err().to_string();
+        assert!(e.contains("summary.json"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(dest.join("summary.md")).unwrap(),
+            "old"
+        );
+        assert_eq!(std::fs::read_dir(&dest).unwrap().count(), 2);
     }
 }

@@ -3,14 +3,14 @@
 //! arrays with the ω̇ errors of the three methods, sums of squares for Monte Carlo RMS, the
 //! analytic budget terms, and the progress bar.
 
-use crate::CliError;
+use crate::PaperError;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use leverarm::array::{Layout, config1, config2};
-use leverarm::budget::{bias_covariance, gyro_induced_error, gyro_sensitivity};
+use leverarm::budget::{bias_covariance, gyro_mean_square_error};
 use leverarm::motion::AngularMotion;
 use leverarm::sim::{
-    AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, SimError, Simulation, Trial,
-    Truth,
+    AccelErrorModel, GyroErrorModel, MeanSquare, Sampling, Scenario, SensorModel, SimError,
+    Simulation, Trial, Truth,
 };
 use leverarm::solve::{
     AccelNoise, Config1ClosedForm, Config2ClosedForm, Design, GyroDifferentiator,
@@ -18,20 +18,20 @@ use leverarm::solve::{
 use nalgebra::Vector3;
 
 /// A library error in a reproduction stage (the settings are fixed, so this is a bug).
-pub fn internal(stage: &'static str) -> impl Fn(SimError) -> CliError {
-    move |e| CliError::Compute(format!("{stage}: {e}"))
+pub fn internal(stage: &'static str) -> impl Fn(SimError) -> PaperError {
+    move |e| PaperError::Compute(format!("{stage}: {e}"))
 }
 
 /// The per-sample white-noise std (rad/s) of a gyro of noise density `density_deg`
-/// (°/s/√Hz) sampled at `rate_hz` with the anti-alias bandwidth `rate_hz / 2`:
-/// `σ = N √(f_s / 2)`.
+/// (°/s/√Hz) sampled at `rate_hz`: [`GyroErrorModel::noise_std_from_density`] in degrees
+/// (NaN for a density or rate out of range, which the fixed settings never give).
 pub fn gyro_noise_std(density_deg: f64, rate_hz: f64) -> f64 {
-    density_deg.to_radians() * (rate_hz / 2.0).sqrt()
+    GyroErrorModel::noise_std_from_density(density_deg.to_radians(), rate_hz).unwrap_or(f64::NAN)
 }
 
 /// The paper's gyro (constant error 0.2 °/s per axis) with white noise of `noise_std` rad/s
 /// per sample.
-pub fn gyro(noise_std: f64) -> Result<GyroErrorModel, CliError> {
+pub fn gyro(noise_std: f64) -> Result<GyroErrorModel, PaperError> {
     GyroErrorModel::from_paper()
         .with_noise_std(noise_std)
         .map_err(internal("gyro model"))
@@ -62,7 +62,7 @@ impl Arrays {
     ///
     /// # Errors
     /// Layout or design errors (none for a positive arm).
-    pub fn new(arm: f64) -> Result<Self, CliError> {
+    pub fn new(arm: f64) -> Result<Self, PaperError> {
         let layout1 = config1(arm)?;
         let layout2 = config2(arm)?;
         let design1 = Design::gyro_free(&layout1, &AccelNoise::default())?;
@@ -88,7 +88,7 @@ impl Arrays {
         sampling: Sampling,
         accel: AccelErrorModel,
         gyro: GyroErrorModel,
-    ) -> Result<Pair, CliError> {
+    ) -> Result<Pair, PaperError> {
         let err = internal("simulation");
         let s1 = SensorModel::new(&self.layout1, accel, gyro).map_err(&err)?;
         let s2 = SensorModel::new(&self.layout2, accel, gyro).map_err(&err)?;
@@ -105,25 +105,15 @@ impl Arrays {
     }
 
     /// The analytic mean square of the configuration-2 ω̇x error caused by the gyro, over
-    /// the true rates `rates`: `⟨g(ω)² + σ_g² |∂g/∂ω (ω + Δω)|²⟩`, with `g` the exact error of
-    /// the constant gyro error `Δω` ([`gyro_induced_error`]) and the second term the white
-    /// noise `σ_g` through the sensitivity ([`gyro_sensitivity`]), to first order in `σ_g`
-    /// (the neglected `σ_g⁴` term is below 1e-9 rad²/s⁴ here).
+    /// the true rates `rates`, of the constant error `delta` and white noise `sigma_g`
+    /// ([`gyro_mean_square_error`], the gyro terms of eq. 27).
     pub fn config2_gyro_mean_square(
         &self,
         rates: impl Iterator<Item = Vector3<f64>>,
         delta: &Vector3<f64>,
         sigma_g: f64,
     ) -> f64 {
-        let (mut sum, mut n) = (0.0, 0.0);
-        for w in rates {
-            let g = gyro_induced_error(&self.design2, &w, delta).x;
-            let s = gyro_sensitivity(&self.design2, &(w + delta));
-            let row = s.row(0).norm_squared();
-            sum += g * g + sigma_g * sigma_g * row;
-            n += 1.0;
-        }
-        if n > 0.0 { sum / n } else { 0.0 }
+        gyro_mean_square_error(&self.design2, rates, delta, sigma_g).x
     }
 }
 
@@ -141,7 +131,7 @@ impl Pair {
     ///
     /// # Errors
     /// None for a valid sampling (its interval is positive).
-    pub fn differentiator(&self) -> Result<GyroDifferentiator<f64>, CliError> {
+    pub fn differentiator(&self) -> Result<GyroDifferentiator<f64>, PaperError> {
         Ok(GyroDifferentiator::new(self.config1.sampling().dt())?)
     }
 
@@ -225,18 +215,16 @@ pub fn stream(
     out
 }
 
-/// Sums of squares of the ω̇x errors of the three methods, and the checks, over samples and
+/// Mean squares of the ω̇x errors of the three methods, and the checks, over samples and
 /// trials; merged in a fixed order by [`leverarm::sim::MonteCarlo::map_reduce`].
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Squares {
-    /// Samples summed.
-    pub n: f64,
-    /// Σ e² of the differentiated gyro.
-    pub diff: f64,
-    /// Σ e² of configuration 1.
-    pub config1: f64,
-    /// Σ e² of configuration 2.
-    pub config2: f64,
+    /// The differentiated gyro.
+    pub diff: MeanSquare,
+    /// Configuration 1.
+    pub config1: MeanSquare,
+    /// Configuration 2.
+    pub config2: MeanSquare,
     /// Largest closed-form deviation seen.
     pub closed_form_deviation: f64,
     /// Largest gyro mismatch between the two arrays' runs.
@@ -246,10 +234,9 @@ pub struct Squares {
 impl Squares {
     /// Add one sample's x errors.
     pub fn add(&mut self, s: &Step) {
-        self.n += 1.0;
-        self.diff += s.diff.x * s.diff.x;
-        self.config1 += s.config1.x * s.config1.x;
-        self.config2 += s.config2.x * s.config2.x;
+        self.diff.add(s.diff.x);
+        self.config1.add(s.config1.x);
+        self.config2.add(s.config2.x);
     }
 
     /// Record a trial's checks.
@@ -261,28 +248,20 @@ impl Squares {
     /// The merge of two partial sums.
     pub fn merge(a: Self, b: Self) -> Self {
         Self {
-            n: a.n + b.n,
-            diff: a.diff + b.diff,
-            config1: a.config1 + b.config1,
-            config2: a.config2 + b.config2,
+            diff: MeanSquare::merge(a.diff, b.diff),
+            config1: MeanSquare::merge(a.config1, b.config1),
+            config2: MeanSquare::merge(a.config2, b.config2),
             closed_form_deviation: a.closed_form_deviation.max(b.closed_form_deviation),
             gyro_mismatch: a.gyro_mismatch.max(b.gyro_mismatch),
         }
     }
 
-    /// RMS of the three methods: `√(Σe² / n)`.
+    /// RMS of the three methods: `√(Σe² / n)` (NaN without samples).
     pub fn rms(&self) -> Methods {
-        let r = |s: f64| {
-            if self.n > 0.0 {
-                (s / self.n).sqrt()
-            } else {
-                f64::NAN
-            }
-        };
         Methods {
-            differentiation: r(self.diff),
-            config1: r(self.config1),
-            config2: r(self.config2),
+            differentiation: self.diff.rms(),
+            config1: self.config1.rms(),
+            config2: self.config2.rms(),
         }
     }
 }

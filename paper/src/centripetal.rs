@@ -16,7 +16,7 @@ use super::Settings;
 use super::Staging;
 use super::plot::{Axis, GREY, INK, Legend, Mark, PALETTE, Panel, Series, render};
 use super::table::{Cell, Table};
-use crate::CliError;
+use crate::PaperError;
 use leverarm::centripetal::{
     CentripetalMode, FrequencyThreshold, FrequencyThresholdConfig, LowPass, MechanicalLowPass,
     SimulationSettings, ThresholdProblem, simulate_dc_residual,
@@ -79,7 +79,7 @@ struct Simulated {
     switches_while_averaging: usize,
 }
 
-fn problem(amplitude_deg: f64, settings: &Settings) -> Result<ThresholdProblem, CliError> {
+fn problem(amplitude_deg: f64, settings: &Settings) -> Result<ThresholdProblem, PaperError> {
     let [x, y, z] = settings.outer_lever_arm_m;
     ThresholdProblem::from_degrees(
         amplitude_deg,
@@ -87,11 +87,11 @@ fn problem(amplitude_deg: f64, settings: &Settings) -> Result<ThresholdProblem, 
         Vector3::new(x, y, z),
         Vector3::repeat(settings.gyro_constant_error_deg_s),
     )
-    .map_err(|e| CliError::Compute(format!("fig. 6: {e}")))
+    .map_err(|e| PaperError::Compute(format!("fig. 6: {e}")))
 }
 
-fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, CliError> {
-    let err = |e: &dyn std::fmt::Display| CliError::Compute(format!("fig. 6 at {hz} Hz: {e}"));
+fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, PaperError> {
+    let err = |e: &dyn std::fmt::Display| PaperError::Compute(format!("fig. 6 at {hz} Hz: {e}"));
     let fs = (20.0 * hz).max(20.0);
     let filter = ButterworthLowPass::new(LPF_ORDER, LPF_CUTOFF_HZ, fs).map_err(|e| err(&e))?;
     let r = *p.lever_arm();
@@ -123,7 +123,7 @@ fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, CliError> {
 ///
 /// # Errors
 /// Write or drawing errors.
-pub fn run(settings: &Settings, staging: &mut Staging) -> Result<Fig6, CliError> {
+pub fn run(settings: &Settings, staging: &mut Staging) -> Result<Fig6, PaperError> {
     let amps = &settings.fig6_amplitudes_deg;
     let problems = amps
         .iter()

@@ -7,7 +7,7 @@
 //! data only (plotters' text metrics are estimated, no font files are read), so the same data
 //! give the same bytes.
 
-use crate::CliError;
+use crate::PaperError;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::element::DashedPathElement;
@@ -187,14 +187,14 @@ pub const GREY: RGBColor = RGBColor(120, 120, 120);
 /// Draw `panels` on a `grid` (rows, columns) under `title` in an SVG of `size` pixels.
 ///
 /// # Errors
-/// [`CliError::Compute`] if plotters fails (it does not for finite data).
+/// [`PaperError::Compute`] if plotters fails (it does not for finite data).
 pub fn render(
     title: &str,
     size: (u32, u32),
     grid: (usize, usize),
     panels: &[Panel],
-) -> Result<String, CliError> {
-    let fail = |e: String| CliError::Compute(format!("cannot draw `{title}`: {e}"));
+) -> Result<String, PaperError> {
+    let fail = |e: String| PaperError::Compute(format!("cannot draw `{title}`: {e}"));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
