@@ -500,7 +500,7 @@ pub fn run(args: &Args) -> Result<(), PaperError> {
     let dest = staging.commit()?;
     let elapsed = start.elapsed().as_secs_f64();
     let mut text = format!(
-        "leverarm reproduce: {} files in {} (seed {}, {} trials{}, {elapsed:.1} s)\n",
+        "leverarm-paper: {} files in {} (seed {}, {} trials{}, {elapsed:.1} s)\n",
         files.len(),
         dest.display(),
         settings.seed,

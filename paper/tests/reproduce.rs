@@ -84,7 +84,7 @@ fn quick_run_writes_every_file_and_key() {
     assert!(stderr(&o).is_empty(), "{}", stderr(&o));
     let out = String::from_utf8(o.stdout).unwrap();
     assert!(
-        out.starts_with("leverarm reproduce: 16 files in repro"),
+        out.starts_with("leverarm-paper: 16 files in repro"),
         "{out}"
     );
     let repro = dir.path().join("repro");
