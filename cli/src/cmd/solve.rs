@@ -4,12 +4,13 @@
 //! `t` (optional, copied through), `wx,wy,wz` (rad/s, gyro-aided only), `a1` … `aN` (m/s², the
 //! readings of the layout's sensors in layout order). Output columns: `t` (when the input has
 //! it), `wdx,wdy,wdz` (rad/s²) and, gyro-aided, `fx,fy,fz` (m/s², specific force at the
-//! reference point). Numbers are written in shortest round-trip form ([`Num`]).
+//! reference point). Numbers are written in shortest round-trip form
+//! ([`crate::num::Num`]) through [`CsvOut`].
 //!
 //! The estimator is designed once; every row is then parsed into reused buffers and applied
-//! with [`leverarm::solve::Estimator::estimate`] (allocation-free). Output goes to a temporary
-//! file (or an in-memory buffer for stdout) that appears only when the whole input has been
-//! read without error.
+//! with [`leverarm::solve::Estimator::estimate`] (allocation-free). The output ([`Output`]) is
+//! never one of the inputs, and appears only when the whole input has been read without error
+//! (a FIFO or device is written as the rows come).
 
 use crate::CliError;
 use crate::csv_in::CsvReader;
