@@ -656,7 +656,11 @@ fn bad_layout_files() {
             ),
         ],
         &[&["--layout", "zero.json"][..], &input].concat(),
-        &["zero.json", "sensor a2", "zero length"],
+        &[
+            "zero.json",
+            "sensor a2",
+            "axis must have a length of at least 1e-9",
+        ],
     );
     // an unknown field (deny_unknown_fields) is named
     solve_fails(
@@ -781,11 +785,11 @@ fn bad_option_values() {
     let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
         (
             vec!["budget", "--preset", "config1", "--arm", "-0.05"],
-            vec!["--arm", "positive"],
+            vec!["--arm", "must be in [1e-6, 1000] m"],
         ),
         (
             vec!["budget", "--preset", "config1", "--arm=-0.05"],
-            vec!["--arm", "positive"],
+            vec!["--arm", "must be in [1e-6, 1000] m"],
         ),
         (
             vec!["budget", "--preset", "config1", "--arm", "0"],
@@ -805,7 +809,7 @@ fn bad_option_values() {
                 "--accel-noise",
                 "0",
             ],
-            vec!["--accel-noise", "positive"],
+            vec!["--accel-noise", "must be in"],
         ),
         (
             vec![
@@ -847,7 +851,7 @@ fn bad_option_values() {
                 "--gyro-noise",
                 "1",
             ],
-            vec!["--dt", "positive"],
+            vec!["--dt", "must be in"],
         ),
         (
             vec!["budget", "--preset", "config3", "--arm", "0.05"],

@@ -4,7 +4,7 @@
 //! line on stderr, exit code 2, no output file).
 
 use leverarm::array::{Layout, config1, config2};
-use leverarm::kinematics::level;
+use leverarm::kinematics::{BodyAxes, level};
 use leverarm::sim::{
     AccelErrorModel, Sampling, Scenario, SensorModel, SimRun, Simulation, TriadModel, Trial,
 };
@@ -16,12 +16,13 @@ use common::{files, input_error, leverarm, ok, stderr, write};
 type V3 = Vector3<f64>;
 
 const RATE: f64 = 200.0;
-const HEADER: &str = "t,fx,fy,fz,wdx,wdy,wdz,roll,pitch,centripetal_mode";
+const HEADER: &str = "t,fx,fy,fz,wdx,wdy,wdz,roll,pitch,centripetal_mode,status";
 
-/// A compensate output: the nine numeric columns and the mode of each row.
+/// A compensate output: the nine numeric columns, the mode and the status of each row.
 struct Compensated {
     rows: Vec<[f64; 9]>,
     modes: Vec<String>,
+    statuses: Vec<String>,
 }
 
 fn parse_output(text: &str) -> Compensated {
@@ -30,13 +31,15 @@ fn parse_output(text: &str) -> Compensated {
     let mut c = Compensated {
         rows: Vec::new(),
         modes: Vec::new(),
+        statuses: Vec::new(),
     };
     for l in lines {
         let cells: Vec<&str> = l.split(',').collect();
-        assert_eq!(cells.len(), 10, "{l}");
+        assert_eq!(cells.len(), 11, "{l}");
         c.rows
             .push(std::array::from_fn(|k| cells[k].parse().unwrap()));
         c.modes.push(cells[9].to_owned());
+        c.statuses.push(cells[10].to_owned());
     }
     c
 }
@@ -112,7 +115,7 @@ fn worst(out: &Compensated, run: &SimRun, from: usize) -> (f64, f64, f64) {
         let truth = run.true_specific_force()[k];
         e.0 = e.0.max((f - truth).norm());
         e.1 = e.1.max((wd - run.true_angular_acceleration()[k]).norm());
-        let l = level(&truth);
+        let l = level(&truth, BodyAxes::RightForwardUp);
         e.2 =
             e.2.max((row[7] - l.roll).abs().max((row[8] - l.pitch).abs()));
     }
@@ -218,8 +221,7 @@ fn defaults_and_synonyms() {
         a.extend_from_slice(extra);
         ok(&leverarm(dir.path(), &a))
     };
-    // default: threshold strategy (starts in mechanical + low-pass), array source with a
-    // layout
+    // default: threshold strategy (starts in mechanical + low-pass), array source with a layout
     let default = with(&["--preset", "config1", "--arm", "0.05"]);
     let bound = 0.2f64.to_radians().to_string();
     let explicit = with(&[
@@ -243,6 +245,8 @@ fn defaults_and_synonyms() {
         "2",
         "--max-period",
         "200",
+        "--body-axes",
+        "right-forward-up",
     ]);
     assert_eq!(default, explicit);
     let out = parse_output(&default);
@@ -250,6 +254,7 @@ fn defaults_and_synonyms() {
         out.modes.iter().all(|m| m == "mechanical-low-pass"),
         "still deciding"
     );
+    assert!(out.statuses.iter().all(|s| s == "valid"));
     // the filters start settled on the first row's f − ω̇ × r − ω × (ω × r), which perfect
     // sensors make the truth, and that is also what the mechanical + low-pass mode feeds
     // them: the first output is the truth, where low-pass would have kept a centripetal term
@@ -262,8 +267,29 @@ fn defaults_and_synonyms() {
     // ω̇ comes from the array
     let (_, ewd, _) = worst(&out, &run, 0);
     assert!(ewd < 1e-9, "{ewd}");
-    // without a layout: differentiate
-    assert_eq!(with(&[]), with(&["--tangential", "differentiate"]));
+    // without a layout: differentiate, whose first row has no ω̇ yet and says so
+    let differentiated = with(&["--tangential", "differentiate"]);
+    assert_eq!(with(&[]), differentiated);
+    let d = parse_output(&differentiated);
+    assert_eq!(d.statuses[0], "warming-up");
+    assert_eq!(d.rows[0][4..7], [0.0; 3]);
+    assert!(d.statuses[1..].iter().all(|s| s == "valid"));
+    // levelling in the FRD convention: the same force, other angles
+    let frd = parse_output(&with(&[
+        "--preset",
+        "config1",
+        "--arm",
+        "0.05",
+        "--body-axes",
+        "forward-right-down",
+    ]));
+    let paper = parse_output(&default);
+    for (a, b) in frd.rows.iter().zip(&paper.rows) {
+        assert_eq!(a[..7], b[..7]);
+        let f = V3::new(a[1], a[2], a[3]);
+        let l = level(&f, BodyAxes::ForwardRightDown);
+        assert_eq!([a[7], a[8]], [l.roll, l.pitch]);
+    }
     // none and low-pass are synonyms, and report ω̇ as zero
     let none = with(&["--tangential", "none"]);
     assert_eq!(none, with(&["--tangential", "low-pass"]));
@@ -495,24 +521,28 @@ fn bad_inputs_are_one_line_errors_without_output() {
     for (extra, needles) in [
         (
             vec!["--cutoff", "150"],
-            vec!["--cutoff", "below Nyquist", "100"],
+            vec!["--cutoff", "below half of --rate", "100 Hz"],
         ),
         (
             vec!["--cutoff", "0"],
-            vec!["'--cutoff <HZ>'", "finite and positive"],
+            vec!["'--cutoff <HZ>'", "must be in [1e-6, 10000000] Hz"],
         ),
         (vec!["--order", "9"], vec!["'--order <N>'", "from 1 to 8"]),
         (
             vec!["--gyro-error-bound", "-1e-3"],
-            vec!["'--gyro-error-bound <RAD_S>'", "non-negative"],
+            vec!["'--gyro-error-bound <RAD_S>'", "must be in [0, 100] rad/s"],
         ),
         (
             vec!["--max-period", "0.01"],
-            vec!["--max-period", "max_period must be in [0.02"],
+            vec!["--max-period", "at least four sample intervals", "0.02 s"],
         ),
         (
             vec!["--trust-periods", "9"],
-            vec!["--trust-periods", "trust_periods must be in [1, 9), got 9"],
+            vec!["'--trust-periods <N>'", "from 1 to 8"],
+        ),
+        (
+            vec!["--body-axes", "ned"],
+            vec!["invalid value 'ned' for '--body-axes"],
         ),
         (
             vec!["--centripetal", "fast"],
@@ -530,8 +560,8 @@ fn bad_inputs_are_one_line_errors_without_output() {
         input_error(&run_cli(&args("good.csv", &extra)), &needles);
     }
     for (rate, needle) in [
-        ("0", "finite and positive"),
-        ("-5", "finite and positive"),
+        ("0", "must be in [0.001, 10000000] Hz"),
+        ("-5", "must be in"),
         ("nan", "not finite"),
     ] {
         let mut a = args("good.csv", &[]);

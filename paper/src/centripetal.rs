@@ -16,12 +16,12 @@ use super::Settings;
 use super::Staging;
 use super::plot::{Axis, GREY, INK, Legend, Mark, PALETTE, Panel, Series, render};
 use super::table::{Cell, Table};
-use crate::CliError;
+use crate::PaperError;
 use leverarm::centripetal::{
-    CentripetalMode, FrequencyThreshold, FrequencyThresholdConfig, LowPass, MechanicalLowPass,
+    CentripetalMode, FrequencyThresholdConfig, LowPassConfig, MechanicalLowPassConfig,
     SimulationSettings, ThresholdProblem, simulate_dc_residual,
 };
-use leverarm::filter::ButterworthLowPass;
+use leverarm::filter::LowPassSpec;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
@@ -78,7 +78,7 @@ struct Simulated {
     switches_while_averaging: usize,
 }
 
-fn problem(amplitude_deg: f64, settings: &Settings) -> Result<ThresholdProblem, CliError> {
+fn problem(amplitude_deg: f64, settings: &Settings) -> Result<ThresholdProblem, PaperError> {
     let [x, y, z] = settings.outer_lever_arm_m;
     ThresholdProblem::from_degrees(
         amplitude_deg,
@@ -86,29 +86,24 @@ fn problem(amplitude_deg: f64, settings: &Settings) -> Result<ThresholdProblem, 
         Vector3::new(x, y, z),
         Vector3::repeat(settings.gyro_constant_error_deg_s),
     )
-    .map_err(|e| CliError::Compute(format!("fig. 6: {e}")))
+    .map_err(|e| PaperError::Compute(format!("fig. 6: {e}")))
 }
 
-fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, CliError> {
-    let err = |e: &dyn std::fmt::Display| CliError::Compute(format!("fig. 6 at {hz} Hz: {e}"));
+fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, PaperError> {
+    let err = |e: &dyn std::fmt::Display| PaperError::Compute(format!("fig. 6 at {hz} Hz: {e}"));
     let fs = (20.0 * hz).max(20.0);
-    let filter = ButterworthLowPass::new(LPF_ORDER, LPF_CUTOFF_HZ, fs).map_err(|e| err(&e))?;
+    let filter = LowPassSpec::new(LPF_ORDER, LPF_CUTOFF_HZ).map_err(|e| err(&e))?;
     let r = *p.lever_arm();
     let dw = *p.gyro_error();
     let bound = dw.abs();
     let vibration = p.vibration(TAU * hz);
-    let set = SimulationSettings {
-        sample_rate: fs,
-        settle_time: SETTLE_S,
-        periods: (20.0 * hz).ceil().max(1.0) as u32,
-    };
-    let lp = simulate_dc_residual(&LowPass::new(filter), &vibration, &r, &dw, &set)
+    let set = SimulationSettings::new(fs, SETTLE_S, (20.0 * hz).ceil().max(1.0) as u32);
+    let lp = simulate_dc_residual::<f64, _>(&LowPassConfig::new(filter), &vibration, &r, &dw, &set)
         .map_err(|e| err(&e))?;
-    let ml = MechanicalLowPass::new(r, filter).map_err(|e| err(&e))?;
-    let me = simulate_dc_residual(&ml, &vibration, &r, &dw, &set).map_err(|e| err(&e))?;
-    let cfg = FrequencyThresholdConfig::new(r, bound);
-    let th = FrequencyThreshold::new(cfg, filter).map_err(|e| err(&e))?;
-    let t = simulate_dc_residual(&th, &vibration, &r, &dw, &set).map_err(|e| err(&e))?;
+    let ml = MechanicalLowPassConfig::new(filter);
+    let me = simulate_dc_residual::<f64, _>(&ml, &vibration, &r, &dw, &set).map_err(|e| err(&e))?;
+    let th = FrequencyThresholdConfig::new(filter, bound);
+    let t = simulate_dc_residual::<f64, _>(&th, &vibration, &r, &dw, &set).map_err(|e| err(&e))?;
     Ok(Simulated {
         low_pass: lp.dc.norm(),
         mechanical: me.dc.norm(),
@@ -122,7 +117,7 @@ fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, CliError> {
 ///
 /// # Errors
 /// Write or drawing errors.
-pub fn run(settings: &Settings, staging: &mut Staging) -> Result<Fig6, CliError> {
+pub fn run(settings: &Settings, staging: &mut Staging) -> Result<Fig6, PaperError> {
     let amps = &settings.fig6_amplitudes_deg;
     let problems = amps
         .iter()
