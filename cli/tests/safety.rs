@@ -393,8 +393,9 @@ fn invalid_utf8_in_an_unused_column_is_not_an_error() {
 // interrupted runs, outputs that cannot fit, a closed stderr
 // ------------------------------------------------------------------------------------------
 
-/// Start a long simulation into `dir/out.csv`, wait for its temporary file, send `signal`
-/// and check that nothing is left behind.
+/// Start a long simulation into `dir/out.csv` (5 million rows, about 2 GB if it ran to the
+/// end: small enough to pass the free-space check), wait for its temporary file, send
+/// `signal` and check that nothing is left behind.
 fn interrupt(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -404,7 +405,7 @@ fn interrupt(signal: &str) {
             "--scenario",
             "high-dynamic",
             "--duration",
-            "1e6",
+            "5e4",
             "--rate",
             "100",
             "--seed",
