@@ -19,6 +19,10 @@
 //!   `w = w(ω)`, a nonlinear constraint that a linear estimator does not exploit; its bound
 //!   can be lower.)
 
+mod fused;
+
+pub use fused::{FusedBudget, ThetaCovariance, ThetaStd, fused_cramer_rao_bound, theta_block};
+
 use crate::error::{ParameterError, Requirement, ShapeError, SolveError};
 use crate::model::{gyro_jacobian_row, reading};
 use crate::solve::Design;

@@ -308,6 +308,19 @@ pub enum SolveError {
         /// Every rank decided, the observable directions and the mode.
         observability: Box<crate::solve::Observability>,
     },
+    /// The body rate ω is not identifiable where fused estimation needs it from the
+    /// accelerometer array alone: a fused design without a gyro whose array cannot determine
+    /// ω at a generic rate, or a Cramér–Rao bound at a rate where no gyro channel covers a
+    /// direction the array does not see. `rate_rank` is the rank (of 3) of the array's
+    /// information about ω (`docs/fused.md`).
+    #[error(
+        "the body rate is not identifiable from the accelerometer array: its information about \
+         ω has rank {rate_rank} of 3 (a gyro triad in range would supply the rest)"
+    )]
+    RateNotIdentifiable {
+        /// Rank of the array's information about ω (0 to 2).
+        rate_rank: usize,
+    },
     /// A numerical factorisation failed (did not converge, or gave a singular or non-finite
     /// factor), naming which.
     #[error("numerical factorisation failed: {stage}")]

@@ -39,6 +39,9 @@ mod differentiate;
 #[cfg(feature = "std")]
 mod estimator;
 mod fixed;
+mod fused;
+#[cfg(feature = "design")]
+mod fused_design;
 mod kernel;
 #[cfg(feature = "design")]
 mod noise;
@@ -50,6 +53,16 @@ pub use differentiate::{DifferentiatorState, GyroDifferentiator};
 #[cfg(feature = "std")]
 pub use estimator::Estimator;
 pub use fixed::{EstimatorError, FixedEstimator};
+#[cfg(feature = "std")]
+pub use fused::FusedEstimator;
+pub use fused::{
+    FixedFusedEstimator, FusedCore, FusedEstimate, FusedInput, FusedReport, FusedSolver,
+    FusedState, GyroModel, SignSource,
+};
+#[cfg(feature = "design")]
+pub(crate) use fused_design::subset_information;
+#[cfg(feature = "design")]
+pub use fused_design::{FusedDesign, FusedObservability, FusedOptions, GyroTriad};
 #[cfg(feature = "design")]
 pub use noise::AccelNoise;
 
