@@ -466,3 +466,364 @@ fn gyro_free_monte_carlo_attains_the_bound() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// 4. |ω| → 0: the array carries no information about ω and fused = gyro-aided.
+// ---------------------------------------------------------------------------------------
+
+/// As |ω| → 0 the array's information about ω vanishes as |ω|², so the fused estimate tends
+/// to the gyro-aided one (ω from the gyro, (f, ω̇) by the gyro-aided least squares at it).
+/// The iteration starts at the gyro reading y and weighs the array by its information at
+/// the rates it visits, |y| ≲ |ω| + 3 σ_gyro; with ρ = σ_gyro √λ_max(I_array) there (the
+/// array's share, in standard deviations) the fused ω moves from the gyro by about ρ σ_gyro
+/// and ω̇, f by less. Checked: every difference below 6 ρ of its standard deviation over 500
+/// noisy samples per rate, and the differences shrink with the rate, to a floor of a few
+/// per cent of a standard deviation set by the gyro's own noise.
+#[test]
+fn agrees_with_the_gyro_aided_design_as_the_rate_vanishes() {
+    let layout = tetrahedron(0.1).unwrap();
+    let d = design(&layout, &[gyro()]);
+    let aided = d.linear().estimator();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut first = None;
+    for rate in [1.0, 1e-1, 1e-2, 1e-3] {
+        let dir = V3::new(0.2, 0.9, -0.4).normalize();
+        let omega = dir * rate;
+        let b = FusedBudget::new(&d, &omega).unwrap();
+        let visited = FusedBudget::new(&d, &(dir * (rate + 3.0 * SIGMA_G))).unwrap();
+        let rho = SIGMA_G / visited.array_only_omega_std.unwrap().min();
+        let wd = V3::new(1.0, -2.0, 0.5);
+        let f = V3::new(0.0, 0.1, 9.8);
+        let clean = readings(&layout, &f, &omega, &wd);
+        let mut worst: f64 = 0.0;
+        for _ in 0..500 {
+            let a: Vec<f64> = clean
+                .iter()
+                .map(|x| x + SIGMA_A * gauss(&mut rng))
+                .collect();
+            let y = omega + gauss3(&mut rng) * SIGMA_G;
+            let e = d.estimator().estimate(&a, &[y], None);
+            let g = aided.estimate(&a, &y);
+            let std = b.gyro_aided_std.unwrap();
+            worst = worst
+                .max((e.omega - y).component_div(&std.omega).amax())
+                .max(
+                    (e.angular_acceleration - g.angular_acceleration)
+                        .component_div(&std.angular_acceleration)
+                        .amax(),
+                )
+                .max(
+                    (e.force - g.force.unwrap())
+                        .component_div(&std.force)
+                        .amax(),
+                );
+        }
+        eprintln!("|ω| = {rate:e}: ρ = {rho:.2e}, worst difference {worst:.2e} std");
+        assert!(
+            worst <= 6.0 * rho,
+            "|ω| = {rate}: {worst:e} > 6 ρ = {:e}",
+            6.0 * rho
+        );
+        let first = *first.get_or_insert(worst);
+        assert!(worst <= first);
+    }
+    assert!(
+        first.is_some_and(|w: f64| w > 0.1),
+        "at 1 rad/s the array matters"
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// 5. Gyro saturation.
+// ---------------------------------------------------------------------------------------
+
+/// A gyro that clips at `range`: the reading of each channel is limited to `±range`.
+fn clip(y: V3, range: f64) -> V3 {
+    y.map(|c| c.clamp(-range, range))
+}
+
+/// The spin-up of the issue: from rest to 3000 °/s in 2 s about a tilted axis, sampled at
+/// 1 kHz, with a gyro of range 2000 °/s whose z channel clips from 1.4 s on (the x and y
+/// channels stay in range). While it clips the clipped channel is dropped, the array
+/// carries ω about z, and the errors of ω and ω̇ stay within the Cramér–Rao bound of the
+/// channels in range: their RMS over the clipping samples, per component in units of the
+/// per-sample bound, is below 3 (the requirement; an efficient estimator gives ≈ 1, printed)
+/// and no single error exceeds 6 of its standard deviations. The gyro-aided design, fed the
+/// clipped reading, is off by up to 17 rad/s.
+#[test]
+fn spin_up_past_the_gyro_range() {
+    let layout = tetrahedron(0.1).unwrap();
+    let range = 2000f64.to_radians();
+    let d = design(&layout, &[gyro().with_range(range).unwrap()]);
+    let aided = d.linear().estimator();
+    let axis = V3::new(0.25, -0.15, 0.95).normalize();
+    let (top, seconds, fs) = (3000f64.to_radians(), 2.0, 1000.0);
+    let alpha = axis * (top / seconds);
+    let f = V3::new(0.2, -0.1, 9.8);
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let est = d.estimator();
+    let mut state = est.init();
+    let (mut sq_w, mut sq_wd, mut count) = (V3::zeros(), V3::zeros(), 0usize);
+    let (mut worst, mut aided_worst): (f64, f64) = (0.0, 0.0);
+    for k in 0..=(seconds * fs) as usize {
+        let omega = alpha * (k as f64 / fs);
+        let a: Vec<f64> = readings(&layout, &f, &omega, &alpha)
+            .iter()
+            .map(|x| x + SIGMA_A * gauss(&mut rng))
+            .collect();
+        let y = clip(omega + gauss3(&mut rng) * SIGMA_G, range);
+        let e = est.step(
+            &mut state,
+            FusedInput {
+                readings: &a,
+                gyro: &[y],
+            },
+        );
+        assert!(e.report.is_ok(), "sample {k}: {:?}", e.report);
+        if e.report.saturated_channels == 0 {
+            continue;
+        }
+        assert_eq!(e.report.sign, SignSource::SaturatedGyro);
+        let used = d.channels_in_range(&[y]);
+        let b = FusedBudget::with_channels(&d, &omega, &used).unwrap();
+        let zw = (e.omega - omega).component_div(&b.crb_std.omega);
+        let zwd = (e.angular_acceleration - alpha).component_div(&b.crb_std.angular_acceleration);
+        sq_w += zw.component_mul(&zw);
+        sq_wd += zwd.component_mul(&zwd);
+        worst = worst.max(zw.amax()).max(zwd.amax());
+        count += 1;
+        aided_worst = aided_worst.max((aided.estimate(&a, &y).angular_acceleration - alpha).norm());
+        aided_worst = aided_worst.max((y - omega).norm());
+    }
+    let rms_w = (sq_w / count as f64).map(f64::sqrt);
+    let rms_wd = (sq_wd / count as f64).map(f64::sqrt);
+    eprintln!(
+        "spin-up: {count} clipping samples; RMS error / CRB: ω {rms_w:.3?}, ω̇ {rms_wd:.3?}; \
+         worst {worst:.2} σ; gyro-aided on the clipped gyro: worst error {aided_worst:.1}"
+    );
+    assert!(count > 500, "{count}");
+    assert!(rms_w.max() <= 3.0 && rms_wd.max() <= 3.0);
+    assert!(worst <= 6.0);
+    assert!(aided_worst > 10.0);
+}
+
+/// Every channel clipped (a 500 °/s gyro at up to 3000 °/s about (1, 1, 1)): the gyro-free
+/// nonlinear mode, the sign from the clipped channels, the errors within the array-only
+/// bound as in [`spin_up_past_the_gyro_range`].
+#[test]
+fn every_channel_clipped_is_the_gyro_free_mode() {
+    let layout = tetrahedron(0.1).unwrap();
+    let range = 500f64.to_radians();
+    let d = design(&layout, &[gyro().with_range(range).unwrap()]);
+    let axis = -V3::new(1.0, 1.0, 1.0).normalize();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let f = V3::new(0.0, 0.0, 9.8);
+    let wd = V3::new(2.0, 0.0, -1.0);
+    let (mut sq, mut count) = (V3::zeros(), 0usize);
+    for k in 0..400 {
+        let omega = axis * (20.0 + 0.08 * k as f64); // 20 to 52 rad/s, every channel > 8.7
+        let a: Vec<f64> = readings(&layout, &f, &omega, &wd)
+            .iter()
+            .map(|x| x + SIGMA_A * gauss(&mut rng))
+            .collect();
+        let y = clip(omega + gauss3(&mut rng) * SIGMA_G, range);
+        // no previous estimate: the clipped channels alone say which sign
+        let e = d.estimator().estimate(&a, &[y], None);
+        assert!(e.report.is_ok(), "{:?}", e.report);
+        assert_eq!(e.report.saturated_channels, 3);
+        assert_eq!(e.report.sign, SignSource::SaturatedGyro);
+        let b = FusedBudget::with_channels(&d, &omega, &[[false; 3]]).unwrap();
+        let z = (e.omega - omega).component_div(&b.crb_std.omega);
+        sq += z.component_mul(&z);
+        count += 1;
+    }
+    let rms = (sq / count as f64).map(f64::sqrt);
+    eprintln!("every channel clipped: RMS error / CRB of ω {rms:.3?}");
+    assert!(rms.max() <= 3.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// 6. Identifiability: when ω is not observable, say so and fall back.
+// ---------------------------------------------------------------------------------------
+
+/// The paper's configuration 2 has N = 6 = rank [F T]: the array says nothing about ω. With
+/// a gyro channel clipped, ω is not observable in that sample: the output is the gyro-aided
+/// solution at the reading as read, flagged.
+#[test]
+fn unobservable_samples_fall_back_to_the_gyro_aided_solution() {
+    let layout = leverarm::array::config2(0.05).unwrap();
+    let range = 1.0;
+    let d = design(&layout, &[gyro().with_range(range).unwrap()]);
+    assert_eq!(d.observability().reduced_rank, 0);
+    assert_eq!(d.observability().rate_rank, 0);
+    let omega = V3::new(2.0, 0.3, -0.2);
+    let wd = V3::new(1.0, 2.0, 3.0);
+    let a = readings(&layout, &V3::new(0.0, 0.0, 9.8), &omega, &wd);
+    let y = clip(omega, range);
+    let e = d.estimator().estimate(&a, &[y], None);
+    assert!(!e.report.observable && e.report.fallback && !e.report.is_ok());
+    assert_eq!(e.omega, y);
+    let g = d.linear().estimator().estimate(&a, &y);
+    assert!((e.angular_acceleration - g.angular_acceleration).norm() < 1e-9);
+    assert!((e.force - g.force.unwrap()).norm() < 1e-9);
+    // in range, the same layout is plainly gyro-aided
+    let d = design(&layout, &[gyro()]);
+    let e = d.estimator().estimate(&a, &[omega], None);
+    assert!(e.report.is_ok());
+    assert!((e.angular_acceleration - wd).norm() < 1e-9);
+}
+
+/// Twelve sensors in one plane (z = 0): `[F T]` projects out the centripetal products with
+/// z, and the array sees only three of them (reduced rank 3). Without a gyro ω is observable
+/// at a generic rate, but not at a low one: at 0.05 rad/s the array cannot tell the rate from
+/// zero (flagged not observable), at 20 rad/s it can.
+#[test]
+fn coplanar_layout_at_low_rate_is_not_observable() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let sensors: Vec<Accelerometer> = (0..12)
+        .map(|_| {
+            let p = V3::new(
+                rng.random_range(-0.1..0.1),
+                rng.random_range(-0.1..0.1),
+                0.0,
+            );
+            Accelerometer::new(p, unit(&mut rng)).unwrap()
+        })
+        .collect();
+    let layout = Layout::new(sensors).unwrap();
+    let d = design(&layout, &[]);
+    assert_eq!(d.observability().reduced_rank, 3);
+    assert!(!d.observability().linear_start);
+    let dir = V3::new(0.5, -0.3, 0.8).normalize();
+    let f = V3::new(0.0, 0.0, 9.8);
+    for (rate, observable) in [(0.05, false), (20.0, true)] {
+        let omega = dir * rate;
+        let mut flagged = 0;
+        for _ in 0..50 {
+            let a: Vec<f64> = readings(&layout, &f, &omega, &V3::zeros())
+                .iter()
+                .map(|x| x + SIGMA_A * gauss(&mut rng))
+                .collect();
+            let e = d.estimator().estimate(&a, &[], Some(&omega));
+            if !e.report.observable {
+                flagged += 1;
+                assert!(!e.report.fallback, "no gyro to fall back to");
+            }
+        }
+        if observable {
+            assert_eq!(flagged, 0, "|ω| = {rate}");
+        } else {
+            assert_eq!(flagged, 50, "|ω| = {rate}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// 7. Design: errors, observability, the bound's limiting cases.
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn design_errors_name_what_is_wrong() {
+    use leverarm::SolveError;
+    // without a gyro a generic layout of fewer than 12 sensors cannot determine ω
+    let mut rng = ChaCha8Rng::seed_from_u64(10);
+    let layout = random_layout(&mut rng, 8, 0.1);
+    let e = FusedDesign::gyro_free(&layout, &AccelNoise::Default(SIGMA_A)).unwrap_err();
+    assert!(
+        matches!(e, SolveError::RateNotIdentifiable { rate_rank: 2 }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("rank 2 of 3"), "{e}");
+    // fewer than 6 sensors: the linear part is not identifiable
+    let small = random_layout(&mut rng, 5, 0.1);
+    let e = FusedDesign::with_gyro(&small, &AccelNoise::Default(SIGMA_A), gyro()).unwrap_err();
+    assert!(matches!(e, SolveError::NotIdentifiable { .. }), "{e}");
+    // gyro parameters
+    assert_eq!(GyroTriad::new(0.0).unwrap_err().field, "gyro noise_std");
+    assert_eq!(gyro().with_range(-1.0).unwrap_err().field, "gyro range");
+    let e = GyroTriad::with_covariance(Matrix3::new(1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0))
+        .unwrap_err();
+    assert_eq!(e.field, "gyro covariance");
+    let mut asym = Matrix3::identity();
+    asym[(0, 1)] = 0.5;
+    assert!(GyroTriad::with_covariance(asym).is_err());
+    assert_eq!(
+        FusedOptions::default()
+            .with_max_iterations(0)
+            .unwrap_err()
+            .field,
+        "max_iterations"
+    );
+    assert_eq!(
+        FusedOptions::default()
+            .with_tolerance(0.0)
+            .unwrap_err()
+            .field,
+        "tolerance"
+    );
+    // the bound: the channel list must fit, and without a gyro ω = 0 is not identifiable
+    let t = design(&tetrahedron(0.1).unwrap(), &[]);
+    assert!(matches!(
+        budget_at(&t, &V3::zeros()),
+        Err(SolveError::RateNotIdentifiable { .. })
+    ));
+    assert!(matches!(
+        leverarm::budget::fused_cramer_rao_bound(&t, &V3::x(), &[[true; 3]]),
+        Err(SolveError::Shape(_))
+    ));
+}
+
+fn budget_at(d: &FusedDesign, omega: &V3) -> Result<FusedBudget, leverarm::SolveError> {
+    FusedBudget::new(d, omega)
+}
+
+/// At ω = 0 the centripetal terms have no derivative, so the bound splits: ω from the gyro
+/// alone (its covariance Q), and (ω̇, f) exactly the bound of the linear gyro-aided model —
+/// which the gyro-aided design attains, so the gain is 1 there. With an array that sees
+/// nothing of ω (configuration 2) that holds at every rate for ω.
+#[test]
+fn the_bound_reduces_to_the_gyro_aided_one() {
+    let layout = tetrahedron(0.1).unwrap();
+    let q = Matrix3::new(1e-4, 2e-5, 0.0, 2e-5, 2e-4, 0.0, 0.0, 0.0, 5e-5);
+    let d = design(&layout, &[GyroTriad::with_covariance(q).unwrap()]);
+    let b = budget_at(&d, &V3::zeros()).unwrap();
+    let rel = |a: &Matrix3<f64>, b: &Matrix3<f64>| (a - b).norm() / b.norm();
+    assert!(rel(&b.omega_covariance(), &q) < 1e-9);
+    let linear = d.linear();
+    assert!(rel(&b.wdot_covariance(), linear.wdot_covariance()) < 1e-9);
+    assert!(rel(&b.force_covariance(), linear.force_covariance().unwrap()) < 1e-9);
+    let gain = b.gain.unwrap();
+    for g in [gain.omega, gain.angular_acceleration, gain.force] {
+        assert!((g - V3::repeat(1.0)).amax() < 1e-6, "{g:?}");
+    }
+    // at a rate the array helps: the bound is below the gyro-aided covariance
+    let b = budget_at(&d, &V3::new(10.0, -5.0, 20.0)).unwrap();
+    let gain = b.gain.unwrap();
+    assert!(gain.omega.min() > 1.5 && gain.angular_acceleration.min() >= 1.0 - 1e-9);
+    // configuration 2: ω is the gyro's whatever the rate
+    let c2 = design(
+        &leverarm::array::config2(0.05).unwrap(),
+        &[GyroTriad::with_covariance(q).unwrap()],
+    );
+    let b = budget_at(&c2, &V3::new(10.0, -5.0, 20.0)).unwrap();
+    assert!(rel(&b.omega_covariance(), &q) < 1e-9);
+    assert!(b.array_only_omega_std.is_none());
+    assert!((b.gain.unwrap().angular_acceleration - V3::repeat(1.0)).amax() < 1e-6);
+}
+
+/// Two triads: their information adds, and the fallback rate is the information-weighted
+/// mean of the readings.
+#[test]
+fn two_triads_add_their_information() {
+    let layout = tetrahedron(0.1).unwrap();
+    let (g1, g2) = (GyroTriad::new(0.01).unwrap(), GyroTriad::new(0.02).unwrap());
+    let d = design(&layout, &[g1, g2]);
+    let b = budget_at(&d, &V3::zeros()).unwrap();
+    let expect = 1.0 / (1.0 / 0.01f64.powi(2) + 1.0 / 0.02f64.powi(2));
+    assert!((b.omega_covariance()[(0, 0)] / expect - 1.0).abs() < 1e-9);
+    let omega = V3::new(0.5, 0.2, -0.1);
+    let a = readings(&layout, &V3::zeros(), &omega, &V3::zeros());
+    let e = d.estimator().estimate(&a, &[omega, omega], None);
+    assert!(e.report.is_ok() && e.report.gyro_channels == 6);
+    assert!((e.omega - omega).norm() < 1e-12);
+}
