@@ -6,6 +6,7 @@
 //! | [`LowPassOnly`] ([`LowPassOnlyConfig`]) | none: nothing is subtracted | the tangential term, to be removed by the centripetal strategy's low-pass filter; its DC (a constant ω̇) stays (§2.1) |
 //! | [`Differentiated`] ([`DifferentiatedConfig`]) | first differences of the gyro (eq. 9) | noise of variance `2Q/ΔT²` (eq. 11) |
 //! | [`ArraySolved`] | any [`AngularAccelSolver`] on the accelerometer array: a designed estimator, gyro-free or gyro-aided, or the paper's closed forms (eq. 24, 26) | its error budget ([`crate::budget`], feature `design`) |
+//! | [`FusedSource`] | any [`FusedSolver`]: ω, ω̇ and f by maximum likelihood from the array and the gyro (`docs/fused.md`); its ω also feeds the centripetal strategy ([`TangentialSource::rate`]) | the fused Cramér–Rao bound ([`crate::budget::FusedBudget`], feature `design`) |
 //!
 //! A source is a [`Process`] from [`TangentialInput`] (the gyro rate and the array readings)
 //! to `Option<ω̇>`, built by the compensator from a [`BuildTangential`] configuration and its
@@ -15,7 +16,10 @@
 
 use crate::error::{ParameterError, ShapeError};
 use crate::process::{Finite, Process};
-use crate::solve::{AngularAccelSolver, DifferentiatorState, GyroDifferentiator};
+use crate::solve::{
+    AngularAccelSolver, DifferentiatorState, FusedEstimate, FusedSolver, FusedState,
+    GyroDifferentiator,
+};
 use crate::stream::Stream;
 use core::marker::PhantomData;
 use nalgebra::{RealField, Vector3};
@@ -244,6 +248,106 @@ impl<S: AngularAccelSolver> TangentialSource<S::Scalar> for ArraySolved<S> {
     }
     fn name(&self) -> &'static str {
         "array"
+    }
+}
+
+/// ω̇ and ω from a fused maximum-likelihood estimator on the array and the gyro
+/// (`docs/fused.md`): any [`FusedSolver`] with at most one gyro triad (the compensator's
+/// sample carries one gyro rate; a gyro-free design ignores it), a
+/// [`FusedEstimator`](crate::solve::FusedEstimator) or a
+/// [`FixedFusedEstimator`](crate::solve::FixedFusedEstimator). Its [`TangentialSource::rate`]
+/// is the fused ω, so the compensator removes the centripetal and the tangential terms with
+/// one consistent solution; at high rates, where the array knows ω better than the gyro, that
+/// beats the gyro's ω. The state keeps the last estimate (the warm start and the sign of the
+/// next, and its [`FusedReport`](crate::solve::FusedReport)). Its own configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FusedSource<S> {
+    solver: S,
+}
+
+/// The state of a [`FusedSource`]: the fused estimator's state and the last estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FusedSourceState<T: RealField + Copy> {
+    fused: FusedState<T>,
+    last: Option<FusedEstimate<T>>,
+}
+
+impl<T: RealField + Copy> FusedSourceState<T> {
+    /// The last estimate (ω, ω̇, f and its report), if any sample was solved.
+    pub fn last(&self) -> Option<&FusedEstimate<T>> {
+        self.last.as_ref()
+    }
+}
+
+impl<S: FusedSolver> FusedSource<S> {
+    /// The source for `solver`.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming `solver sensors` (none) or `solver gyros` (more than one
+    /// triad: the compensator's sample has one gyro rate).
+    pub fn new(solver: S) -> Result<Self, ShapeError> {
+        if solver.sensors() == 0 {
+            return Err(ShapeError::new("solver sensors", 1, 0));
+        }
+        if solver.gyros() > 1 {
+            return Err(ShapeError::new("solver gyros", 1, solver.gyros()));
+        }
+        Ok(Self { solver })
+    }
+
+    /// The solver.
+    pub fn solver(&self) -> &S {
+        &self.solver
+    }
+}
+
+impl<S: FusedSolver + Clone> BuildTangential<S::Scalar> for FusedSource<S> {
+    type Source = Self;
+    fn build(&self, _: &Stream<S::Scalar>) -> Result<Self, ParameterError> {
+        Ok(self.clone())
+    }
+}
+
+impl<S: FusedSolver> Process for FusedSource<S> {
+    type Input<'a> = TangentialInput<'a, S::Scalar>;
+    type Output = Option<Vector3<S::Scalar>>;
+    type State = FusedSourceState<S::Scalar>;
+    fn init(&self) -> Self::State {
+        FusedSourceState {
+            fused: FusedState::default(),
+            last: None,
+        }
+    }
+    #[inline]
+    fn step(
+        &self,
+        state: &mut Self::State,
+        input: TangentialInput<'_, S::Scalar>,
+    ) -> Option<Vector3<S::Scalar>> {
+        let gyro = if self.solver.gyros() == 1 {
+            core::slice::from_ref(&input.omega_gyro)
+        } else {
+            &[]
+        };
+        let e = self
+            .solver
+            .estimate(input.array, gyro, state.fused.previous());
+        state.fused.record(&e);
+        state.last = Some(e);
+        Some(e.angular_acceleration)
+    }
+}
+
+impl<S: FusedSolver> TangentialSource<S::Scalar> for FusedSource<S> {
+    fn array_len(&self) -> usize {
+        self.solver.sensors()
+    }
+    fn name(&self) -> &'static str {
+        "fused"
+    }
+    /// The fused ω of the last sample.
+    fn rate(&self, state: &Self::State) -> Option<Vector3<S::Scalar>> {
+        state.last.map(|e| e.omega)
     }
 }
 

@@ -826,4 +826,74 @@ fn two_triads_add_their_information() {
     let e = d.estimator().estimate(&a, &[omega, omega], None);
     assert!(e.report.is_ok() && e.report.gyro_channels == 6);
     assert!((e.omega - omega).norm() < 1e-12);
+    // the compensator's sample has one gyro rate: a two-triad design cannot be its source
+    let err = leverarm::tangential::FusedSource::new(d.estimator().clone()).unwrap_err();
+    assert_eq!((err.field, err.got), ("solver gyros", 2));
+}
+
+// ---------------------------------------------------------------------------------------
+// 8. The compensator takes its ω from the fused estimate.
+// ---------------------------------------------------------------------------------------
+
+/// RMS error of the compensated specific force (m/s², per component, over `samples`) at a
+/// constant rate `rate` about a tilted axis, for the mechanical strategy fed (a) by the
+/// gyro-aided array source with the gyro's ω and (b) by the fused source with its own ω.
+fn compensated_force_errors(rate: f64, samples: usize) -> (f64, f64) {
+    use leverarm::centripetal::MechanicalConfig;
+    use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
+    use leverarm::stream::Stream;
+    use leverarm::tangential::{ArraySolved, FusedSource};
+    let layout = tetrahedron(0.1).unwrap();
+    let d = design(&layout, &[gyro()]);
+    let r = V3::new(0.7, -0.4, 1.1);
+    let stream = Stream::new(r, 200.0).unwrap();
+    let aided = LeverArmCompensator::new(
+        stream,
+        MechanicalConfig,
+        ArraySolved::new(d.linear().estimator().clone()).unwrap(),
+    )
+    .unwrap();
+    let fused = LeverArmCompensator::new(
+        stream,
+        MechanicalConfig,
+        FusedSource::new(d.estimator().clone()).unwrap(),
+    )
+    .unwrap();
+    let (mut sa, mut sf) = (aided.init(), fused.init());
+    let omega = V3::new(0.3, 0.5, -0.8).normalize() * rate;
+    let wd = V3::new(2.0, -1.0, 0.5);
+    let f = V3::new(0.3, 0.1, 9.8);
+    let f_p = leverarm::kinematics::transfer_to_point(&f, &omega, &wd, &r);
+    let clean = readings(&layout, &f, &omega, &wd);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut ea, mut ef) = (0.0, 0.0);
+    for _ in 0..samples {
+        let a: Vec<f64> = clean
+            .iter()
+            .map(|x| x + SIGMA_A * gauss(&mut rng))
+            .collect();
+        let y = omega + gauss3(&mut rng) * SIGMA_G;
+        let triad = f_p + gauss3(&mut rng) * 1e-3;
+        let oa = aided.step(&mut sa, CompensatorSample::new(y, triad, &a));
+        let of = fused.step(&mut sf, CompensatorSample::new(y, triad, &a));
+        ea += (oa.force - f).norm_squared();
+        ef += (of.force - f).norm_squared();
+        assert!(sf.tangential().last().unwrap().report.is_ok());
+    }
+    let n = 3.0 * samples as f64;
+    ((ea / n).sqrt(), (ef / n).sqrt())
+}
+
+/// The fused source's ω beats the gyro's in the compensated force at high rates, where the
+/// centripetal term's sensitivity to ω, 2 |ω| |r|, amplifies the gyro's noise and the array
+/// knows ω better (at 20 rad/s the force error drops by the bound's gain, ≈ 3); at low rates
+/// the two agree (the array adds nothing, the gain is ≈ 1).
+#[test]
+fn fused_rate_beats_the_gyro_in_the_compensated_force() {
+    let (aided, fused) = compensated_force_errors(20.0, 2000);
+    eprintln!("|ω| = 20 rad/s: RMS force error gyro-aided {aided:.4}, fused {fused:.4} m/s²");
+    assert!(fused < aided / 2.0, "{fused} vs {aided}");
+    let (aided, fused) = compensated_force_errors(0.2, 2000);
+    eprintln!("|ω| = 0.2 rad/s: RMS force error gyro-aided {aided:.5}, fused {fused:.5} m/s²");
+    assert!((fused / aided - 1.0).abs() < 0.05, "{fused} vs {aided}");
 }
