@@ -29,7 +29,9 @@
 //! warm start and the sign).
 
 use super::{AngularAccelSolver, Mode};
-use crate::model::{centripetal_vector, centripetal_vector_jacobian};
+use crate::model::centripetal_vector;
+#[cfg(doc)]
+use crate::model::centripetal_vector_jacobian;
 use crate::process::{Finite, Process};
 use nalgebra::{Matrix3, RealField, SMatrix, SVector, Vector3};
 use simba::scalar::SupersetOf;
@@ -244,6 +246,20 @@ fn clamp3<T: RealField + Copy>(v: Vector3<T>, bound: T) -> Vector3<T> {
     v.map(|x| x.max(-bound).min(bound))
 }
 
+/// `R ∂w/∂ω` (6 × 3) from the four non-zero entries of each column of `∂w/∂ω`
+/// ([`centripetal_vector_jacobian`]): `∂w/∂ω_x = (0, −2x, −2x, y, z, 0)`,
+/// `∂w/∂ω_y = (−2y, 0, −2y, x, 0, z)`, `∂w/∂ω_z = (−2z, −2z, 0, 0, x, y)`.
+#[inline(always)]
+fn reduced_jacobian<T: RealField + Copy>(r: &SMatrix<T, 6, 6>, w: &Vector3<T>) -> SMatrix<T, 6, 3> {
+    let (x, y, z) = (w.x, w.y, w.z);
+    let (x2, y2, z2) = (x + x, y + y, z + z);
+    SMatrix::<T, 6, 3>::from_fn(|i, j| match j {
+        0 => y * r[(i, 3)] + z * r[(i, 4)] - x2 * (r[(i, 1)] + r[(i, 2)]),
+        1 => x * r[(i, 3)] + z * r[(i, 5)] - y2 * (r[(i, 0)] + r[(i, 2)]),
+        _ => x * r[(i, 4)] + y * r[(i, 5)] - z2 * (r[(i, 0)] + r[(i, 1)]),
+    })
+}
+
 /// ω up to sign from the centripetal products `w`: `ω ωᵀ = W − tr(W)/2 · I`, read off the
 /// column of its largest diagonal entry; `None` when no diagonal entry is positive.
 fn rate_from_products<T: RealField + Copy>(w: &SVector<T, 6>) -> Option<Vector3<T>> {
@@ -359,9 +375,8 @@ pub(crate) fn solve<T: RealField + Copy>(
     let full_gyro = covered == 0b111;
     let any_gyro = used > 0;
 
-    // the array's linear solution ŵ = R⁻¹ s and ω from it, up to sign
-    let linear = core.reduced_inverse.map(|ri| ri * s);
-    let from_linear = linear.as_ref().and_then(rate_from_products);
+    // the array's linear solution ŵ = R⁻¹ s (only needed when the gyro does not cover ω)
+    let linear = || core.reduced_inverse.map(|ri| ri * s);
 
     // 3. the starting point and its sign
     let (start, sign) = if full_gyro {
@@ -370,6 +385,7 @@ pub(crate) fn solve<T: RealField + Copy>(
             None => (fallback_rate, SignSource::Gyro),
         }
     } else {
+        let from_linear = linear().as_ref().and_then(rate_from_products);
         let candidate = match (any_gyro, previous, from_linear) {
             (true, Some(p), _) => *p,
             (_, _, Some(w)) => w,
@@ -409,10 +425,10 @@ pub(crate) fn solve<T: RealField + Copy>(
     let mut converged = false;
     let rounding = T::default_epsilon() * nalgebra::convert::<f64, T>(64.0);
     let half = nalgebra::convert::<f64, T>(0.5);
-    let (s_norm, eta_norm) = (s.norm(), eta.norm());
+    let (s_norm, eta_norm) = (s.lp_norm(1), eta.lp_norm(1));
     while iterations < core.max_iterations {
         iterations += 1;
-        let jac: SMatrix<T, 6, 3> = r_mat * centripetal_vector_jacobian(&omega);
+        let jac = reduced_jacobian(r_mat, &omega);
         let h = jac.tr_mul(&jac) + lambda;
         let gyro_gradient = eta - lambda * omega;
         let g = jac.tr_mul(&residual) + gyro_gradient;
@@ -440,8 +456,8 @@ pub(crate) fn solve<T: RealField + Copy>(
                 + d.dot(&(lambda * d));
             // what rounding makes of a change that is really zero: the residuals cancel
             // against `s` to `ε |s|`, the gyro gradient against `η` to `ε |η|`
-            let noise =
-                rounding * (s_norm * (r_new.norm() + residual.norm()) + d.norm() * eta_norm);
+            let noise = rounding
+                * (s_norm * (r_new.lp_norm(1) + residual.lp_norm(1)) + d.lp_norm(1) * eta_norm);
             if change <= noise {
                 omega = candidate;
                 residual = r_new;
@@ -465,7 +481,7 @@ pub(crate) fn solve<T: RealField + Copy>(
         omega = fallback_rate;
         centripetal_vector(&omega)
     } else {
-        match (observable, linear) {
+        match (observable, if observable { None } else { linear() }) {
             // gyro-free and ω not resolved: f and ω̇ from the linear gyro-free solution
             (false, Some(lin)) => lin,
             _ => centripetal_vector(&omega),

@@ -155,8 +155,11 @@ pub struct FusedOptions {
     /// Gauss–Newton iteration cap per sample (default 10).
     pub max_iterations: u32,
     /// Convergence tolerance: the iteration stops when the Newton decrement, the length of the
-    /// step in standard deviations of ω, is below it (default 1e-6), or when the step is at the
-    /// rounding level of ω.
+    /// step in standard deviations of ω, is below it (default 1e-2), or when the step is at the
+    /// rounding level of ω. The last step is applied, so what is left of the optimisation is
+    /// far below the tolerance (the error after a Gauss–Newton step shrinks by the ratio of
+    /// the noise to the signal of the centripetal terms); 1e-2 of a standard deviation changes
+    /// the estimator's variance by 1e-4 relative.
     pub tolerance: f64,
     /// A direction of ω that no gyro channel in range covers counts as resolved by the array
     /// when `|ω̂| ≥ rate_snr · √tr Cov(ω̂)` (default 3): below that the array cannot tell the
@@ -183,8 +186,8 @@ impl Default for FusedOptions {
 impl FusedOptions {
     /// The default iteration cap, 10.
     pub const DEFAULT_MAX_ITERATIONS: u32 = 10;
-    /// The default convergence tolerance, 1e-6 standard deviations of ω.
-    pub const DEFAULT_TOLERANCE: f64 = 1e-6;
+    /// The default convergence tolerance, 1e-2 standard deviations of ω.
+    pub const DEFAULT_TOLERANCE: f64 = 1e-2;
     /// The default signal-to-noise ratio at which the array resolves a rate, 3.
     pub const DEFAULT_RATE_SNR: f64 = 3.0;
 
