@@ -121,14 +121,14 @@
 //! | [`kinematics`] | lever-arm terms, specific-force transfer, levelling in a named body-axes convention | eq. 1–4 |
 //! | [`array`](mod@array) | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
 //! | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
-//! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation | eq. 9, 24, 26 |
-//! | [`budget`] | error propagation and budgets, Cramér–Rao bound | eq. 11, 25, 27 |
+//! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation, fused maximum-likelihood estimation of ω, ω̇ and f ([`solve::FusedEstimator`], `docs/fused.md`) | eq. 9, 24, 26 |
+//! | [`budget`] | error propagation and budgets, Cramér–Rao bound (also of the fused estimate) | eq. 11, 25, 27 |
 //! | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
 //! | [`filter`] | Butterworth low-pass filters for scalars and vectors | §2.1 |
 //! | [`process`] | the run-time protocol [`Process`]; [`process::Guarded`] | — |
 //! | [`stream`] | the [`Stream`]: lever arm, sample rate, sample bounds | — |
 //! | [`centripetal`] | [`centripetal::CentripetalStrategy`]: low-pass, mechanical, the frequency-threshold switch; rectification analysis | eq. 8, §2–3 |
-//! | [`tangential`] | [`tangential::TangentialSource`]: none, differentiated gyro, any [`AngularAccelSolver`] on the array | eq. 9, §3.2 |
+//! | [`tangential`] | [`tangential::TangentialSource`]: none, differentiated gyro, any [`AngularAccelSolver`] on the array, the fused estimate | eq. 9, §3.2 |
 //! | [`compensate`] | the streaming [`LeverArmCompensator`] | §3 |
 //! | [`error`] | [`ParameterError`], [`ShapeError`], [`LayoutError`] | — |
 //! | [`sim`] | trajectories, sensor error models, seeded parallel Monte Carlo (feature `sim`) | §4 |

@@ -92,6 +92,7 @@ impl FusedReport {
 
 /// The fused estimate of one sample: θ = (ω, ω̇, f) and how it was obtained.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct FusedEstimate<T> {
     /// Body rate ω, rad/s.
     pub omega: Vector3<T>,

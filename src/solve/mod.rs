@@ -1,7 +1,16 @@
 //! Angular acceleration from accelerometers: the [`AngularAccelSolver`] trait, the general
 //! weighted-least-squares design ([`Design`], faer, feature `design`), its run-time estimators
 //! ([`Estimator`] on the heap, [`FixedEstimator`] of a fixed sensor count for firmware), the
-//! paper's closed forms (eq. 24, 26) and the gyro-differentiation baseline (eq. 9).
+//! paper's closed forms (eq. 24, 26) and the gyro-differentiation baseline (eq. 9); and fused
+//! maximum-likelihood estimation of ω, ω̇ and f from the array and the gyro (`docs/fused.md`):
+//! the design [`FusedDesign`] (feature `design`) and its run-time [`FusedEstimator`] (heap)
+//! and [`FixedFusedEstimator`] (no heap), both [`FusedSolver`]s.
+//!
+//! The fused estimator keeps its own types rather than a third [`Mode`]: every type that
+//! carries a `Mode` ([`Design`], [`Estimator`], [`FixedEstimator`], [`Observability`],
+//! budgets) is a linear estimator, for which a fused mode would be a state to reject
+//! everywhere. Through [`AngularAccelSolver`] it reports [`Mode::GyroAided`] when it reads the
+//! gyro and [`Mode::GyroFree`] when it has none, which is what that trait's mode says.
 //!
 //! Design time and run time are separate types: a [`Design`] factors the layout once and
 //! hands out a plain gain matrix; applying it is a matrix–vector product that allocates
