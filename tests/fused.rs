@@ -897,3 +897,41 @@ fn fused_rate_beats_the_gyro_in_the_compensated_force() {
     eprintln!("|ω| = 0.2 rad/s: RMS force error gyro-aided {aided:.5}, fused {fused:.5} m/s²");
     assert!((fused / aided - 1.0).abs() < 0.05, "{fused} vs {aided}");
 }
+
+/// Infallible on admissible input: readings anywhere in ±10⁶ m/s², gyro rates in ±10⁴
+/// rad/s (the stream's default bounds), with or without a previous estimate, with and without
+/// a gyro, in f64 and f32, give finite outputs within the iteration cap.
+#[test]
+fn arbitrary_admissible_input_gives_finite_output() {
+    let layout = tetrahedron(0.1).unwrap();
+    let with = design(&layout, &[gyro().with_range(2000f64.to_radians()).unwrap()]);
+    let without = design(&layout, &[]);
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for d in [&with, &without] {
+        let e64 = d.estimator();
+        let e32 = e64.cast::<f32>();
+        let cap = e64.max_iterations();
+        for k in 0..2000 {
+            let scale = 10f64.powi(rng.random_range(-3..=6));
+            let a: Vec<f64> = (0..12).map(|_| rng.random_range(-scale..scale)).collect();
+            let y: Vec<V3> = (0..e64.gyros())
+                .map(|_| V3::from_fn(|_, _| rng.random_range(-1e4..1e4) * 10f64.powi(-(k % 5))))
+                .collect();
+            let prev = V3::from_fn(|_, _| rng.random_range(-1e4..1e4));
+            for previous in [None, Some(&prev)] {
+                let e = e64.estimate(&a, &y, previous);
+                assert!(e.report.iterations <= cap);
+                for v in [e.omega, e.angular_acceleration, e.force] {
+                    assert!(v.iter().all(|x| x.is_finite()), "{e:?}");
+                }
+                let a32: Vec<f32> = a.iter().map(|&x| x as f32).collect();
+                let y32: Vec<Vector3<f32>> = y.iter().map(|v| v.cast()).collect();
+                let p32 = prev.cast::<f32>();
+                let e = e32.estimate(&a32, &y32, previous.map(|_| &p32));
+                for v in [e.omega, e.angular_acceleration, e.force] {
+                    assert!(v.iter().all(|x| x.is_finite()), "{e:?}");
+                }
+            }
+        }
+    }
+}

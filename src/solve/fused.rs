@@ -713,6 +713,47 @@ impl<T: RealField + Copy, const N: usize, const G: usize> AngularAccelSolver
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::centripetal_vector_jacobian;
+
+    #[test]
+    fn cholesky_solves_and_refuses_singular_matrices() {
+        let h = Matrix3::<f64>::new(4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 2.0);
+        let l = cholesky3(&h, 1e-12).unwrap();
+        let b = Vector3::new(1.0, -2.0, 0.5);
+        assert!((h * cholesky_solve(&l, &b) - b).norm() < 1e-14);
+        assert!((inverse_trace(&l) - h.try_inverse().unwrap().trace()).abs() < 1e-14);
+        let singular = Matrix3::new(1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        assert!(cholesky3(&singular, 1e-12).is_none());
+        assert!(cholesky3(&Matrix3::<f64>::zeros(), 1e-12).is_none());
+        assert!(cholesky3(&(Matrix3::<f64>::identity() * f64::NAN), 1e-12).is_none());
+    }
+
+    #[test]
+    fn rate_from_products_recovers_the_rate_up_to_sign() {
+        for w in [
+            Vector3::new(0.3, -1.2, 2.0),
+            Vector3::new(-5.0, 0.0, 0.0),
+            Vector3::new(0.0, 1e-3, -1e-3),
+        ] {
+            let got = rate_from_products(&centripetal_vector(&w)).unwrap();
+            let got = if got.dot(&w) < 0.0 { -got } else { got };
+            assert!((got - w).norm() <= 1e-12 * w.norm(), "{got:?} vs {w:?}");
+        }
+        assert!(rate_from_products(&SVector::<f64, 6>::zeros()).is_none());
+    }
+
+    #[test]
+    fn reduced_jacobian_is_r_times_the_jacobian_of_w() {
+        let r = SMatrix::<f64, 6, 6>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
+        let w = Vector3::new(0.7, -1.3, 2.1);
+        let d = reduced_jacobian(&r, &w) - r * centripetal_vector_jacobian(&w);
+        assert!(d.amax() < 1e-14);
+    }
+}
+
 #[cfg(feature = "std")]
 pub use heap::FusedEstimator;
 
