@@ -138,7 +138,7 @@ impl<T: RealField + Copy> GyroModel<T> {
 /// centripetal gains of the linear part, the reduced centripetal regressor, the optional
 /// linear initialiser and the solver's constants.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FusedCore<T: RealField + Copy> {
+pub(crate) struct FusedCore<T: RealField + Copy> {
     /// `K_c = −K C` for ω̇ (rows 0–2) and f (rows 3–5).
     pub(crate) centripetal: SMatrix<T, 6, 6>,
     /// `R`: `s = R w(ω) + e` (rows beyond the reduced rank are zero), m (scaled units).

@@ -14,7 +14,6 @@ use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 /// (rad²/s², body axes) and its range (rad/s per channel; a reading at or beyond it is
 /// saturated and dropped from the likelihood for that sample).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct GyroTriad {
     covariance: Matrix3<f64>,
     range: Option<f64>,
@@ -423,6 +422,14 @@ impl FusedDesign {
         options: &FusedOptions,
     ) -> Result<Self, SolveError> {
         options.validate()?;
+        for g in gyros {
+            // the constructors validate; checked again so that no triad reaches a
+            // factorisation unchecked
+            let checked = GyroTriad::with_covariance(g.covariance)?;
+            if let Some(r) = g.range {
+                checked.with_range(r)?;
+            }
+        }
         let tol = options.design.rank_tolerance;
         let linear = Design::new(array, noise, Mode::GyroAided, &options.design)?;
         let reg = linear.regressor();

@@ -65,8 +65,8 @@ pub use fixed::{EstimatorError, FixedEstimator};
 #[cfg(feature = "std")]
 pub use fused::FusedEstimator;
 pub use fused::{
-    FixedFusedEstimator, FusedCore, FusedEstimate, FusedInput, FusedReport, FusedSolver,
-    FusedState, GyroModel, SignSource,
+    FixedFusedEstimator, FusedEstimate, FusedInput, FusedReport, FusedSolver, FusedState,
+    GyroModel, SignSource,
 };
 #[cfg(feature = "design")]
 pub(crate) use fused_design::subset_information;
