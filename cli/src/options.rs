@@ -36,6 +36,8 @@ pub const RATE: Bounds = Bounds::new(-1e4, 1e4, "rad/s");
 pub const GYRO_ERROR: Bounds = Bounds::new(-1e2, 1e2, "rad/s");
 /// A gyro noise std or error bound, rad/s.
 pub const GYRO_STD: Bounds = Bounds::new(0.0, 1e2, "rad/s");
+/// A gyro range per channel, rad/s.
+pub const GYRO_RANGE: Bounds = Bounds::new(1e-3, 1e4, "rad/s");
 /// A sample interval, s.
 pub const DT: Bounds = Bounds::new(1e-9, 1e6, "s");
 /// A sample rate, Hz.

@@ -264,6 +264,13 @@ impl Args {
             if self.accel_noise.is_some() {
                 return Err(only("--accel-noise", "--tangential array"));
             }
+        } else if self.mode == Some(ModeArg::Fused) {
+            return Err(CliError::Option {
+                option: "--mode",
+                message: "compensate takes gyro-free or gyro-aided; fused estimates come from \
+                          `leverarm solve --mode fused`"
+                    .to_owned(),
+            });
         } else if !self.has_layout() {
             return Err(CliError::Option {
                 option: "--tangential",
