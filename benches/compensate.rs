@@ -212,11 +212,7 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
         &array,
         bufs,
     );
-    let cfg = FrequencyThresholdConfig::<T>::from_degrees(
-        lpf,
-        nalgebra::convert(0.2),
-        nalgebra::convert(5.0),
-    );
+    let cfg = FrequencyThresholdConfig::from_degrees(lpf, 0.2);
     pair(&mut g, "frequency_threshold", cfg, &array, bufs);
     // the CLI's default filter order (2): half the filtering of the order-4 runs above
     let mut cfg2 = cfg;

@@ -150,10 +150,7 @@ fn array_magnitude<'a>(run: &'a SimRun, est: &'a Estimator<f64>) -> impl Fn(usiz
 fn f32_stays_within_its_rounding_bound_over_the_paper_scenarios() {
     let l = 0.05;
     let low_pass = LowPassSpec::new(2, 0.5).unwrap();
-    let threshold = (
-        FrequencyThresholdConfig::from_degrees(low_pass, 0.2, 10.0),
-        FrequencyThresholdConfig::from_degrees(low_pass, 0.2f32, 10.0),
-    );
+    let threshold = FrequencyThresholdConfig::from_degrees(low_pass, 0.2);
     let scenarios = [
         ("low-dynamic 650 s", Scenario::LowDynamic, 100.0, 650.0),
         ("high-dynamic 650 s", Scenario::HighDynamic, 100.0, 650.0),
@@ -213,7 +210,10 @@ fn f32_stays_within_its_rounding_bound_over_the_paper_scenarios() {
                 compare((mlp, mlp), a64, a32, &run, &m),
             ));
             let (a64, a32) = arrays();
-            cases.push(("threshold", compare(threshold, a64, a32, &run, &m)));
+            cases.push((
+                "threshold",
+                compare((threshold, threshold), a64, a32, &run, &m),
+            ));
             for (strategy, found) in cases {
                 println!(
                     "{name:>18} {mode:>10} {strategy:>22}: max |Δf| {:.2e} m/s², {:.2} u·max M \

@@ -71,7 +71,7 @@ fn run() {
     let low_pass = LowPassSpec::new(2, 0.5).unwrap_or_else(|_| fail(31));
     let comp = LeverArmCompensator::new(
         stream,
-        FrequencyThresholdConfig::from_degrees(low_pass, 0.2f32, 10.0),
+        FrequencyThresholdConfig::from_degrees(low_pass, 0.2),
         ArraySolved::new(estimator()).unwrap_or_else(|_| fail(32)),
     )
     .unwrap_or_else(|_| fail(33));

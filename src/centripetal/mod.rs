@@ -48,7 +48,8 @@ pub mod strategies;
 pub mod threshold;
 
 pub use online::{
-    FrequencyThreshold, FrequencyThresholdConfig, FrequencyThresholdState, VibrationEstimate,
+    FrequencyThreshold, FrequencyThresholdConfig, FrequencyThresholdState, MAX_TRUST_PERIODS,
+    VibrationEstimate,
 };
 pub use rectification::{
     SimulatedResidual, SimulationSettings, dc_residual, low_pass_dc_residual,
@@ -182,14 +183,6 @@ pub(crate) fn check_finite_vec<T: RealField + Copy>(
     Requirement::Finite.check_all(field, v.iter().map(|c| to_f64(*c)))
 }
 
-/// Finite and ≥ 0 (every component).
-pub(crate) fn check_non_negative_vec<T: RealField + Copy>(
-    v: &Vector3<T>,
-    field: &'static str,
-) -> Result<(), ParameterError> {
-    Requirement::NonNegative.check_all(field, v.iter().map(|c| to_f64(*c)))
-}
-
 /// Finite and ≥ 0.
 pub(crate) fn check_non_negative<T: RealField + Copy>(
     x: T,
@@ -226,8 +219,9 @@ mod tests {
         let bad = Vector3::new(1.0, f64::NAN, 0.0);
         let e = check_finite_vec(&bad, "lever_arm").unwrap_err();
         assert_eq!((e.field, e.requirement), ("lever_arm", Requirement::Finite));
-        let e =
-            check_non_negative_vec(&Vector3::new(0.0, -1.0, 0.0), "gyro_error_bound").unwrap_err();
+        let e = Requirement::NonNegative
+            .check_all("gyro_error_bound", [0.0, -1.0, 0.0])
+            .unwrap_err();
         assert_eq!(
             e,
             ParameterError::new("gyro_error_bound", Requirement::NonNegative, -1.0)

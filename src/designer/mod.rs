@@ -129,11 +129,12 @@ impl Axes {
 
 /// The estimator the layout is designed for.
 ///
-/// A fused mode (ω, ω̇ and f estimated jointly with a gyro, at a given rate; `docs/model.md`
-/// §7) fits the same machinery: its nuisance is f plus the rate error, whose prior information
-/// is the gyro's, i.e. the regularised nuisance of the gyro-free criterion with the centripetal
-/// columns linearised at that rate (`docs/designer.md`, "Extension: the fused mode"). It is
-/// left out until the fused estimator exists to check it against.
+/// A fused mode (ω, ω̇ and f estimated jointly with a gyro at a given rate:
+/// [`crate::solve::FusedDesign`], `docs/fused.md`) fits the same machinery: its nuisance is f
+/// plus the rate error, whose prior information is the gyro's, i.e. the regularised nuisance
+/// of the gyro-free criterion with the centripetal columns linearised at that rate
+/// (`docs/designer.md`, "Extension: the fused mode"); it would be checked against
+/// [`crate::budget::fused_cramer_rao_bound`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum DesignerMode {

@@ -4,17 +4,20 @@
 //! Input columns, found by name (other columns are ignored, order is free): `t` (s), the gyro
 //! `wx,wy,wz` (rad/s), the triad at `--lever-arm` `fx,fy,fz` (m/s²) and, with
 //! `--tangential array`, the array readings `a1` … `aN` (m/s²). Output columns:
-//! `t,fx,fy,fz,wdx,wdy,wdz,roll,pitch,centripetal_mode`: the specific force at the reference
-//! point (m/s²), the ω̇ whose tangential term was subtracted (rad/s², zeros for
-//! `--tangential none`), levelling roll and pitch on the output force (eq. 3, rad), and the
-//! centripetal mode in force (`low-pass`, `mechanical`, `mechanical-low-pass`).
+//! `t,fx,fy,fz,wdx,wdy,wdz,roll,pitch,centripetal_mode,status`: the specific force at the
+//! reference point (m/s²), the ω̇ whose tangential term was subtracted (rad/s², zeros when
+//! nothing was: `--tangential none`, or the differentiator's first row), levelling roll and
+//! pitch on the output force in the `--body-axes` convention (eq. 3, rad), the centripetal mode
+//! in force (`low-pass`, `mechanical`, `mechanical-low-pass`) and the row's status (`valid`, or
+//! `warming-up` when the source had no ω̇ yet: the differentiator's first row).
 //!
 //! Defaults (`docs/cli.md` explains each choice): `--centripetal threshold` (the paper's
 //! improved method), `--tangential array` when a layout is given, else `differentiate`;
 //! `--tangential none` and `low-pass` are synonyms (nothing is subtracted; the strategy's
 //! filter removes an oscillating tangential term); a Butterworth filter of `--order 2` at
-//! `--cutoff` 0.5 Hz (or rate/10 when lower); `--gyro-error-bound` 0.2 °/s per axis and
-//! `--time-constant` 10 s for the threshold strategy; the array estimator gyro-free when the
+//! `--cutoff` 0.5 Hz (or rate/10 when lower); `--gyro-error-bound` 0.2 °/s per axis,
+//! `--trust-periods` 2 and `--max-period` 200 s for the threshold strategy; the array
+//! estimator gyro-free when the
 //! layout allows it, else gyro-aided (`--mode` forces one). The filters start settled at the
 //! first row's `f − ω̇ × r − ω × (ω × r)`
 //! ([`LeverArmCompensator::settle_and_step`]), so there is no start-up transient.
@@ -25,23 +28,27 @@
 //! column and the output appears only when the whole input has been processed.
 
 use crate::CliError;
-use crate::io::{
-    CsvReader, DesignArgs, LayoutArgs, ModeArg, Num, Output, parse_non_negative, parse_positive,
-    parse_vec3, reading_columns,
-};
-use leverarm::CompensateError;
+use crate::csv_in::CsvReader;
+use crate::design::{DesignArgs, ModeArg, reading_columns};
+use crate::layouts::{LayoutArgs, LayoutSource};
+use crate::num::Num;
+use crate::options::{ACCEL_STD, CUTOFF, GYRO_STD, POSITION, SAMPLE_RATE, TIME_CONSTANT};
+use crate::output::{CsvOut, Input, Output};
 use leverarm::array::Layout;
 use leverarm::centripetal::{
-    CentripetalStrategy, FrequencyThreshold, FrequencyThresholdConfig, LowPass, Mechanical,
-    MechanicalLowPass, StrategyError,
+    BuildCentripetal, CentripetalStrategy, FrequencyThresholdConfig, LowPassConfig,
+    MechanicalConfig, MechanicalLowPassConfig,
 };
-use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
-use leverarm::filter::{ButterworthLowPass, FilterError};
+use leverarm::compensate::{CompensatorSample, LeverArmCompensator, SampleStatus};
+use leverarm::error::ParameterError;
+use leverarm::filter::LowPassSpec;
+use leverarm::kinematics::BodyAxes;
+use leverarm::prelude::*;
 use leverarm::solve::Estimator;
-use leverarm::tangential::{ArraySolved, Differentiated, LowPassOnly, TangentialSource};
+use leverarm::stream::{SampleBounds, Stream};
+use leverarm::tangential::{ArraySolved, BuildTangential, DifferentiatedConfig, LowPassOnlyConfig};
 use leverarm::{Mode, SolveError};
 use nalgebra::Vector3;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// The default low-pass cutoff, Hz (lowered to rate/10 for slow inputs).
@@ -50,8 +57,8 @@ pub const DEFAULT_CUTOFF_HZ: f64 = 0.5;
 pub const DEFAULT_ORDER: usize = 2;
 /// The default gyro error bound, °/s per axis (the paper's gyro, §4.1).
 pub const DEFAULT_GYRO_ERROR_BOUND_DEG_S: f64 = 0.2;
-/// The default averaging time constant of the threshold strategy's estimator, s.
-pub const DEFAULT_TIME_CONSTANT_S: f64 = 10.0;
+/// The default longest vibration period the threshold strategy tracks, s.
+pub const DEFAULT_MAX_PERIOD_S: f64 = 200.0;
 /// How far a time step may be from `1/rate`, relative.
 pub const TIME_STEP_TOLERANCE: f64 = 0.5;
 
@@ -84,6 +91,25 @@ pub enum TangentialArg {
     Array,
 }
 
+/// `--body-axes`: how the body axes are named, for the roll and pitch columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum BodyAxesArg {
+    /// The paper's frame (eq. 6): x right, y forward, z up.
+    #[default]
+    RightForwardUp,
+    /// The aerospace FRD frame: x forward, y right, z down (NED navigation frame).
+    ForwardRightDown,
+}
+
+impl BodyAxesArg {
+    fn axes(self) -> BodyAxes {
+        match self {
+            BodyAxesArg::RightForwardUp => BodyAxes::RightForwardUp,
+            BodyAxesArg::ForwardRightDown => BodyAxes::ForwardRightDown,
+        }
+    }
+}
+
 /// Options of `leverarm compensate`.
 ///
 /// The layout options are those of every command ([`LayoutArgs`]), made optional here: a
@@ -91,12 +117,12 @@ pub enum TangentialArg {
 #[derive(Debug, Clone, clap::Args)]
 #[command(mut_group("layout_source", |g| g.required(false)))]
 pub struct Args {
-    /// Lever arm r of the triad from the reference point, m. Negative values:
-    /// --lever-arm=-1,0,0 (or --lever-arm -1,0,0).
-    #[arg(long, value_name = "RX,RY,RZ", value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Lever arm r of the triad from the reference point, m, each in [-1000, 1000]. Negative
+    /// values: --lever-arm=-1,0,0 (or --lever-arm -1,0,0).
+    #[arg(long, value_name = "RX,RY,RZ", value_parser = |s: &str| POSITION.parse_vec3(s), allow_hyphen_values = true)]
     pub lever_arm: Vector3<f64>,
-    /// Sample rate of the input, Hz (the rows must be 1/rate apart).
-    #[arg(long, value_name = "HZ", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// Sample rate of the input, Hz, in [0.001, 1e7] (the rows must be 1/rate apart).
+    #[arg(long, value_name = "HZ", value_parser = |s: &str| SAMPLE_RATE.parse(s), allow_hyphen_values = true)]
     pub rate: f64,
     /// How the centripetal term ω × (ω × r) is removed.
     #[arg(long, value_enum, default_value_t = CentripetalArg::Threshold)]
@@ -107,19 +133,28 @@ pub struct Args {
     pub tangential: Option<TangentialArg>,
     /// Low-pass cutoff, Hz, below rate/2 (default 0.5, or rate/10 when lower; not with
     /// --centripetal mechanical).
-    #[arg(long, value_name = "HZ", value_parser = parse_positive, allow_hyphen_values = true)]
+    #[arg(long, value_name = "HZ", value_parser = |s: &str| CUTOFF.parse(s), allow_hyphen_values = true)]
     pub cutoff: Option<f64>,
     /// Butterworth filter order, 1–8 (default 2; not with --centripetal mechanical).
     #[arg(long, value_name = "N", value_parser = parse_order, allow_hyphen_values = true)]
     pub order: Option<usize>,
     /// Bound on the gyro error per axis, rad/s, from which the threshold is derived
-    /// (default 0.2 °/s = 0.0034906585; --centripetal threshold only).
-    #[arg(long, value_name = "RAD_S", value_parser = parse_non_negative, allow_hyphen_values = true)]
+    /// in [0, 100] (default 0.2 °/s = 0.0034906585; --centripetal threshold only).
+    #[arg(long, value_name = "RAD_S", value_parser = |s: &str| GYRO_STD.parse(s), allow_hyphen_values = true)]
     pub gyro_error_bound: Option<f64>,
-    /// Averaging time constant of the threshold strategy's online vibration estimator, s,
-    /// at least 4/rate (default 10; it warms up for two; --centripetal threshold only).
-    #[arg(long, value_name = "S", value_parser = parse_positive, allow_hyphen_values = true)]
-    pub time_constant: Option<f64>,
+    /// Vibration periods of agreeing length the threshold strategy measures before it trusts
+    /// its estimate and decides, 1–8 (default 2; mechanical + low-pass until then;
+    /// --centripetal threshold only).
+    #[arg(long, value_name = "N", value_parser = parse_trust_periods, allow_hyphen_values = true)]
+    pub trust_periods: Option<u32>,
+    /// The longest vibration period the threshold strategy tracks, s, at least 4/rate
+    /// (default 200; --centripetal threshold only).
+    #[arg(long, value_name = "S", value_parser = |s: &str| TIME_CONSTANT.parse(s), allow_hyphen_values = true)]
+    pub max_period: Option<f64>,
+    /// How the body axes are named, for the roll and pitch columns (default right-forward-up,
+    /// the paper's frame).
+    #[arg(long, value_enum, default_value_t = BodyAxesArg::RightForwardUp)]
+    pub body_axes: BodyAxesArg,
     /// The accelerometer array (--tangential array only).
     #[command(flatten)]
     pub layout: LayoutArgs,
@@ -128,14 +163,15 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub mode: Option<ModeArg>,
     /// Accelerometer white-noise std of the array, m/s², for sensors without their own
-    /// noise_std (default 1e-4 g; --tangential array only).
-    #[arg(long, value_name = "SIGMA", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// noise_std, in [1e-12, 10000] (default 1e-4 g; --tangential array only).
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| ACCEL_STD.parse(s), allow_hyphen_values = true)]
     pub accel_noise: Option<f64>,
     /// Input CSV with a header row: t, wx,wy,wz, fx,fy,fz and, with --tangential array,
     /// a1..aN.
     #[arg(long, value_name = "CSV")]
     pub input: PathBuf,
-    /// Output CSV (default: stdout). Written atomically: it appears only on success.
+    /// Output CSV (default: stdout). A file is written atomically: it appears only on
+    /// success; a FIFO or device is written as rows come. Never one of the inputs.
     #[arg(long, value_name = "CSV")]
     pub output: Option<PathBuf>,
 }
@@ -149,6 +185,21 @@ pub fn parse_order(s: &str) -> Result<usize, String> {
     match t.parse::<usize>() {
         Ok(n) if (1..=leverarm::filter::MAX_ORDER).contains(&n) => Ok(n),
         _ => Err(format!("must be an integer from 1 to 8, got {t}")),
+    }
+}
+
+/// clap value parser: `--trust-periods`, an integer in 1..=8.
+///
+/// # Errors
+/// A message saying why `s` is not one.
+pub fn parse_trust_periods(s: &str) -> Result<u32, String> {
+    let t = s.trim();
+    match t.parse::<u32>() {
+        Ok(n) if (1..=leverarm::centripetal::MAX_TRUST_PERIODS).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "must be an integer from 1 to 8, got {}",
+            crate::text::cap(t, 40)
+        )),
     }
 }
 
@@ -186,7 +237,7 @@ impl Args {
 
     /// Whether a layout option is given.
     pub fn has_layout(&self) -> bool {
-        self.layout.layout.is_some() || self.layout.preset.is_some()
+        self.layout.is_given()
     }
 
     /// The low-pass cutoff, Hz.
@@ -213,6 +264,13 @@ impl Args {
             if self.accel_noise.is_some() {
                 return Err(only("--accel-noise", "--tangential array"));
             }
+        } else if self.mode == Some(ModeArg::Fused) {
+            return Err(CliError::Option {
+                option: "--mode",
+                message: "compensate takes gyro-free or gyro-aided; fused estimates come from \
+                          `leverarm solve --mode fused`"
+                    .to_owned(),
+            });
         } else if !self.has_layout() {
             return Err(CliError::Option {
                 option: "--tangential",
@@ -232,35 +290,83 @@ impl Args {
             if self.gyro_error_bound.is_some() {
                 return Err(only("--gyro-error-bound", "--centripetal threshold"));
             }
-            if self.time_constant.is_some() {
-                return Err(only("--time-constant", "--centripetal threshold"));
+            if self.trust_periods.is_some() {
+                return Err(only("--trust-periods", "--centripetal threshold"));
+            }
+            if self.max_period.is_some() {
+                return Err(only("--max-period", "--centripetal threshold"));
+            }
+        }
+        self.check_against_rate()
+    }
+
+    /// The values that `--rate` bounds, checked here so that the message names the option
+    /// the user gave: `--cutoff` below half the rate, `--max-period` at least four sample
+    /// intervals, and `--rate` itself when a default no longer fits it.
+    fn check_against_rate(&self) -> Result<(), CliError> {
+        let rate = self.rate;
+        if let Some(c) = self.cutoff
+            && c >= rate / 2.0
+        {
+            return Err(option(
+                "--cutoff",
+                format!(
+                    "must be below half of --rate {} Hz (Nyquist, {} Hz), got {}",
+                    Num(rate),
+                    short(rate / 2.0),
+                    Num(c)
+                ),
+            ));
+        }
+        if self.centripetal == CentripetalArg::Threshold {
+            let min = 4.0 / rate;
+            match self.max_period {
+                Some(t) if t < min => {
+                    return Err(option(
+                        "--max-period",
+                        format!(
+                            "must be at least four sample intervals, 4/--rate = {} s, got {}",
+                            short(min),
+                            Num(t)
+                        ),
+                    ));
+                }
+                None if DEFAULT_MAX_PERIOD_S < min => {
+                    return Err(option(
+                        "--rate",
+                        format!(
+                            "at {} Hz the threshold strategy needs --max-period of at least \
+                             4/rate = {} s, above its default {DEFAULT_MAX_PERIOD_S} s: give \
+                             --max-period (or another --centripetal)",
+                            Num(rate),
+                            short(min)
+                        ),
+                    ));
+                }
+                _ => {}
             }
         }
         Ok(())
     }
 
-    fn filter(&self) -> Result<ButterworthLowPass<f64>, CliError> {
-        ButterworthLowPass::new(
-            self.order.unwrap_or(DEFAULT_ORDER),
-            self.cutoff(),
-            self.rate,
-        )
-        .map_err(|e| match e {
-            FilterError::Order { .. } => option("--order", e),
-            FilterError::SampleRate { .. } => option("--rate", e),
-            _ => option("--cutoff", e),
-        })
+    fn low_pass(&self) -> Result<LowPassSpec, CliError> {
+        LowPassSpec::new(self.order.unwrap_or(DEFAULT_ORDER), self.cutoff())
+            .map_err(parameter_error)
     }
 
     /// The array estimator: `--mode` if given, else gyro-free when the layout allows it and
     /// gyro-aided otherwise.
-    fn estimator(&self, layout: &Layout) -> Result<Estimator<f64>, CliError> {
+    fn estimator(
+        &self,
+        layout: &Layout,
+        source: &LayoutSource,
+    ) -> Result<Estimator<f64>, CliError> {
         let design = |mode: ModeArg| {
             DesignArgs {
                 mode,
                 accel_noise: self.accel_noise,
             }
-            .design(layout)
+            .design(layout, source)
         };
         let d = match self.mode {
             Some(m) => design(m)?,
@@ -288,93 +394,93 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         TangentialArg::None | TangentialArg::LowPass => Source::None,
         TangentialArg::Differentiate => Source::Differentiate,
         TangentialArg::Array => {
-            let layout = args.layout.load()?;
-            Source::Array(Box::new(args.estimator(&layout)?))
+            let source = args.layout.source()?;
+            let layout = crate::layouts::load_layout(&source)?;
+            Source::Array(Box::new(args.estimator(&layout, &source)?))
         }
     };
-    let r = args.lever_arm;
     match args.centripetal {
-        CentripetalArg::LowPass => with_source(args, LowPass::new(args.filter()?), source),
-        CentripetalArg::Mechanical => {
-            with_source(args, Mechanical::new(r).map_err(strategy_error)?, source)
+        CentripetalArg::LowPass => with_source(args, LowPassConfig::new(args.low_pass()?), source),
+        CentripetalArg::Mechanical => with_source(args, MechanicalConfig, source),
+        CentripetalArg::MechanicalLowPass => {
+            with_source(args, MechanicalLowPassConfig::new(args.low_pass()?), source)
         }
-        CentripetalArg::MechanicalLowPass => with_source(
-            args,
-            MechanicalLowPass::new(r, args.filter()?).map_err(strategy_error)?,
-            source,
-        ),
         CentripetalArg::Threshold => {
             let bound = args
                 .gyro_error_bound
                 .unwrap_or(DEFAULT_GYRO_ERROR_BOUND_DEG_S.to_radians());
-            let cfg = FrequencyThresholdConfig::new(
-                r,
-                Vector3::repeat(bound),
-                args.time_constant.unwrap_or(DEFAULT_TIME_CONSTANT_S),
-            );
-            let s = FrequencyThreshold::new(cfg, args.filter()?).map_err(strategy_error)?;
-            with_source(args, s, source)
+            let mut cfg = FrequencyThresholdConfig::new(args.low_pass()?, Vector3::repeat(bound));
+            if let Some(n) = args.trust_periods {
+                cfg.trust_periods = n;
+            }
+            cfg.max_period = args.max_period.unwrap_or(DEFAULT_MAX_PERIOD_S);
+            with_source(args, cfg, source)
         }
     }
 }
 
-fn strategy_error(e: StrategyError) -> CliError {
-    let flag = match &e {
-        StrategyError::NonFinite { field }
-        | StrategyError::Negative { field, .. }
-        | StrategyError::NotPositive { field, .. }
-        | StrategyError::OutOfRange { field, .. } => match *field {
-            "lever_arm" => "--lever-arm",
-            "gyro_error_bound" => "--gyro-error-bound",
-            "time_constant" => "--time-constant",
-            _ => "--centripetal",
-        },
+/// A library parameter error as an option error naming the flag the user gave.
+fn parameter_error(e: ParameterError) -> CliError {
+    let flag = match e.field {
+        "lever_arm" => "--lever-arm",
+        "sample_rate" => "--rate",
+        "order" => "--order",
+        "cutoff" => "--cutoff",
+        "gyro_error_bound" => "--gyro-error-bound",
+        "trust_periods" => "--trust-periods",
+        "max_period" => "--max-period",
         _ => "--centripetal",
     };
     option(flag, e)
 }
 
-fn compensate_error(e: CompensateError) -> CliError {
-    let flag = match &e {
-        CompensateError::NonFinite { .. } | CompensateError::LeverArmMismatch { .. } => {
-            "--lever-arm"
-        }
-        _ => "--rate",
-    };
-    option(flag, e)
-}
-
-fn with_source<C: CentripetalStrategy<f64>>(
+fn with_source<C: BuildCentripetal<f64>>(
     args: &Args,
     strategy: C,
     source: Source,
 ) -> Result<(), CliError> {
-    let (r, dt) = (args.lever_arm, 1.0 / args.rate);
-    let build = |e| compensate_error(e);
+    let stream = Stream::new(args.lever_arm, args.rate).map_err(parameter_error)?;
+    fn build<C, S>(
+        stream: Stream<f64>,
+        c: C,
+        s: S,
+    ) -> Result<LeverArmCompensator<f64, C::Strategy, S::Source>, CliError>
+    where
+        C: BuildCentripetal<f64>,
+        S: BuildTangential<f64>,
+    {
+        LeverArmCompensator::new(stream, c, s).map_err(parameter_error)
+    }
     match source {
-        Source::None => stream(
-            args,
-            &LeverArmCompensator::new(r, dt, strategy, LowPassOnly).map_err(build)?,
-        ),
-        Source::Differentiate => {
-            let d = Differentiated::new(dt).map_err(|e| option("--rate", e))?;
-            stream(
-                args,
-                &LeverArmCompensator::new(r, dt, strategy, d).map_err(build)?,
-            )
+        Source::None => run_stream(args, &build(stream, strategy, LowPassOnlyConfig)?),
+        Source::Differentiate => run_stream(args, &build(stream, strategy, DifferentiatedConfig)?),
+        Source::Array(est) => {
+            let array = ArraySolved::new(*est).map_err(|e| option("--layout", e))?;
+            run_stream(args, &build(stream, strategy, array)?)
         }
-        Source::Array(est) => stream(
-            args,
-            &LeverArmCompensator::new(r, dt, strategy, ArraySolved::new(*est)).map_err(build)?,
-        ),
     }
 }
 
 /// The output header.
-pub const HEADER: &str = "t,fx,fy,fz,wdx,wdy,wdz,roll,pitch,centripetal_mode";
+pub const HEADER: &str = "t,fx,fy,fz,wdx,wdy,wdz,roll,pitch,centripetal_mode,status";
+
+/// Which readings of a sample are beyond the stream's bounds, for the message.
+fn out_of_bounds(bounds: &SampleBounds, sample: &CompensatorSample<'_, f64>) -> String {
+    if !bounds.admits_rate(&sample.gyro) {
+        format!(
+            "a gyro rate is beyond ±{} rad/s, the largest rate the compensator accepts",
+            Num(bounds.max_rate)
+        )
+    } else {
+        format!(
+            "a specific-force reading is beyond ±{} m/s², the largest the compensator accepts",
+            Num(bounds.max_specific_force)
+        )
+    }
+}
 
 /// Read, compensate and write every row.
-fn stream<C, S>(args: &Args, comp: &LeverArmCompensator<f64, C, S>) -> Result<(), CliError>
+fn run_stream<C, S>(args: &Args, comp: &LeverArmCompensator<f64, C, S>) -> Result<(), CliError>
 where
     C: CentripetalStrategy<f64>,
     S: TangentialSource<f64>,
@@ -388,8 +494,18 @@ where
     // one call, so that a message names every missing column
     let columns = csv.columns(&names)?;
 
-    let mut out = Output::create(args.output.as_deref())?;
-    out.emit(format_args!("{HEADER}\n"))?;
+    let mut inputs = vec![Input {
+        option: "--input",
+        path: &args.input,
+    }];
+    if let Some(l) = &args.layout.layout {
+        inputs.push(Input {
+            option: "--layout",
+            path: l,
+        });
+    }
+    let out = Output::create_or_stdout("--output", args.output.as_deref(), &inputs)?;
+    let mut out = CsvOut::new(out, &HEADER.split(',').collect::<Vec<_>>())?;
     let mut state = comp.init();
     let mut row = vec![0.0; 7 + n];
     let mut previous_t: Option<f64> = None;
@@ -421,22 +537,25 @@ where
             ));
         }
         let sample = CompensatorSample::new(w, f, &row[7..]);
-        let o = match previous_t {
-            None => comp.settle_and_step(&mut state, &sample),
-            Some(_) => comp.step(&mut state, &sample),
-        };
-        previous_t = Some(t);
-        if o.skipped {
+        // every cell is finite (the reader checks); beyond the stream's bounds a sample
+        // would be dropped: refuse it instead, naming the line
+        if !comp.admits(&sample) {
             return Err(csv_error(
                 &csv,
                 None,
-                "the compensated specific force is not finite (readings too large)".to_owned(),
+                out_of_bounds(comp.stream().bounds(), &sample),
             ));
         }
+        let o = match previous_t {
+            None => comp.settle_and_step(&mut state, sample),
+            Some(_) => comp.step(&mut state, sample),
+        };
+        previous_t = Some(t);
+        debug_assert_ne!(o.status, SampleStatus::Dropped);
         let wd = o.angular_acceleration.unwrap_or_else(Vector3::zeros);
-        let level = o.level();
-        write_row(
-            &mut out,
+        let level = o.level(args.body_axes.axes());
+        let mode = o.mode.to_string();
+        out.row(
             &[
                 t,
                 o.force.x,
@@ -448,9 +567,8 @@ where
                 level.roll,
                 level.pitch,
             ],
-            o.mode.as_str(),
-        )
-        .map_err(|e| out.error(e))?;
+            &[mode.as_str(), o.status.as_str()],
+        )?;
     }
     drop(csv);
     out.finish()
@@ -459,15 +577,6 @@ where
 /// `x` to 6 significant digits, for messages (`0.010000000000000009` reads `0.01`).
 fn short(x: f64) -> Num {
     Num(format!("{x:.5e}").parse().unwrap_or(x))
-}
-
-/// Write `values` and the mode as one CSV line, numbers in round-trip form.
-fn write_row(out: &mut Output, values: &[f64], mode: &str) -> std::io::Result<()> {
-    for v in values {
-        write!(out, "{},", Num(*v))?;
-    }
-    out.write_all(mode.as_bytes())?;
-    out.write_all(b"\n")
 }
 
 #[cfg(test)]
@@ -484,6 +593,14 @@ mod tests {
 
     #[test]
     fn header_has_the_issue_columns() {
-        assert_eq!(HEADER.split(',').count(), 10);
+        assert_eq!(HEADER.split(',').count(), 11);
+    }
+
+    #[test]
+    fn trust_periods_parser() {
+        assert_eq!(parse_trust_periods("3"), Ok(3));
+        for bad in ["0", "9", "-1", "2.5", "x", ""] {
+            assert!(parse_trust_periods(bad).is_err(), "{bad}");
+        }
     }
 }
