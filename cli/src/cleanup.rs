@@ -5,9 +5,39 @@
 //! A file is registered and renamed into place while the registry is locked
 //! ([`Pending::lock`]), so an interruption finds either the temporary file (and removes it)
 //! or the finished output (and leaves it).
+//!
+//! A long computation that can stop early with a useful result (the layout designer) asks
+//! for the first SIGINT to be a request instead ([`Interrupts::soft`]): that SIGINT sets a flag
+//! the computation polls, and the next one (or SIGTERM, SIGHUP) ends the process as above.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, MutexGuard};
+
+/// Whether the next SIGINT only sets [`CANCEL`].
+static SOFT: AtomicBool = AtomicBool::new(false);
+/// Set by a SIGINT while interrupts are soft.
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// The mode of SIGINT for the computation in flight.
+#[derive(Debug)]
+pub struct Interrupts;
+
+impl Interrupts {
+    /// Make the next SIGINT a request to stop: it sets the returned flag (and interrupts are
+    /// hard again, so a second SIGINT ends the process). Call [`Interrupts::hard`] when the
+    /// computation is over.
+    pub fn soft() -> &'static AtomicBool {
+        CANCEL.store(false, Ordering::SeqCst);
+        SOFT.store(true, Ordering::SeqCst);
+        &CANCEL
+    }
+
+    /// SIGINT ends the process again (removing the temporary files).
+    pub fn hard() {
+        SOFT.store(false, Ordering::SeqCst);
+    }
+}
 
 /// The registry of temporary files to remove on an interruption.
 #[derive(Debug)]
@@ -49,7 +79,11 @@ pub fn install() {
             return;
         };
         std::thread::spawn(move || {
-            if let Some(signal) = signals.forever().next() {
+            for signal in signals.forever() {
+                if signal == SIGINT && SOFT.swap(false, Ordering::SeqCst) {
+                    CANCEL.store(true, Ordering::SeqCst);
+                    continue;
+                }
                 let mut pending = Pending::lock();
                 pending.remove_all();
                 // end as the signal would have; exit in case the default action is ignored

@@ -11,7 +11,7 @@
 //!   (`--mode`, `--accel-noise`), [`csv_in`] (the strict by-name CSV reader), [`output`]
 //!   (outputs that never destroy data, and the CSV writer), [`cleanup`] (temporary files
 //!   removed on SIGINT/SIGTERM), [`json`], [`num`] (round-trip numbers), [`text`] (bounded
-//!   quoting of input in messages);
+//!   quoting of input in messages), [`picture`] (the SVG of a designed layout);
 //! * [`cmd`]: one module per subcommand, each an `Args` struct and a `run` function.
 //!
 //! To add a subcommand: write `cmd/<name>.rs` with `pub struct Args` (clap `Args`, flattening
@@ -42,6 +42,7 @@ mod layouts;
 mod num;
 mod options;
 mod output;
+mod picture;
 mod text;
 
 pub use error::CliError;
@@ -79,6 +80,9 @@ pub enum Command {
     Compensate(cmd::compensate::Args),
     /// Simulate a paper scenario (section 4) through the sensor models and write it as CSV.
     Simulate(cmd::simulate::Args),
+    /// Design a layout: where N accelerometers go in an envelope and which way they point,
+    /// to minimise the error of ω̇; writes the layout file (and an SVG of it).
+    Design(cmd::design::Args),
 }
 
 /// Run one parsed command line.
@@ -92,6 +96,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Budget(args) => cmd::budget::run(args),
         Command::Compensate(args) => cmd::compensate::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Design(args) => cmd::design::run(args),
     }
 }
 

@@ -1,0 +1,576 @@
+//! `leverarm design`: choose where the accelerometers go and which way they point
+//! ([`leverarm::designer`], `docs/designer.md`).
+//!
+//! Writes the layout found to `--output` (a layout file every other command reads; the added
+//! sensors have no `noise_std`, so `--accel-noise` of those commands applies), optionally its
+//! picture to `--svg` (three orthographic views, [`crate::picture`]), and prints a JSON
+//! summary on stdout (key order as in [`Summary`]): the criterion, the information bound of
+//! the envelope, their ratio, `Cov(ω̇)` and, with `--tolerate-failures`, the price of the
+//! worst failure.
+//!
+//! The search shows its progress on stderr when stderr is a terminal. `--max-time` bounds it,
+//! and the first Ctrl-C (SIGINT) stops it: either way the best layout found so far is written
+//! and the summary's `stop` says why it ended (`completed`, `time-limit`, `cancelled`); a
+//! second Ctrl-C ends the process at once, leaving no file. The outputs are checked (never an
+//! input, never each other) before the search starts.
+
+use crate::CliError;
+use crate::cleanup::Interrupts;
+use crate::design::ModeArg;
+use crate::json::{arr3, rows, to_json};
+use crate::layouts::{LayoutSource, load_layout};
+use crate::num::Num;
+use crate::options::{ACCEL_STD, ARM, parse_finite};
+use crate::output::{Input, Output};
+use crate::picture::layout_svg;
+use crate::text::quote;
+use leverarm::array::{AccelArray, Layout};
+use leverarm::designer::{
+    Axes, Criterion, DesignerError, DesignerMode, DesignerProblem, DesignerResult, Envelope,
+    Progress, RunOptions, SensorSpec, Start, Stop,
+};
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The most sensors a design may have (the search is O(N²) per evaluation, or worse with
+/// failures tolerated).
+pub const MAX_SENSORS: usize = 1000;
+/// The most starts.
+pub const MAX_STARTS: usize = 100_000;
+/// The longest `--max-time`, s (a week).
+pub const MAX_TIME_S: f64 = 7.0 * 86_400.0;
+
+/// Where the sensors may go: `--envelope`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EnvelopeArg {
+    /// `box:HX,HY,HZ`, half-extents, m.
+    Box(Vector3<f64>),
+    /// `ball:R`, m.
+    Ball(f64),
+    /// `board:HX,HY`: a rectangle at z = 0, m.
+    Board(f64, f64),
+    /// `boards:HX,HY,SEP`: two boards at z = ±SEP/2, m.
+    TwoBoards(f64, f64, f64),
+    /// `candidates:FILE`: a layout file whose sensors are the candidates.
+    Candidates(PathBuf),
+}
+
+/// clap value parser of `--envelope`.
+///
+/// # Errors
+/// A message naming the shape, the expected form or the bad number.
+pub fn parse_envelope(s: &str) -> Result<EnvelopeArg, String> {
+    let (kind, rest) = s.split_once(':').ok_or_else(|| {
+        format!(
+            "expected box:HX,HY,HZ, ball:R, board:HX,HY, boards:HX,HY,SEP or candidates:FILE, \
+             got `{}`",
+            quote(s)
+        )
+    })?;
+    let kind = kind.trim();
+    if kind == "candidates" {
+        if rest.is_empty() {
+            return Err("candidates: needs a layout file, candidates:FILE".to_owned());
+        }
+        return Ok(EnvelopeArg::Candidates(PathBuf::from(rest)));
+    }
+    let numbers = |n: usize, form: &str| -> Result<Vec<f64>, String> {
+        let parts: Vec<&str> = rest.split(',').collect();
+        if parts.len() != n {
+            return Err(format!(
+                "{kind}: expected {form}, found {} number(s)",
+                parts.len()
+            ));
+        }
+        parts
+            .iter()
+            .map(|p| {
+                parse_finite(p)
+                    .and_then(|v| ARM.check(v))
+                    .map_err(|e| format!("{kind}: {e}"))
+            })
+            .collect()
+    };
+    match kind {
+        "box" => {
+            let v = numbers(3, "box:HX,HY,HZ (half-extents, m)")?;
+            Ok(EnvelopeArg::Box(Vector3::new(v[0], v[1], v[2])))
+        }
+        "ball" => Ok(EnvelopeArg::Ball(numbers(1, "ball:R (radius, m)")?[0])),
+        "board" => {
+            let v = numbers(2, "board:HX,HY (half-extents, m)")?;
+            Ok(EnvelopeArg::Board(v[0], v[1]))
+        }
+        "boards" => {
+            let v = numbers(3, "boards:HX,HY,SEP (half-extents and separation, m)")?;
+            Ok(EnvelopeArg::TwoBoards(v[0], v[1], v[2]))
+        }
+        _ => Err(format!(
+            "unknown envelope `{}`: expected box, ball, board, boards or candidates",
+            quote(kind)
+        )),
+    }
+}
+
+/// How the sensing axes may point: `--axes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum AxesArg {
+    /// Any unit vector.
+    #[default]
+    Any,
+    /// The envelope's x, y or z only (a board's in-plane and normal axes).
+    Board,
+    /// Triads: three sensors with the envelope's x, y, z at each position (N a multiple of 3).
+    Triads,
+}
+
+/// What to minimise: `--criterion`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CriterionArg {
+    /// A-optimal: the trace of Cov(ω̇), rad²/s⁴.
+    #[default]
+    A,
+    /// D-optimal: ln det Cov(ω̇).
+    D,
+    /// E-optimal: the largest eigenvalue of Cov(ω̇), rad²/s⁴.
+    E,
+}
+
+/// Options of `leverarm design`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Number of sensors N, in [1, 1000] (with --fixed: how many to add).
+    #[arg(long, value_name = "N", value_parser = parse_sensors)]
+    pub sensors: usize,
+    /// Sensors already there, as a layout file (JSON or TOML); --sensors more are added.
+    #[arg(long, value_name = "FILE")]
+    pub fixed: Option<PathBuf>,
+    /// Where the sensors may go: box:HX,HY,HZ (half-extents, m), ball:R, board:HX,HY (a
+    /// rectangle at z = 0), boards:HX,HY,SEP (two boards at z = ±SEP/2) or candidates:FILE
+    /// (a layout file whose sensors are the candidate footprints); lengths in [1e-6, 1000] m.
+    #[arg(long, value_name = "SHAPE", value_parser = parse_envelope)]
+    pub envelope: EnvelopeArg,
+    /// How the sensing axes may point.
+    #[arg(long, value_enum, default_value_t = AxesArg::Any)]
+    pub axes: AxesArg,
+    /// The estimator mode the layout is designed for (gyro-free or gyro-aided).
+    #[arg(long, value_enum, default_value_t = ModeArg::GyroFree)]
+    pub mode: ModeArg,
+    /// What to minimise.
+    #[arg(long, value_enum, default_value_t = CriterionArg::A)]
+    pub criterion: CriterionArg,
+    /// Design for the failure of any K sensors: the criterion is the worst over every layout
+    /// with K sensors removed, each of which must stay identifiable (default 0).
+    #[arg(long, value_name = "K", default_value_t = 0, value_parser = parse_failures)]
+    pub tolerate_failures: usize,
+    /// Seed of the random starts (the result is deterministic for a seed).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Random starts, in [1, 100000] (besides the presets that fit the envelope).
+    #[arg(long, value_name = "N", default_value_t = 12, value_parser = parse_starts)]
+    pub starts: usize,
+    /// Accelerometer white-noise std assumed by the criterion, m/s², in [1e-12, 10000]
+    /// (default 1e-4 g = 9.80665e-4). It scales the criterion, not the layout; the output
+    /// layout carries no noise of its own.
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| ACCEL_STD.parse(s), allow_hyphen_values = true)]
+    pub accel_noise: Option<f64>,
+    /// Stop the search after this many seconds, in (0, 604800], and write the best layout
+    /// found so far.
+    #[arg(long, value_name = "S", value_parser = parse_max_time, allow_hyphen_values = true)]
+    pub max_time: Option<f64>,
+    /// The layout file to write (JSON; written atomically, never one of the inputs).
+    #[arg(long, value_name = "FILE")]
+    pub output: PathBuf,
+    /// Also draw the layout as SVG: three orthographic views with the sensing axes as arrows
+    /// and the envelope.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+}
+
+fn parse_count(s: &str, min: usize, max: usize) -> Result<usize, String> {
+    let t = s.trim();
+    match t.parse::<usize>() {
+        Ok(n) if (min..=max).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "must be an integer from {min} to {max}, got {}",
+            crate::text::cap(t, 40)
+        )),
+    }
+}
+
+fn parse_sensors(s: &str) -> Result<usize, String> {
+    parse_count(s, 1, MAX_SENSORS)
+}
+
+fn parse_failures(s: &str) -> Result<usize, String> {
+    parse_count(s, 0, MAX_SENSORS)
+}
+
+fn parse_starts(s: &str) -> Result<usize, String> {
+    parse_count(s, 1, MAX_STARTS)
+}
+
+fn parse_max_time(s: &str) -> Result<f64, String> {
+    let v = parse_finite(s)?;
+    if v > 0.0 && v <= MAX_TIME_S {
+        Ok(v)
+    } else {
+        Err(format!("must be in (0, {MAX_TIME_S}] s, got {}", Num(v)))
+    }
+}
+
+/// The printed summary of a design (field order is the key order).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Sensors in the layout (fixed and added).
+    pub sensors: usize,
+    /// Of them, fixed by `--fixed`.
+    pub fixed: usize,
+    /// Mode designed for.
+    pub mode: ModeArg,
+    /// Criterion minimised.
+    pub criterion: CriterionArg,
+    /// The criterion of the layout (with failures tolerated, the worst over them).
+    pub criterion_value: f64,
+    /// Its lower bound over every layout of N sensors in the envelope.
+    pub bound: f64,
+    /// Criterion over bound (D: of `(det Σ)^{1/3}`), ≥ 1; 1: no layout does better.
+    pub ratio: f64,
+    /// `tr Cov(ω̇)` with every sensor, rad²/s⁴.
+    pub trace: f64,
+    /// `9σ²/(N R²)`, the trace bound, rad²/s⁴.
+    pub trace_bound: f64,
+    /// Square roots of `Cov(ω̇)`'s diagonal, rad/s².
+    pub wdot_std: [f64; 3],
+    /// `Cov(ω̇)` with every sensor, rad²/s⁴, rows.
+    pub wdot_covariance: [[f64; 3]; 3],
+    /// With `--tolerate-failures`: what the worst failure costs (else `null`).
+    pub failures: Option<FailureSummary>,
+    /// The start the layout came from: `random N` or a preset name (`+ k` random sensors).
+    pub start: String,
+    /// Starts run.
+    pub starts_run: usize,
+    /// Starts that ended on an identifiable layout.
+    pub starts_feasible: usize,
+    /// Why the search ended: `completed`, `time-limit` or `cancelled`.
+    pub stop: &'static str,
+}
+
+/// The failure part of the summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailureSummary {
+    /// Failures tolerated.
+    pub tolerated: usize,
+    /// Failure cases checked, every one identifiable.
+    pub cases: usize,
+    /// The sensors whose failure is worst (`a1` … `aN`).
+    pub worst_removed: Vec<String>,
+    /// The criterion with every sensor working.
+    pub nominal_criterion: f64,
+    /// The criterion after the worst failure.
+    pub worst_criterion: f64,
+    /// Worst over nominal, ≥ 1.
+    pub price: f64,
+}
+
+fn stop_word(stop: &Stop) -> &'static str {
+    match stop {
+        Stop::Completed => "completed",
+        Stop::TimeLimit => "time-limit",
+        _ => "cancelled",
+    }
+}
+
+fn start_words(start: &Start) -> String {
+    match start {
+        Start::Random { index } => format!("random {index}"),
+        Start::Preset { preset, extra: 0 } => preset.to_string(),
+        Start::Preset { preset, extra } => format!("{preset} + {extra} random"),
+        _ => "other".to_owned(),
+    }
+}
+
+impl Summary {
+    fn of(args: &Args, fixed: usize, r: &DesignerResult) -> Self {
+        let e = &r.evaluation;
+        let c = &e.wdot_covariance;
+        Summary {
+            sensors: r.layout.len(),
+            fixed,
+            mode: args.mode,
+            criterion: args.criterion,
+            criterion_value: e.criterion,
+            bound: e.bound,
+            ratio: e.ratio,
+            trace: e.trace,
+            trace_bound: e.trace_bound,
+            wdot_std: arr3(&Vector3::from_fn(|i, _| c[(i, i)].max(0.0).sqrt())),
+            wdot_covariance: rows(c),
+            failures: e.failures.as_ref().map(|f| FailureSummary {
+                tolerated: f.tolerated,
+                cases: f.cases,
+                worst_removed: f
+                    .worst_removed
+                    .iter()
+                    .map(|i| format!("a{}", i + 1))
+                    .collect(),
+                nominal_criterion: f.nominal_criterion,
+                worst_criterion: f.worst_criterion,
+                price: f.price,
+            }),
+            start: start_words(&r.start),
+            starts_run: r.stats.starts_run,
+            starts_feasible: r.stats.starts_feasible,
+            stop: stop_word(&r.stats.stop),
+        }
+    }
+}
+
+/// The option a designer field belongs to.
+fn option_of(field: &str) -> &'static str {
+    match field {
+        "noise_std" => "--accel-noise",
+        "starts" => "--starts",
+        "count" | "sensors" => "--sensors",
+        "tolerate_failures" => "--tolerate-failures",
+        "axes" => "--axes",
+        "criterion" | "wdot" | "force" => "--criterion",
+        _ => "--envelope",
+    }
+}
+
+/// The [`CliError`] of a designer error, naming the option at fault.
+fn designer_error(e: DesignerError, fixed: Option<&Path>) -> CliError {
+    match e {
+        DesignerError::Parameter(p) => CliError::option(option_of(p.field), p.to_string()),
+        DesignerError::Unsatisfiable { field, reason } => {
+            CliError::option(option_of(field), reason)
+        }
+        DesignerError::Layout(l) => match fixed {
+            Some(path) => CliError::LayoutFile {
+                path: path.to_path_buf(),
+                read_as: None,
+                line: None,
+                column: None,
+                message: l.to_string(),
+            },
+            None => CliError::Layout(l),
+        },
+        DesignerError::Solve(s) => CliError::Solve(s),
+        other => CliError::Compute(other.to_string()),
+    }
+}
+
+impl Args {
+    /// The designer's mode.
+    fn designer_mode(&self) -> Result<DesignerMode, CliError> {
+        match self.mode {
+            ModeArg::GyroFree => Ok(DesignerMode::GyroFree),
+            ModeArg::GyroAided => Ok(DesignerMode::GyroAided),
+            ModeArg::Fused => Err(CliError::option(
+                "--mode",
+                "the designer takes gyro-free or gyro-aided",
+            )),
+        }
+    }
+
+    /// The envelope, loading a candidates file.
+    fn envelope(&self) -> Result<Envelope, CliError> {
+        let e = match &self.envelope {
+            EnvelopeArg::Box(h) => Envelope::cuboid(*h),
+            EnvelopeArg::Ball(r) => Envelope::ball(*r),
+            EnvelopeArg::Board(hx, hy) => Envelope::board(*hx, *hy),
+            EnvelopeArg::TwoBoards(hx, hy, sep) => Envelope::two_boards(*hx, *hy, *sep),
+            EnvelopeArg::Candidates(path) => {
+                let layout = load_layout(&LayoutSource::File(path.clone()))?;
+                return Ok(Envelope::candidates_from(&layout));
+            }
+        };
+        e.map_err(|e| designer_error(e, None))
+    }
+
+    /// The problem the options describe.
+    fn problem(&self) -> Result<(DesignerProblem, usize), CliError> {
+        let (sensors, fixed) = match &self.fixed {
+            Some(path) => {
+                let layout: Layout = load_layout(&LayoutSource::File(path.clone()))?;
+                let n = layout.len();
+                (
+                    SensorSpec::Add {
+                        fixed: layout.sensors().to_vec(),
+                        count: self.sensors,
+                    },
+                    n,
+                )
+            }
+            None => (SensorSpec::Count(self.sensors), 0),
+        };
+        let axes = match self.axes {
+            AxesArg::Any => Axes::Any,
+            AxesArg::Board => Axes::board(),
+            AxesArg::Triads => Axes::Triads,
+        };
+        let criterion = match self.criterion {
+            CriterionArg::A => Criterion::A,
+            CriterionArg::D => Criterion::D,
+            CriterionArg::E => Criterion::E,
+        };
+        let mut problem = DesignerProblem::new(sensors, self.envelope()?)
+            .with_axes(axes)
+            .with_mode(self.designer_mode()?)
+            .with_criterion(criterion)
+            .with_tolerate_failures(self.tolerate_failures)
+            .with_seed(self.seed)
+            .with_starts(self.starts);
+        if let Some(s) = self.accel_noise {
+            problem = problem.with_noise_std(s);
+        }
+        problem
+            .validate()
+            .map_err(|e| designer_error(e, self.fixed.as_deref()))?;
+        Ok((problem, fixed))
+    }
+
+    /// The input files, for the outputs' same-file check.
+    fn inputs(&self) -> Vec<Input<'_>> {
+        let mut inputs = Vec::new();
+        if let Some(f) = &self.fixed {
+            inputs.push(Input {
+                option: "--fixed",
+                path: f,
+            });
+        }
+        if let EnvelopeArg::Candidates(path) = &self.envelope {
+            inputs.push(Input {
+                option: "--envelope",
+                path,
+            });
+        }
+        inputs
+    }
+}
+
+/// Whether two output paths name the same file (existing or not): same directory, same name.
+fn same_target(a: &Path, b: &Path) -> bool {
+    let resolve = |p: &Path| {
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        std::fs::canonicalize(dir)
+            .ok()
+            .zip(p.file_name())
+            .map(|(d, n)| d.join(n))
+    };
+    match (resolve(a), resolve(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+/// The progress bar on stderr (hidden when stderr is not a terminal).
+fn progress_bar() -> indicatif::ProgressBar {
+    let bar =
+        indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} design [{elapsed_precise}] {pos}/{len} starts {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Run the design and write its outputs.
+///
+/// # Errors
+/// Option errors naming the option (a problem that cannot have an identifiable layout, N too
+/// small for the mode), layout-file errors, an output that is an input or the other output,
+/// [`DesignerError::NoFeasibleLayout`] as [`CliError::Compute`] (exit 1), write errors.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let (problem, fixed) = args.problem()?;
+    let inputs = args.inputs();
+    if let Some(svg) = &args.svg
+        && same_target(svg, &args.output)
+    {
+        return Err(CliError::option(
+            "--svg",
+            format!(
+                "`{}` is the same file as --output `{}`",
+                svg.display(),
+                args.output.display()
+            ),
+        ));
+    }
+    // the outputs are checked, and their temporary files made, before the search
+    let mut layout_out = Output::create("--output", &args.output, &inputs)?;
+    let mut svg_out = match &args.svg {
+        Some(p) => Some(Output::create("--svg", p, &inputs)?),
+        None => None,
+    };
+
+    let bar = progress_bar();
+    let mut on_progress = |p: &Progress| {
+        bar.set_length(p.starts_total as u64);
+        bar.set_position(p.starts_done as u64);
+        if let Some(r) = p.best_ratio {
+            bar.set_message(format!("best ratio to the bound {r:.4}"));
+        }
+    };
+    let cancel = Interrupts::soft();
+    let mut options = RunOptions::default()
+        .with_cancel(cancel)
+        .with_progress(&mut on_progress);
+    if let Some(t) = args.max_time {
+        options = options.with_max_time(Duration::from_secs_f64(t));
+    }
+    let result = problem.run_with(options);
+    Interrupts::hard();
+    bar.finish_and_clear();
+    let result = result.map_err(|e| match e {
+        DesignerError::NoFeasibleLayout { .. } => CliError::Compute(format!(
+            "design: {e}; nothing was written (try more --starts, a larger --envelope, or \
+             another --mode)"
+        )),
+        e => designer_error(e, args.fixed.as_deref()),
+    })?;
+
+    let summary = Summary::of(args, fixed, &result);
+    let json = to_json(&summary)?;
+    if !summary.ratio.is_finite() || !summary.criterion_value.is_finite() {
+        return Err(CliError::Compute(
+            "design: the criterion of the result is not finite; nothing was written".to_owned(),
+        ));
+    }
+    let layout_json = to_json(&result.layout)?;
+    layout_out.emit(format_args!("{layout_json}\n"))?;
+    if let Some(out) = &mut svg_out {
+        let picture = layout_svg(&result.layout, &problem.envelope);
+        out.emit(format_args!("{picture}\n"))?;
+    }
+    layout_out.finish()?;
+    if let Some(out) = svg_out {
+        out.finish()?;
+    }
+    if result.stats.stop != Stop::Completed {
+        // not an error: the best layout so far is written; say so where a person looks
+        let why = match result.stats.stop {
+            Stop::TimeLimit => "the time limit",
+            _ => "Ctrl-C",
+        };
+        // a closed stderr is not a failure of the design
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "leverarm design: stopped by {why} after {} of the starts; wrote the best layout \
+             found so far",
+            result.stats.starts_run
+        );
+    }
+    let mut stdout = Output::stdout();
+    stdout.emit(format_args!("{json}\n"))?;
+    stdout.finish()
+}
