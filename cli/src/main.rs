@@ -10,7 +10,7 @@
 //!   every quantity), [`layouts`] (`--layout FILE | --preset P --arm L`), [`design`]
 //!   (`--mode`, `--accel-noise`), [`csv_in`] (the strict by-name CSV reader), [`output`]
 //!   (outputs that never destroy data, and the CSV writer), [`cleanup`] (temporary files
-//!   removed on SIGINT/SIGTERM), [`json`], [`num`] (round-trip numbers), [`text`] (bounded
+//!   removed on SIGINT/SIGTERM), [`json`] and [`json_format`], [`num`] (round-trip numbers), [`text`] (bounded
 //!   quoting of input in messages), [`picture`] (the SVG of a designed layout);
 //! * [`cmd`]: one module per subcommand, each an `Args` struct and a `run` function.
 //!
@@ -38,6 +38,7 @@ mod csv_in;
 mod design;
 mod error;
 mod json;
+mod json_format;
 mod layouts;
 mod num;
 mod options;

@@ -40,6 +40,10 @@ mod cleanup;
 mod common;
 mod error;
 mod json;
+// the command line's formatting rules, shared as source files (they depend on nothing of it)
+#[path = "../../cli/src/json_format.rs"]
+mod json_format;
+#[path = "../../cli/src/num.rs"]
 mod num;
 mod plot;
 mod ramps;
