@@ -191,6 +191,9 @@ pub struct CompensatorState<T: RealField + Copy, CS, TS> {
     angular_acceleration: Option<Vector3<T>>,
     samples: u64,
     dropped: u64,
+    /// The stream was settled on a sample without ω̇ (the source warming up): settle again
+    /// at the first sample that has it.
+    settle_pending: bool,
 }
 
 /// The [`CompensatorState`] of a `LeverArmCompensator<T, C, S>`.
@@ -320,8 +323,11 @@ where
     /// [`Process::step`] for the first sample of a stream: the strategy's filters are first
     /// settled ([`Self::settle`]) at this sample's mechanical estimate
     /// `f_P − ω̇ × r − ω_g × (ω_g × r)` (with the source's ω̇, none for low-pass only), so the
-    /// output starts without the filters' start-up transient. An inadmissible sample is
-    /// dropped as by `step`, without settling.
+    /// output starts without the filters' start-up transient. When the source has no ω̇ yet
+    /// (the differentiator's first sample, flagged [`SampleStatus::WarmingUp`]) the filters
+    /// are settled again at the first sample that has one, so the unsubtracted tangential
+    /// term of the first sample does not linger in them. An inadmissible sample is dropped as
+    /// by `step`, without settling.
     ///
     /// # Panics
     /// As [`Process::step`].
@@ -366,7 +372,12 @@ where
             .tangential
             .rate(&state.tangential)
             .unwrap_or(sample.gyro);
-        if settle {
+        let warming_up = wd.is_none() && self.tangential.subtracts();
+        if settle || (state.settle_pending && !warming_up) {
+            // settled on a sample without ω̇, the filters would carry its whole tangential
+            // term (27 m/s² at r = 1 m under the paper's vibration) for seconds: settle
+            // again at the first sample with ω̇
+            state.settle_pending = warming_up;
             let f0 = f_p - centripetal(&omega, r);
             self.centripetal.settle(&mut state.centripetal, &f0);
         }
@@ -380,7 +391,7 @@ where
         state.force = force;
         state.angular_acceleration = wd;
         state.samples = state.samples.saturating_add(1);
-        let status = if wd.is_none() && self.tangential.subtracts() {
+        let status = if warming_up {
             SampleStatus::WarmingUp
         } else {
             SampleStatus::Valid
@@ -476,6 +487,7 @@ where
             force: Vector3::zeros(),
             angular_acceleration: None,
             samples: 0,
+            settle_pending: false,
             dropped: 0,
         }
     }

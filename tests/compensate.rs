@@ -620,6 +620,42 @@ fn the_differentiator_bridges_a_dropped_sample() {
 }
 
 #[test]
+fn a_warming_up_first_sample_does_not_linger_in_the_filters() {
+    // the differentiator has no ω̇ on the first sample, so the stream is settled on a force
+    // that still carries that sample's tangential term; it is settled again on the first
+    // sample with ω̇, and from there the output is the filtered mechanical estimate exactly
+    let layout = config1(0.05).unwrap();
+    let run = perfect(&layout, r(), &busy(), 2.0);
+    let lp = spec(2, 0.5);
+    let c = LeverArmCompensator::new(
+        stream(),
+        MechanicalLowPassConfig::new(lp),
+        DifferentiatedConfig,
+    )
+    .unwrap();
+    let (g, triad) = (run.gyro(), run.triad().unwrap());
+    let mut s = c.init();
+    let first = c.settle_and_step(&mut s, CompensatorSample::without_array(g[0], triad[0]));
+    assert_eq!(first.status, SampleStatus::WarmingUp);
+    let lpf: ButterworthLowPass<V3> = lp.design(FS).unwrap();
+    let mut reference = None;
+    let mut worst: f64 = 0.0;
+    for k in 1..run.len() {
+        let o = c.step(&mut s, CompensatorSample::without_array(g[k], triad[k]));
+        assert_eq!(o.status, SampleStatus::Valid, "{k}");
+        let wd = o.angular_acceleration.unwrap();
+        let x = triad[k] - wd.cross(&r()) - centripetal(&g[k], &r());
+        let state = reference.get_or_insert_with(|| lpf.settled_state(x));
+        let y = lpf.step(state, x);
+        worst = worst.max((o.force - y).norm());
+    }
+    assert!(worst < EXACT, "{worst:e}");
+    // what the first sample would have left in the filters: its tangential term
+    let wd1 = (g[1] - g[0]) / DT;
+    assert!(wd1.cross(&r()).norm() > 1.0, "{}", wd1.cross(&r()).norm());
+}
+
+#[test]
 fn samples_beyond_the_bounds_are_dropped_before_they_can_overflow() {
     let c = LeverArmCompensator::new(
         stream(),

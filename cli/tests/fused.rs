@@ -263,7 +263,7 @@ fn fused_solve_refuses_options_that_do_not_fit() {
                 "in.csv",
             ],
         ),
-        &["--mode", "solve --mode fused"],
+        &["--mode", "fused", "gyro-free, gyro-aided"],
     );
 }
 

@@ -110,6 +110,24 @@ impl BodyAxesArg {
     }
 }
 
+/// The array estimator's mode in `compensate` (the fused estimate is `solve`'s).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ArrayModeArg {
+    /// Accelerometers only; f and the centripetal terms are nuisance parameters.
+    GyroFree,
+    /// The gyro's ω removes the centripetal terms; f and ω̇ are estimated.
+    GyroAided,
+}
+
+impl From<ArrayModeArg> for ModeArg {
+    fn from(m: ArrayModeArg) -> Self {
+        match m {
+            ArrayModeArg::GyroFree => ModeArg::GyroFree,
+            ArrayModeArg::GyroAided => ModeArg::GyroAided,
+        }
+    }
+}
+
 /// Options of `leverarm compensate`.
 ///
 /// The layout options are those of every command ([`LayoutArgs`]), made optional here: a
@@ -161,7 +179,7 @@ pub struct Args {
     /// Array estimator mode (default: gyro-free when the layout allows it, else gyro-aided;
     /// --tangential array only).
     #[arg(long, value_enum)]
-    pub mode: Option<ModeArg>,
+    pub mode: Option<ArrayModeArg>,
     /// Accelerometer white-noise std of the array, m/s², for sensors without their own
     /// noise_std, in [1e-12, 10000] (default 1e-4 g; --tangential array only).
     #[arg(long, value_name = "SIGMA", value_parser = |s: &str| ACCEL_STD.parse(s), allow_hyphen_values = true)]
@@ -264,13 +282,6 @@ impl Args {
             if self.accel_noise.is_some() {
                 return Err(only("--accel-noise", "--tangential array"));
             }
-        } else if self.mode == Some(ModeArg::Fused) {
-            return Err(CliError::Option {
-                option: "--mode",
-                message: "compensate takes gyro-free or gyro-aided; fused estimates come from \
-                          `leverarm solve --mode fused`"
-                    .to_owned(),
-            });
         } else if !self.has_layout() {
             return Err(CliError::Option {
                 option: "--tangential",
@@ -369,7 +380,7 @@ impl Args {
             .design(layout, source)
         };
         let d = match self.mode {
-            Some(m) => design(m)?,
+            Some(m) => design(m.into())?,
             None => match design(ModeArg::GyroFree) {
                 Err(CliError::Solve(SolveError::NotIdentifiable { observability }))
                     if observability.mode == Mode::GyroFree =>
