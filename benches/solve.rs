@@ -7,9 +7,11 @@
 //!   reads of the same buffer (`plain_read_sum`: every sample's readings summed, each sum
 //!   through `black_box`; `plain_read_lanes`: the whole buffer summed into six independent
 //!   accumulators, the bandwidth bound), so the ratio batch / plain read can be reported.
-//! * `design/{gyro_free|gyro_aided}/N={6,96,1000}`: `Design::gyro_free` / `gyro_aided` on
-//!   random generic layouts (N = 6 gyro-free is configuration 1: a generic 6-sensor layout
-//!   is gyro-aided only).
+//! * `design/{gyro_free|gyro_aided}/N={6,96,1000,10000}`: `Design::gyro_free` / `gyro_aided`
+//!   on random generic layouts (N = 6 gyro-free is configuration 1: a generic 6-sensor layout
+//!   is gyro-aided only), beside `design/thin_qr_Nx12/N={1000,10000}`, the same-run baseline:
+//!   one faer Householder QR (R only) of a seeded N × 12 matrix, the least a gyro-free design
+//!   of N sensors computes (issue 11, target 2: N = 1000 in ≤ 1 ms).
 //!
 //! Inputs are seeded (ChaCha8, fixed seeds): positions 0.02–0.5 m, random unit axes, noise
 //! std 1e-3 m/s², readings ±50 m/s², rates ±10 rad/s.
@@ -221,15 +223,25 @@ fn batch(c: &mut Criterion) {
     g.finish();
 }
 
-/// Estimator design (faer SVDs, gains, covariance) for N = 6, 96, 1000.
+/// Estimator design (faer QR and SVDs, gains, covariance) for N = 6, 96, 1000, 10 000, and
+/// the thin-QR baseline for N = 1000 and 10 000.
 fn design(c: &mut Criterion) {
     let mut g = c.benchmark_group("design");
     g.measurement_time(Duration::from_secs(3))
         .warm_up_time(Duration::from_secs(1))
         .throughput(Throughput::Elements(1));
-    for n in [6, 96, 1000] {
-        if n == 1000 {
-            g.sample_size(20);
+    for n in [1000, 10_000] {
+        g.sample_size(if n > 1000 { 10 } else { 20 });
+        let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
+        let m = faer::Mat::<f64>::from_fn(n, 12, |_, _| rng.sample(StandardNormal));
+        g.bench_function(BenchmarkId::new("thin_qr_Nx12", format!("N={n}")), |b| {
+            b.iter(|| black_box(black_box(&m).qr().thin_R().to_owned()))
+        });
+    }
+    g.sample_size(100);
+    for n in [6, 96, 1000, 10_000] {
+        if n >= 1000 {
+            g.sample_size(if n > 1000 { 10 } else { 20 });
         }
         for mode in [Mode::GyroFree, Mode::GyroAided] {
             let layout = layout_for(n, mode);

@@ -710,3 +710,11 @@ impl Estimator<f64> {
         Ok(Design::gyro_aided(array, noise)?.into_estimator())
     }
 }
+
+#[cfg(test)]
+#[path = "design_reference.rs"]
+mod reference;
+
+#[cfg(test)]
+#[path = "design_equivalence.rs"]
+mod equivalence;
