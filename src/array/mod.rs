@@ -13,6 +13,8 @@
 //! an `AccelArray`); [`Layout`] and the presets need `std`.
 
 #[cfg(feature = "std")]
+mod duplicates;
+#[cfg(feature = "std")]
 mod presets;
 #[cfg(all(feature = "serde", feature = "std"))]
 mod serde_impl;
@@ -125,7 +127,7 @@ impl Accelerometer {
     fn same_line_as(&self, other: &Self) -> bool {
         // the naive norm is right here whatever the coordinates: squares that overflow mean
         // a distance far above the tolerance, squares that underflow one far below it; the
-        // component test first makes the O(N²) scan of `validate` cheap
+        // component test first is cheap, and it is what the grid of `duplicates` relies on
         let d = self.position - other.position;
         d.amax() <= SAME_POSITION_TOL
             && d.norm() <= SAME_POSITION_TOL
@@ -186,21 +188,40 @@ pub trait AccelArray {
     }
 }
 
+/// Up to this many sensors the duplicate check scans all pairs; above, with `std`, it sorts
+/// the positions into a grid ([`duplicates`], `O(N log N)`, the same answer).
+#[cfg(feature = "std")]
+const ALL_PAIRS_MAX: usize = 32;
+
 fn check_collection(sensors: &[Accelerometer]) -> Result<(), LayoutError> {
     if sensors.is_empty() {
         return Err(LayoutError::Empty);
     }
+    #[cfg(feature = "std")]
+    let duplicate = if sensors.len() > ALL_PAIRS_MAX {
+        duplicates::first_duplicate(sensors)
+    } else {
+        first_duplicate_all_pairs(sensors)
+    };
+    #[cfg(not(feature = "std"))]
+    let duplicate = first_duplicate_all_pairs(sensors);
+    match duplicate {
+        Some((first, second)) => Err(LayoutError::Duplicate { first, second }),
+        None => Ok(()),
+    }
+}
+
+/// The first duplicate pair `(first, second)` by scanning all pairs: the smallest `second`
+/// that repeats an earlier sensor, and the smallest `first` it repeats.
+fn first_duplicate_all_pairs(sensors: &[Accelerometer]) -> Option<(usize, usize)> {
     for (j, b) in sensors.iter().enumerate() {
         for (i, a) in sensors[..j].iter().enumerate() {
             if a.same_line_as(b) {
-                return Err(LayoutError::Duplicate {
-                    first: i,
-                    second: j,
-                });
+                return Some((i, j));
             }
         }
     }
-    Ok(())
+    None
 }
 
 /// A validated layout of single-axis accelerometers (feature `std`).
