@@ -44,8 +44,13 @@
 //! gyro-aided. A layout whose condition number exceeds `1/tol` is not identifiable. Unequal
 //! weights show in the covariance, not in the condition number.
 //!
-//! Cost for N sensors: two QR factorisations of N-row matrices (at most 12 columns) and SVDs
-//! of matrices of at most 12 × 12; no N × N matrix is formed.
+//! Cost for N sensors: two QR factorisations of N-row matrices (at most 12 columns), SVDs of
+//! matrices of at most 12 × 12, and the Householder reflections of the QRs applied to a few
+//! columns (`Q_N` from the first; the gains, transposed, from the second) instead of forming
+//! either `Q`; no N × N matrix is formed and nothing is copied element by element between
+//! nalgebra and faer (the equilibrated design and the whitened regressor are column-major
+//! buffers viewed by faer). About 0.3 ms gyro-free and 0.2 ms gyro-aided for N = 1000, 5 ms
+//! and 4 ms for N = 10 000 (`benches/solve.rs`, `docs/performance.md`).
 
 use super::Mode;
 use super::estimator::Estimator;
@@ -54,7 +59,9 @@ use crate::array::{AccelArray, Accelerometer};
 use crate::error::{Requirement, SolveError};
 use crate::model::Regressor;
 use crate::numeric;
-use faer::{Mat, MatRef};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::householder;
+use faer::{Conj, Mat, MatRef, Par};
 use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 
 /// Options of the design.
@@ -159,8 +166,9 @@ pub struct Design {
 
 /// The full design of a mode with its columns equilibrated by unit blocks.
 struct Equilibrated {
-    /// `[F C T]` gyro-free, `[F T]` gyro-aided, every block divided by its RMS column norm.
-    m: Mat<f64>,
+    /// `[F C T]` gyro-free, `[F T]` gyro-aided, every block divided by its RMS column norm:
+    /// N × width, column-major (viewed by [`Equilibrated::m`]).
+    data: Vec<f64>,
     /// The divisor of every column.
     scales: Vec<f64>,
     /// Number of nuisance columns before the 3 tangential ones (9 gyro-free, 3 gyro-aided).
@@ -173,25 +181,30 @@ impl Equilibrated {
             Mode::GyroFree => vec![&reg.force, &reg.centripetal, &reg.tangential],
             Mode::GyroAided => vec![&reg.force, &reg.tangential],
         };
-        let mut scales = Vec::with_capacity(12);
+        let width = blocks.iter().map(|b| b.ncols()).sum();
+        let mut scales = Vec::with_capacity(width);
+        let mut data = Vec::with_capacity(reg.sensors() * width);
         for b in &blocks {
             let rms = numeric::norm(b.as_slice().iter().copied()) / (b.ncols() as f64).sqrt();
             let rms = if rms > 0.0 { rms } else { 1.0 };
+            // the block's column-major storage, scaled: the columns of the design
+            data.extend(b.as_slice().iter().map(|x| x / rms));
             scales.extend(std::iter::repeat_n(rms, b.ncols()));
         }
-        let columns: Vec<(&DMatrix<f64>, usize)> = blocks
-            .iter()
-            .flat_map(|b| (0..b.ncols()).map(move |c| (*b, c)))
-            .collect();
-        let m = Mat::from_fn(reg.sensors(), columns.len(), |i, j| {
-            let (b, c) = columns[j];
-            b[(i, c)] / scales[j]
-        });
         Self {
-            m,
+            data,
             nuisance: scales.len() - 3,
             scales,
         }
+    }
+
+    /// The equilibrated design as a faer view (no copy).
+    fn m(&self) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice(
+            &self.data,
+            self.data.len() / self.scales.len(),
+            self.scales.len(),
+        )
     }
 
     /// Scale of the tangential block (m): `T = T̂ · scale`, so ω̇ = (solution for T̂) / scale.
@@ -307,7 +320,7 @@ struct Geometry {
 impl Geometry {
     fn of(reg: &Regressor, mode: Mode, tol: f64) -> Result<Self, SolveError> {
         let eq = Equilibrated::of(reg, mode);
-        let qr = eq.m.qr();
+        let qr = eq.m().qr();
         let r = qr.thin_R();
         let (rn, rt) = (r.subcols(0, eq.nuisance), r.subcols(eq.nuisance, 3));
         let nuisance = range_basis(rn, tol, "SVD of the equilibrated nuisance columns")?;
@@ -358,7 +371,7 @@ impl Geometry {
             }
         }
         let nuisance_basis = (mode == Mode::GyroFree && obs.is_identifiable())
-            .then(|| qr.compute_thin_Q() * nuisance);
+            .then(|| apply_q(qr.Q_basis(), qr.Q_coeff(), nuisance.as_ref()));
         Ok(Self {
             eq,
             observability: obs,
@@ -367,12 +380,39 @@ impl Geometry {
     }
 }
 
-/// The weighted least-squares solution operator of a full-column-rank regressor `g` (N × c,
-/// given as column blocks side by side) with noise stds `stds` (module docs, steps 3 and 4): `gains` (c × N) map readings to the
-/// c coefficients of `g`, `scaled_sqrt_cov` (c × c) is a square root of their covariance
-/// divided by `σ_min²`, so `Cov = σ_min² S Sᵀ`.
+/// `Q [x; 0]` (N × k) for the orthogonal factor `Q` of a Householder QR of N rows, given by
+/// its basis and coefficients, and the first rows `x`: the Householder reflections applied to
+/// the k columns, instead of forming `Q` (N × c) and multiplying.
+fn apply_q(basis: MatRef<'_, f64>, coeff: MatRef<'_, f64>, x: MatRef<'_, f64>) -> Mat<f64> {
+    let mut y = Mat::zeros(basis.nrows(), x.ncols());
+    y.as_mut().subrows_mut(0, x.nrows()).copy_from(x);
+    let scratch = householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
+        basis.nrows(),
+        coeff.nrows(),
+        x.ncols(),
+    );
+    householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+        basis,
+        coeff,
+        Conj::No,
+        y.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(scratch)),
+    );
+    y
+}
+
+/// The weighted least-squares solution of a full-column-rank regressor `g` (N × c, given as
+/// column blocks side by side) with noise stds `stds` (module docs, steps 3 and 4):
+/// `scaled_sqrt_cov` (c × c) is a square root of the covariance of the c coefficients
+/// divided by `σ_min²`, so `Cov = σ_min² S Sᵀ`; `gains` holds, for the coefficient rows asked
+/// for, one row per sensor (N × rows, column-major): the gains that map the readings to
+/// those coefficients, transposed.
 struct WeightedSolution {
-    gains: Mat<f64>,
+    /// Column-major N × `rows`.
+    gains: Vec<f64>,
+    first_row: usize,
+    rows: usize,
     scaled_sqrt_cov: Mat<f64>,
     sigma_min: f64,
 }
@@ -382,6 +422,7 @@ const WEIGHTED_QR: &str = "QR of the whitened regressor";
 fn weighted_solve(
     blocks: &[MatRef<'_, f64>],
     stds: &[f64],
+    rows: core::ops::Range<usize>,
 ) -> Result<WeightedSolution, SolveError> {
     let n = stds.len();
     let sigma_min = stds.iter().copied().fold(f64::INFINITY, f64::min);
@@ -391,13 +432,16 @@ fn weighted_solve(
     let weights: Vec<f64> = order.iter().map(|&i| sigma_min / stds[i]).collect();
     let columns: Vec<_> = blocks.iter().flat_map(|b| b.col_iter()).collect();
     let c = columns.len();
-    let mut gw = Mat::zeros(n, c);
-    for (k, col) in columns.iter().enumerate() {
-        for (j, (&i, &w)) in order.iter().zip(&weights).enumerate() {
-            gw[(j, k)] = col[i] * w;
-        }
+    // W G with the rows sorted, column-major
+    let mut gw = Vec::with_capacity(n * c);
+    for col in &columns {
+        let col = col
+            .try_as_col_major()
+            .expect("contiguous columns")
+            .as_slice();
+        gw.extend(order.iter().zip(&weights).map(|(&i, &w)| col[i] * w));
     }
-    let qr = gw.col_piv_qr();
+    let qr = MatRef::from_column_major_slice(&gw, n, c).col_piv_qr();
     let rinv = upper_triangular_inverse(qr.thin_R())?;
     // factorised column k is column fwd[k] of `gw`: coefficient fwd[k] = (R⁻¹ Qᵀ y)[k]
     let fwd = qr.P().arrays().0;
@@ -407,23 +451,31 @@ fn weighted_solve(
             scaled_sqrt_cov[(f, l)] = rinv[(k, l)];
         }
     }
-    // Qᵀ W with the readings back in sensor order, then P R⁻¹ in front
-    let q = qr.compute_thin_Q();
-    let mut qtw = Mat::zeros(c, n);
-    for (j, (&i, &w)) in order.iter().zip(&weights).enumerate() {
-        for k in 0..c {
-            qtw[(k, i)] = q[(j, k)] * w;
+    // the wanted rows E of P R⁻¹ map Qᵀ W y to the coefficients: their gains are E Qᵀ W,
+    // transposed W Q Eᵀ, so Q is applied to the few columns Eᵀ (never formed); the rows
+    // then go back to sensor order
+    let sorted = apply_q(
+        qr.Q_basis(),
+        qr.Q_coeff(),
+        scaled_sqrt_cov
+            .as_ref()
+            .subrows(rows.start, rows.len())
+            .transpose(),
+    );
+    let mut gains = vec![0.0; n * rows.len()];
+    for (t, to) in gains.chunks_exact_mut(n).enumerate() {
+        let from = sorted.col_as_slice(t);
+        for ((&i, &w), &g) in order.iter().zip(&weights).zip(from) {
+            to[i] = g * w;
         }
     }
-    let gains = &scaled_sqrt_cov * &qtw;
-    if gains
-        .col_iter()
-        .any(|col| col.iter().any(|x| !x.is_finite()))
-    {
+    if gains.iter().any(|x| !x.is_finite()) {
         return Err(SolveError::Factorization { stage: WEIGHTED_QR });
     }
     Ok(WeightedSolution {
         gains,
+        first_row: rows.start,
+        rows: rows.len(),
         scaled_sqrt_cov,
         sigma_min,
     })
@@ -460,10 +512,19 @@ fn covariance3(sol: &WeightedSolution, first: usize, scale: f64) -> Matrix3<f64>
     Matrix3::from_fn(|i, j| rows(i).zip(rows(j)).map(|(a, b)| a * b).sum())
 }
 
-/// The 3 gain rows from `first` as one `Vector3` per sensor, divided by `scale`.
+/// The gains of the 3 coefficient rows from `first` (among those solved for) as one
+/// `Vector3` per sensor, divided by `scale`.
 fn gain_columns(sol: &WeightedSolution, first: usize, scale: f64) -> Vec<Vector3<f64>> {
-    (0..sol.gains.ncols())
-        .map(|i| Vector3::from_fn(|r, _| sol.gains[(first + r, i)] / scale))
+    let n = sol.gains.len() / sol.rows;
+    let row = |r: usize| {
+        let t = first + r - sol.first_row;
+        &sol.gains[t * n..(t + 1) * n]
+    };
+    let (x, y, z) = (row(0), row(1), row(2));
+    x.iter()
+        .zip(y)
+        .zip(z)
+        .map(|((x, y), z)| Vector3::new(x / scale, y / scale, z / scale))
         .collect()
 }
 
@@ -573,8 +634,8 @@ impl Design {
         } = geometry;
         let basis = nuisance_basis.expect("kept when identifiable gyro-free");
         let r = basis.ncols();
-        let t = eq.m.subcols(eq.nuisance, 3);
-        let sol = weighted_solve(&[basis.as_ref(), t], &inputs.stds)?;
+        let t = eq.m().subcols(eq.nuisance, 3);
+        let sol = weighted_solve(&[basis.as_ref(), t], &inputs.stds, r..r + 3)?;
         let scale = eq.tangential_scale();
         let estimator = Estimator::from_gains(
             Mode::GyroFree,
@@ -606,19 +667,23 @@ impl Design {
         let Geometry {
             eq, observability, ..
         } = geometry;
-        let sol = weighted_solve(&[eq.m.as_ref()], &inputs.stds)?;
+        let sol = weighted_solve(&[eq.m()], &inputs.stds, 0..6)?;
         let (force_scale, wdot_scale) = (eq.scales[0], eq.tangential_scale());
         let force_gain = gain_columns(&sol, 0, force_scale);
         let wdot_gain = gain_columns(&sol, 3, wdot_scale);
         let c = &inputs.regressor.centripetal;
+        // −K C, each entry summed in sensor order, from the columns of C
+        let n = c.nrows();
         let centripetal = |gain: &[Vector3<f64>]| {
-            SMatrix::<f64, 3, 6>::from_fn(|r, j| {
-                -gain
-                    .iter()
-                    .enumerate()
-                    .map(|(i, k)| k[r] * c[(i, j)])
-                    .sum::<f64>()
-            })
+            let mut kc = SMatrix::<f64, 3, 6>::zeros();
+            for (j, column) in c.as_slice().chunks_exact(n).enumerate() {
+                let mut sum = Vector3::repeat(-0.0);
+                for (k, &cij) in gain.iter().zip(column) {
+                    sum += k * cij;
+                }
+                kc.set_column(j, &-sum);
+            }
+            kc
         };
         let (force_c, wdot_c) = (centripetal(&force_gain), centripetal(&wdot_gain));
         let estimator =

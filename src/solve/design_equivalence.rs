@@ -97,8 +97,12 @@ fn max_abs<'a>(v: impl IntoIterator<Item = &'a f64>) -> f64 {
 
 /// `max |a − b| ≤ REL · max |b|`.
 fn assert_close(what: &str, a: &[f64], b: &[f64]) {
+    assert_close_to(what, a, b, max_abs(b));
+}
+
+/// `max |a − b| ≤ REL · scale`.
+fn assert_close_to(what: &str, a: &[f64], b: &[f64], scale: f64) {
     assert_eq!(a.len(), b.len(), "{what}: shapes");
-    let scale = max_abs(b);
     let diff = a
         .iter()
         .zip(b)
@@ -190,15 +194,34 @@ fn compare(what: &str, layout: &Layout, noise: &AccelNoise) {
             ),
             None => assert!(sol.force_gain.is_empty(), "{what}"),
         }
-        assert_close(
+        // −K C is relative to the size of its terms, max Σ_i |K_ri| |C_ij| (it vanishes for
+        // symmetric layouts, up to rounding)
+        let c = &reg.centripetal;
+        let term_scale = |k: &[Vector3<f64>]| {
+            let mut m = 0.0f64;
+            for r in 0..3 {
+                for j in 0..6 {
+                    m = m.max(
+                        k.iter()
+                            .enumerate()
+                            .map(|(i, k)| (k[r] * c[(i, j)]).abs())
+                            .sum(),
+                    );
+                }
+            }
+            m
+        };
+        assert_close_to(
             &format!("{what}: wdot centripetal gain"),
             e.wdot_centripetal_gain().as_slice(),
             sol.wdot_centripetal.as_slice(),
+            term_scale(&sol.wdot_gain),
         );
-        assert_close(
+        assert_close_to(
             &format!("{what}: force centripetal gain"),
             e.force_centripetal_gain().as_slice(),
             sol.force_centripetal.as_slice(),
+            term_scale(&sol.force_gain),
         );
         assert_close(
             &format!("{what}: wdot covariance"),
