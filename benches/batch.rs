@@ -2,22 +2,37 @@
 //! target 1: a batch at ≥ 0.9× the floor).
 //!
 //! Groups `batch_{f64|f32}_N{6|12}_{gyro_free|gyro_aided}`, each over one seeded buffer of
-//! 10⁶ samples (row-major, N readings per sample; readings ±50 m/s², rates ±10 rad/s):
+//! 10⁶ samples (readings ±50 m/s², rates ±10 rad/s) held in both layouts:
 //!
-//! * `floor`: the stream floor — read every sample once (its N readings, and its gyro rate
-//!   gyro-aided) and write three numbers for it (each the sum of every third reading, plus the
-//!   rate gyro-aided: N additions, no multiplications), into a caller-provided
-//!   `[Vector3<T>]`. Nothing that reads and writes the same data can be much faster.
-//! * `floor_6` (gyro-aided): the same, writing six numbers (ω̇ and f) into two slices.
-//! * `estimate_batch`: `Estimator::estimate_batch` as it was before issue 11 (one
-//!   `Estimate` with an `Option` per sample).
-//! * `fixed_per_sample`: a loop of `FixedEstimator::angular_acceleration` per sample into a
+//! Rows (`readings[k N + i]`, rates and outputs `[Vector3<T>]`):
+//! * `floor`: the stream floor — read every sample once (its N readings, and its rate
+//!   gyro-aided) and write three numbers for it: output `j` of the flat output is the sum of
+//!   the N/3 consecutive readings from `j N/3` (plus rate component `j` gyro-aided), one
+//!   pass, no multiplications, the loop the compiler vectorises best.
+//! * `floor_4streams`: the same sums over four quarters of the buffer at once (four
+//!   sequential streams instead of one: more memory parallelism on these machines, for
+//!   reference — the batch does not do this).
+//! * `floor_6` (gyro-aided): the floor writing six numbers (ω̇ and f) into two slices.
+//! * `batch_rows`: `FixedEstimator::angular_acceleration_batch`; `heap_batch_rows`:
+//!   `Estimator::angular_acceleration_batch`; `estimate_rows` (gyro-aided):
+//!   `FixedEstimator::estimate_batch` (ω̇ and f).
+//! * `per_sample_structs`: what `Estimator::estimate_batch` was before issue 11, a loop of
+//!   `Estimator::estimate` into one `Estimate` (with an `Option` force) per sample;
+//!   `fixed_per_sample`: a loop of `FixedEstimator::angular_acceleration` into
 //!   `[Vector3<T>]`.
 //!
-//! The ratio floor / batch is what the issue asks for (≥ 0.9); absolute times on the shared
+//! Columns (structure of arrays: `readings[i S + k]`, rates and outputs as x, y, z slices):
+//! * `floor_columns`: output component c of sample k is the sum of the readings of the
+//!   sensors `i ≡ c (mod 3)` (plus rate component c gyro-aided), one pass over the samples;
+//! * `batch_columns`: `FixedEstimator::angular_acceleration_batch_soa`;
+//!   `estimate_columns` (gyro-aided): `FixedEstimator::estimate_batch_soa` (beside
+//!   `floor_columns_6`, the column floor writing six slices).
+//!
+//! Report floor / batch per layout (≥ 0.9 is the target); absolute times on the shared
 //! machines vary by up to 2×.
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::Mode;
 use leverarm::array::{Accelerometer, Layout, config1};
 use leverarm::solve::{AccelNoise, Design, Estimate, Estimator, FixedEstimator};
@@ -75,58 +90,144 @@ fn inputs(n: usize) -> (Vec<f64>, Vec<Vector3<f64>>) {
     (readings, omegas)
 }
 
-/// The floor: every sample read once, three numbers written for it.
-#[inline(never)]
-fn floor<T: RealField + Copy, const N: usize>(
+/// The sum of `m` consecutive readings (`m` = 2 or 4 for N = 6, 12), in a form that
+/// vectorises.
+#[inline(always)]
+fn sum_of<T: RealField + Copy>(a: &[T]) -> T {
+    match a.len() {
+        2 => a[0] + a[1],
+        4 => (a[0] + a[1]) + (a[2] + a[3]),
+        _ => a.iter().fold(T::zero(), |s, &x| s + x),
+    }
+}
+
+/// The row floor over one stream: flat output `j` = Σ of the N/3 readings from `j N/3`
+/// (+ flat rate `j`).
+#[inline(always)]
+fn floor_stream<T: RealField + Copy, const M: usize>(
     readings: &[T],
-    omegas: Option<&[Vector3<T>]>,
-    out: &mut [Vector3<T>],
+    omegas: Option<&[T]>,
+    out: &mut [T],
 ) {
-    let (samples, _) = readings.as_chunks::<N>();
+    let (groups, _) = readings.as_chunks::<M>();
     match omegas {
         None => {
-            for (a, o) in samples.iter().zip(out.iter_mut()) {
-                let mut s = [T::zero(); 3];
-                for (i, &x) in a.iter().enumerate() {
-                    s[i % 3] += x;
-                }
-                *o = Vector3::from(s);
+            for (o, a) in out.iter_mut().zip(groups) {
+                *o = sum_of(a);
             }
         }
         Some(w) => {
-            for ((a, w), o) in samples.iter().zip(w).zip(out.iter_mut()) {
-                let mut s = [w.x, w.y, w.z];
-                for (i, &x) in a.iter().enumerate() {
-                    s[i % 3] += x;
-                }
-                *o = Vector3::from(s);
+            for ((o, a), w) in out.iter_mut().zip(groups).zip(w) {
+                *o = *w + sum_of(a);
             }
         }
     }
 }
 
-/// The gyro-aided floor with six numbers out: every sample and rate read once, three numbers
-/// into each of two slices.
 #[inline(never)]
-fn floor_6<T: RealField + Copy, const N: usize>(
+fn floor<T: RealField + Copy, const M: usize>(readings: &[T], omegas: Option<&[T]>, out: &mut [T]) {
+    floor_stream::<T, M>(readings, omegas, out);
+}
+
+#[inline(never)]
+fn floor_4streams<T: RealField + Copy, const M: usize>(
     readings: &[T],
-    omegas: &[Vector3<T>],
-    out: &mut [Vector3<T>],
-    out_f: &mut [Vector3<T>],
+    omegas: Option<&[T]>,
+    out: &mut [T],
 ) {
-    let (samples, _) = readings.as_chunks::<N>();
-    for (((a, w), o), of) in samples
-        .iter()
-        .zip(omegas)
-        .zip(out.iter_mut())
-        .zip(out_f.iter_mut())
-    {
-        let mut s = [w.x, w.y, w.z];
-        for (i, &x) in a.iter().enumerate() {
-            s[i % 3] += x;
+    let q = out.len() / 12 * 3;
+    let (o0, rest) = out.split_at_mut(q);
+    let (o1, rest) = rest.split_at_mut(q);
+    let (o2, o3) = rest.split_at_mut(q);
+    let r = |p: usize| &readings[p * M * q..(p + 1) * M * q];
+    let w = |p: usize| omegas.map(|w| &w[p * q..(p + 1) * q]);
+    let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+    let (w0, w1, w2, w3) = (w(0), w(1), w(2), w(3));
+    let one = |r: &[T], w: Option<&[T]>, j: usize| {
+        let s = sum_of(&r[j * M..(j + 1) * M]);
+        w.map_or(s, |w| w[j] + s)
+    };
+    for j in 0..q {
+        o0[j] = one(r0, w0, j);
+        o1[j] = one(r1, w1, j);
+        o2[j] = one(r2, w2, j);
+        o3[j] = one(r3, w3, j);
+    }
+}
+
+#[inline(never)]
+fn floor_6<T: RealField + Copy, const M: usize>(
+    readings: &[T],
+    omegas: &[T],
+    out: &mut [T],
+    out_f: &mut [T],
+) {
+    let (groups, _) = readings.as_chunks::<M>();
+    for (((o, f), a), w) in out.iter_mut().zip(out_f.iter_mut()).zip(groups).zip(omegas) {
+        let s = sum_of(a);
+        *o = *w + s;
+        *f = s;
+    }
+}
+
+/// The column floor: component c of sample k = Σ of the columns i ≡ c (mod 3) at k
+/// (+ rate component c), one pass over the samples.
+#[inline(never)]
+fn floor_columns<T: RealField + Copy, const N: usize>(
+    readings: &[T],
+    omegas: Option<[&[T]; 3]>,
+    out: [&mut [T]; 3],
+) {
+    let s = readings.len() / N;
+    let cols: [&[T]; N] = std::array::from_fn(|i| &readings[i * s..(i + 1) * s]);
+    let [x, y, z] = out;
+    let (x, y, z) = (&mut x[..s], &mut y[..s], &mut z[..s]);
+    match omegas {
+        None => {
+            for k in 0..s {
+                let mut a = [T::zero(); 3];
+                for (i, col) in cols.iter().enumerate() {
+                    a[i % 3] += col[k];
+                }
+                (x[k], y[k], z[k]) = (a[0], a[1], a[2]);
+            }
         }
-        *o = Vector3::from(s);
-        *of = Vector3::new(s[2], s[0], s[1]);
+        Some([wx, wy, wz]) => {
+            let (wx, wy, wz) = (&wx[..s], &wy[..s], &wz[..s]);
+            for k in 0..s {
+                let mut a = [wx[k], wy[k], wz[k]];
+                for (i, col) in cols.iter().enumerate() {
+                    a[i % 3] += col[k];
+                }
+                (x[k], y[k], z[k]) = (a[0], a[1], a[2]);
+            }
+        }
+    }
+}
+
+/// The column floor writing six slices (ω̇ with the rates, f without).
+#[inline(never)]
+fn floor_columns_6<T: RealField + Copy, const N: usize>(
+    readings: &[T],
+    omegas: [&[T]; 3],
+    out: [&mut [T]; 3],
+    out_f: [&mut [T]; 3],
+) {
+    let s = readings.len() / N;
+    let cols: [&[T]; N] = std::array::from_fn(|i| &readings[i * s..(i + 1) * s]);
+    let [wx, wy, wz] = omegas;
+    let (wx, wy, wz) = (&wx[..s], &wy[..s], &wz[..s]);
+    let [x, y, z] = out;
+    let (x, y, z) = (&mut x[..s], &mut y[..s], &mut z[..s]);
+    let [fx, fy, fz] = out_f;
+    let (fx, fy, fz) = (&mut fx[..s], &mut fy[..s], &mut fz[..s]);
+    for k in 0..s {
+        let mut a = [T::zero(); 3];
+        for (i, col) in cols.iter().enumerate() {
+            a[i % 3] += col[k];
+        }
+        (fx[k], fy[k], fz[k]) = (a[0], a[1], a[2]);
+        (x[k], y[k], z[k]) = (a[0] + wx[k], a[1] + wy[k], a[2] + wz[k]);
     }
 }
 
@@ -143,6 +244,20 @@ fn fixed_per_sample<T: RealField + Copy, const N: usize>(
     }
 }
 
+/// The pre-issue-11 `Estimator::estimate_batch`: one `Estimate` per sample.
+#[inline(never)]
+fn per_sample_structs<T: RealField + Copy>(
+    est: &Estimator<T>,
+    readings: &[T],
+    omegas: &[Vector3<T>],
+    out: &mut [Estimate<T>],
+) {
+    let n = est.sensors();
+    for ((a, w), o) in readings.chunks_exact(n).zip(omegas).zip(out.iter_mut()) {
+        *o = est.estimate(a, w);
+    }
+}
+
 fn type_name<T: 'static>() -> &'static str {
     if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f32>() {
         "f32"
@@ -151,7 +266,148 @@ fn type_name<T: 'static>() -> &'static str {
     }
 }
 
-fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize>(
+fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    heap: &Estimator<T>,
+    readings: &[T],
+    omegas: &[Vector3<T>],
+) {
+    let fixed: FixedEstimator<T, N> = heap.to_fixed().expect("N sensors");
+    let aided = heap.mode() == Mode::GyroAided;
+    // the floors read and write the same bytes as flat scalars: [Vector3<T>] cannot be viewed
+    // as [T] without `unsafe`
+    let flat_rates: Vec<T> = omegas.iter().flat_map(|w| [w.x, w.y, w.z]).collect();
+    let rates = aided.then_some(&flat_rates[..]);
+    let mut flat = vec![T::zero(); 3 * SAMPLES];
+    let mut flat_f = vec![T::zero(); 3 * SAMPLES];
+    g.bench_function("floor", |b| {
+        b.iter(|| {
+            floor::<T, M>(black_box(readings), rates.map(black_box), &mut flat);
+            black_box(&mut flat);
+        })
+    });
+    g.bench_function("floor_4streams", |b| {
+        b.iter(|| {
+            floor_4streams::<T, M>(black_box(readings), rates.map(black_box), &mut flat);
+            black_box(&mut flat);
+        })
+    });
+    if aided {
+        g.bench_function("floor_6", |b| {
+            b.iter(|| {
+                floor_6::<T, M>(
+                    black_box(readings),
+                    black_box(&flat_rates),
+                    &mut flat,
+                    &mut flat_f,
+                );
+                black_box((&mut flat, &mut flat_f));
+            })
+        });
+    }
+    drop((flat, flat_f, flat_rates));
+    let mut out = vec![Vector3::<T>::zeros(); SAMPLES];
+    let mut out_f = vec![Vector3::<T>::zeros(); SAMPLES];
+    g.bench_function("batch_rows", |b| {
+        b.iter(|| {
+            fixed
+                .angular_acceleration_batch(black_box(readings), black_box(omegas), &mut out)
+                .expect("shapes fit");
+            black_box(&mut out);
+        })
+    });
+    g.bench_function("heap_batch_rows", |b| {
+        b.iter(|| {
+            heap.angular_acceleration_batch(black_box(readings), black_box(omegas), &mut out)
+                .expect("shapes fit");
+            black_box(&mut out);
+        })
+    });
+    if aided {
+        g.bench_function("estimate_rows", |b| {
+            b.iter(|| {
+                fixed
+                    .estimate_batch(black_box(readings), black_box(omegas), &mut out, &mut out_f)
+                    .expect("shapes fit");
+                black_box((&mut out, &mut out_f));
+            })
+        });
+    }
+    drop(out_f);
+    g.bench_function("fixed_per_sample", |b| {
+        b.iter(|| {
+            fixed_per_sample(&fixed, black_box(readings), black_box(omegas), &mut out);
+            black_box(&mut out);
+        })
+    });
+    drop(out);
+    let zero = Estimate {
+        angular_acceleration: Vector3::zeros(),
+        force: None,
+    };
+    let mut structs = vec![zero; SAMPLES];
+    g.bench_function("per_sample_structs", |b| {
+        b.iter(|| {
+            per_sample_structs(heap, black_box(readings), black_box(omegas), &mut structs);
+            black_box(&mut structs);
+        })
+    });
+}
+
+fn bench_columns<T: RealField + Copy + 'static, const N: usize>(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    heap: &Estimator<T>,
+    readings: &[T],
+    omegas: &[Vector3<T>],
+) {
+    let fixed: FixedEstimator<T, N> = heap.to_fixed().expect("N sensors");
+    let aided = heap.mode() == Mode::GyroAided;
+    let soa: Vec<T> = (0..N)
+        .flat_map(|i| readings.chunks_exact(N).map(move |a| a[i]))
+        .collect();
+    let w: [Vec<T>; 3] = std::array::from_fn(|c| omegas.iter().map(|w| w[c]).collect());
+    let w = [&w[0][..], &w[1][..], &w[2][..]];
+    let mut o: [Vec<T>; 3] = std::array::from_fn(|_| vec![T::zero(); SAMPLES]);
+    let mut f: [Vec<T>; 3] = std::array::from_fn(|_| vec![T::zero(); SAMPLES]);
+    g.bench_function("floor_columns", |b| {
+        b.iter(|| {
+            let [x, y, z] = &mut o;
+            floor_columns::<T, N>(black_box(&soa), aided.then_some(w), [x, y, z]);
+            black_box(&mut o);
+        })
+    });
+    g.bench_function("batch_columns", |b| {
+        b.iter(|| {
+            let [x, y, z] = &mut o;
+            fixed
+                .angular_acceleration_batch_soa(black_box(&soa), black_box(w), [x, y, z])
+                .expect("shapes fit");
+            black_box(&mut o);
+        })
+    });
+    if aided {
+        g.bench_function("floor_columns_6", |b| {
+            b.iter(|| {
+                let [x, y, z] = &mut o;
+                let [fx, fy, fz] = &mut f;
+                floor_columns_6::<T, N>(black_box(&soa), w, [x, y, z], [fx, fy, fz]);
+                black_box((&mut o, &mut f));
+            })
+        });
+        g.bench_function("estimate_columns", |b| {
+            b.iter(|| {
+                let [x, y, z] = &mut o;
+                let [fx, fy, fz] = &mut f;
+                fixed
+                    .estimate_batch_soa(black_box(&soa), black_box(w), [x, y, z], [fx, fy, fz])
+                    .expect("shapes fit");
+                black_box((&mut o, &mut f));
+            })
+        });
+    }
+}
+
+fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize, const M: usize>(
     c: &mut Criterion,
     mode: Mode,
     readings64: &[f64],
@@ -160,11 +416,6 @@ fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize>(
     let readings: Vec<T> = readings64.iter().map(|&x| nalgebra::convert(x)).collect();
     let omegas: Vec<Vector3<T>> = omegas64.iter().map(|w| w.cast()).collect();
     let heap = estimator(N, mode).cast::<T>();
-    let fixed: FixedEstimator<T, N> = heap.to_fixed().expect("N sensors");
-    let mut out = vec![Vector3::<T>::zeros(); SAMPLES];
-    let mut out_f = vec![Vector3::<T>::zeros(); SAMPLES];
-    let aided = mode == Mode::GyroAided;
-
     let name = format!(
         "batch_{}_N{N}_{}",
         type_name::<T>(),
@@ -175,64 +426,22 @@ fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize>(
         .sample_size(10)
         .measurement_time(Duration::from_secs(3))
         .warm_up_time(Duration::from_secs(1));
-
-    g.bench_function("floor", |b| {
-        b.iter(|| {
-            floor::<T, N>(
-                black_box(&readings),
-                aided.then_some(black_box(&omegas[..])),
-                &mut out,
-            );
-            black_box(&mut out);
-        })
-    });
-    if aided {
-        g.bench_function("floor_6", |b| {
-            b.iter(|| {
-                floor_6::<T, N>(
-                    black_box(&readings),
-                    black_box(&omegas),
-                    &mut out,
-                    &mut out_f,
-                );
-                black_box((&mut out, &mut out_f));
-            })
-        });
-    }
-    drop(out_f);
-    g.bench_function("fixed_per_sample", |b| {
-        b.iter(|| {
-            fixed_per_sample(&fixed, black_box(&readings), black_box(&omegas), &mut out);
-            black_box(&mut out);
-        })
-    });
-    drop(out);
-    let zero = Estimate {
-        angular_acceleration: Vector3::zeros(),
-        force: None,
-    };
-    let mut structs = vec![zero; SAMPLES];
-    g.bench_function("estimate_batch", |b| {
-        b.iter(|| {
-            heap.estimate_batch(black_box(&readings), black_box(&omegas), &mut structs)
-                .expect("shapes fit");
-            black_box(&mut structs);
-        })
-    });
+    bench_rows::<T, N, M>(&mut g, &heap, &readings, &omegas);
+    bench_columns::<T, N>(&mut g, &heap, &readings, &omegas);
     g.finish();
 }
 
 fn benches(c: &mut Criterion) {
     let (a6, w6) = inputs(6);
     for mode in [Mode::GyroFree, Mode::GyroAided] {
-        bench_one::<f64, 6>(c, mode, &a6, &w6);
-        bench_one::<f32, 6>(c, mode, &a6, &w6);
+        bench_one::<f64, 6, 2>(c, mode, &a6, &w6);
+        bench_one::<f32, 6, 2>(c, mode, &a6, &w6);
     }
-    drop(a6);
+    drop((a6, w6));
     let (a12, w12) = inputs(12);
     for mode in [Mode::GyroFree, Mode::GyroAided] {
-        bench_one::<f64, 12>(c, mode, &a12, &w12);
-        bench_one::<f32, 12>(c, mode, &a12, &w12);
+        bench_one::<f64, 12, 4>(c, mode, &a12, &w12);
+        bench_one::<f32, 12, 4>(c, mode, &a12, &w12);
     }
 }
 

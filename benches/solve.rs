@@ -3,10 +3,7 @@
 //! * `estimate_per_sample/{mode}/{f64|f32}/N={6,12,96}`: `Estimator::estimate` on one sample,
 //!   looped over 1024 pre-drawn samples (throughput = samples, so criterion's time per
 //!   element is the cost of one sample).
-//! * `batch_1e6_N6/...`: `Estimator::estimate_batch` over 10⁶ samples of N = 6 beside plain
-//!   reads of the same buffer (`plain_read_sum`: every sample's readings summed, each sum
-//!   through `black_box`; `plain_read_lanes`: the whole buffer summed into six independent
-//!   accumulators, the bandwidth bound), so the ratio batch / plain read can be reported.
+//! * Batches of 10⁶ samples against the stream floor are in `benches/batch.rs`.
 //! * `design/{gyro_free|gyro_aided}/N={6,96,1000,10000}`: `Design::gyro_free` / `gyro_aided`
 //!   on random generic layouts (N = 6 gyro-free is configuration 1: a generic 6-sensor layout
 //!   is gyro-aided only), beside `design/thin_qr_Nx12/N={1000,10000}`, the same-run baseline:
@@ -19,7 +16,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::Mode;
 use leverarm::array::{Accelerometer, Layout, config1};
-use leverarm::solve::{AccelNoise, Design, Estimate, Estimator};
+use leverarm::solve::{AccelNoise, Design, Estimator};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -129,100 +126,6 @@ fn per_sample(c: &mut Criterion) {
     g.finish();
 }
 
-/// The baselines for one buffer: `plain_read_sum` sums each sample's readings and passes
-/// every sum through `black_box` (one dependent chain of N − 1 additions per sample, the
-/// shape of an estimate: read N numbers, produce a result); `plain_read_lanes` adds every
-/// sample into N independent accumulators (no dependency chain: the memory-bandwidth bound
-/// of reading the buffer).
-fn bench_plain_reads<T: RealField + Copy + 'static>(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    readings: &[T],
-    n: usize,
-) {
-    let ty = type_name::<T>();
-    g.bench_function(format!("plain_read_sum/{ty}"), |b| {
-        b.iter(|| {
-            for sample in black_box(readings).chunks_exact(n) {
-                let mut s = T::zero();
-                for &x in sample {
-                    s += x;
-                }
-                black_box(s);
-            }
-        })
-    });
-    g.bench_function(format!("plain_read_lanes/{ty}"), |b| {
-        b.iter(|| {
-            let mut acc = [T::zero(); 6];
-            for sample in black_box(readings).chunks_exact(n) {
-                for (a, &x) in acc.iter_mut().zip(sample) {
-                    *a += x;
-                }
-            }
-            black_box(acc);
-        })
-    });
-}
-
-fn bench_batch_for<T: RealField + Copy + 'static>(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    est: &Estimator<T>,
-    readings: &[T],
-    omegas: &[Vector3<T>],
-    out: &mut [Estimate<T>],
-) {
-    g.bench_function(
-        format!("estimate_batch/{}/{}", est.mode(), type_name::<T>()),
-        |b| {
-            b.iter(|| {
-                est.estimate_batch(black_box(readings), black_box(omegas), out)
-                    .expect("shapes fit");
-                black_box(&mut *out);
-            })
-        },
-    );
-}
-
-/// `estimate_batch` over 10⁶ samples of N = 6, beside plain reads of the same buffer.
-fn batch(c: &mut Criterion) {
-    const SAMPLES: usize = 1_000_000;
-    let mut g = c.benchmark_group("batch_1e6_N6");
-    g.throughput(Throughput::Elements(SAMPLES as u64))
-        .sample_size(20)
-        .measurement_time(Duration::from_secs(3))
-        .warm_up_time(Duration::from_secs(1));
-    let (a, w) = inputs(6, SAMPLES, 11);
-    let zero = Estimate {
-        angular_acceleration: Vector3::zeros(),
-        force: None,
-    };
-    let mut out = vec![zero; SAMPLES];
-    bench_plain_reads(&mut g, &a, 6);
-    for mode in [Mode::GyroFree, Mode::GyroAided] {
-        bench_batch_for(&mut g, &estimator(6, mode), &a, &w, &mut out);
-    }
-    drop(out);
-    let a32: Vec<f32> = a.iter().map(|&x| x as f32).collect();
-    let w32: Vec<Vector3<f32>> = w.iter().map(|v| v.cast()).collect();
-    drop((a, w));
-    let zero32 = Estimate {
-        angular_acceleration: Vector3::zeros(),
-        force: None,
-    };
-    let mut out32 = vec![zero32; SAMPLES];
-    bench_plain_reads(&mut g, &a32, 6);
-    for mode in [Mode::GyroFree, Mode::GyroAided] {
-        bench_batch_for(
-            &mut g,
-            &estimator(6, mode).cast::<f32>(),
-            &a32,
-            &w32,
-            &mut out32,
-        );
-    }
-    g.finish();
-}
-
 /// Estimator design (faer QR and SVDs, gains, covariance) for N = 6, 96, 1000, 10 000, and
 /// the thin-QR baseline for N = 1000 and 10 000.
 fn design(c: &mut Criterion) {
@@ -260,5 +163,5 @@ fn design(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, per_sample, batch, design);
+criterion_group!(benches, per_sample, design);
 criterion_main!(benches);

@@ -28,7 +28,7 @@ use leverarm::budget;
 use leverarm::model::{Regressor, centripetal_vector};
 use leverarm::solve::{
     AccelNoise, AngularAccelSolver, Config1ClosedForm, Config2ClosedForm, Design, DesignOptions,
-    Estimate, Estimator, Observability,
+    Estimator, Observability,
 };
 use leverarm::{Mode, SolveError};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
@@ -1151,7 +1151,7 @@ proptest! {
         close("eq.26 f f32", &c2f.force(&a32).cast::<f64>(), &c2.force(&a64), &Vector3::repeat(4.0 * e * max_abs(&a)))?;
     }
 
-    /// `estimate_batch` gives exactly the per-sample estimates (f64 and f32).
+    /// The batches give exactly the per-sample estimates (f64 and f32, rows and columns).
     #[test]
     fn batch_equals_per_sample(
         (layout, stds) in layout_with_noise(12..=20),
@@ -1164,18 +1164,29 @@ proptest! {
         let buf = &seed[..n * samples];
         for mode in [Mode::GyroFree, Mode::GyroAided] {
             let est = design(&layout, &stds, mode).unwrap().into_estimator();
-            let mut out = vec![Estimate { angular_acceleration: Vector3::zeros(), force: None }; samples];
-            est.estimate_batch(buf, &omegas[..samples], &mut out).unwrap();
-            for (k, o) in out.iter().enumerate() {
-                prop_assert_eq!(*o, est.estimate(&buf[k * n..(k + 1) * n], &omegas[k]));
+            let aided = mode == Mode::GyroAided;
+            let mut wdot = vec![Vector3::zeros(); samples];
+            let mut force = vec![Vector3::zeros(); if aided { samples } else { 0 }];
+            est.estimate_batch(buf, &omegas[..samples], &mut wdot, &mut force).unwrap();
+            for k in 0..samples {
+                let e = est.estimate(&buf[k * n..(k + 1) * n], &omegas[k]);
+                prop_assert_eq!(wdot[k], e.angular_acceleration);
+                prop_assert_eq!(force.get(k).copied(), e.force);
             }
             let e32 = est.cast::<f32>();
             let b32: Vec<f32> = buf.iter().map(|&x| x as f32).collect();
             let w32: Vec<Vector3<f32>> = omegas[..samples].iter().map(|w| w.cast()).collect();
-            let mut out32 = vec![Estimate { angular_acceleration: Vector3::zeros(), force: None }; samples];
-            e32.estimate_batch(&b32, &w32, &mut out32).unwrap();
-            for (k, o) in out32.iter().enumerate() {
-                prop_assert_eq!(*o, e32.estimate(&b32[k * n..(k + 1) * n], &w32[k]));
+            let mut wdot32 = vec![Vector3::zeros(); samples];
+            e32.angular_acceleration_batch(&b32, &w32, &mut wdot32).unwrap();
+            // columns: sensor-major readings, the rates and ω̇ as x, y, z slices
+            let soa: Vec<f32> = (0..n).flat_map(|i| (0..samples).map(move |k| (i, k))).map(|(i, k)| b32[k * n + i]).collect();
+            let wc: [Vec<f32>; 3] = std::array::from_fn(|c| w32.iter().map(|w| w[c]).collect());
+            let (mut x, mut y, mut z) = (vec![0.0; samples], vec![0.0; samples], vec![0.0; samples]);
+            e32.angular_acceleration_batch_soa(&soa, [&wc[0], &wc[1], &wc[2]], [&mut x, &mut y, &mut z]).unwrap();
+            for k in 0..samples {
+                let want = e32.angular_acceleration(&b32[k * n..(k + 1) * n], &w32[k]);
+                prop_assert_eq!(wdot32[k], want);
+                prop_assert_eq!(Vector3::new(x[k], y[k], z[k]), want);
             }
         }
     }

@@ -1,6 +1,7 @@
 //! The run-time estimator of any sensor count: a plain precomputed matrix on the heap,
 //! applied allocation-free per sample.
 
+use super::batch;
 use super::fixed::{EstimatorError, check_gains};
 use super::kernel;
 use super::{AngularAccelSolver, Estimate, FixedEstimator, Mode};
@@ -88,11 +89,34 @@ impl<T: RealField + Copy> TryFrom<RawEstimator<T>> for Estimator<T> {
     }
 }
 
+/// Run `$fixed` with `$n` as the const generic `N` when `$n` is at most
+/// [`Estimator::MAX_FIXED_BATCH`], else `$general`.
+macro_rules! with_fixed_size {
+    ($n:expr, |$N:ident| $fixed:expr, $general:block) => {
+        with_fixed_size!(@arms $n, $N, $fixed, $general,
+            1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    };
+    (@arms $n:expr, $N:ident, $fixed:expr, $general:block, $($k:literal)*) => {
+        match $n {
+            $($k => {
+                const $N: usize = $k;
+                $fixed
+            })*
+            _ => $general,
+        }
+    };
+}
+
 fn flatten<T: RealField + Copy>(v: &[Vector3<T>]) -> Vec<T> {
     v.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
 }
 
 impl<T: RealField + Copy> Estimator<T> {
+    /// Up to this many sensors the batch methods run the fixed-size kernels of
+    /// [`FixedEstimator`] (the sensor count a constant, the loop vectorised across samples);
+    /// beyond, a loop of the per-sample method. Both give the same bits.
+    pub const MAX_FIXED_BATCH: usize = 16;
+
     /// An estimator from its gains: column `i` of `wdot_gain` (3×N) and `force_gain` (3×N,
     /// gyro-aided; empty gyro-free) multiplies reading `A_{i+1}`; `wdot_centripetal` and
     /// `force_centripetal` (3×6) multiply `w(ω)` and must be zero gyro-free.
@@ -228,9 +252,56 @@ impl<T: RealField + Copy> Estimator<T> {
         Ok(self.estimate(readings, omega))
     }
 
-    /// Estimate a batch: `readings` holds the samples one after the other (row-major,
-    /// `N` readings per sample), `omegas` one gyro rate per sample (may be empty gyro-free),
-    /// `out` one estimate per sample. The shapes are checked once, then the loop cannot fail.
+    /// The fixed-size form of these gains (no checks: they are valid), for the batch loops.
+    fn fixed<const N: usize>(&self) -> FixedEstimator<T, N> {
+        FixedEstimator::from_validated(
+            self.mode,
+            &self.wdot_gain,
+            &self.force_gain,
+            self.wdot_centripetal,
+            self.force_centripetal,
+        )
+    }
+
+    /// ω̇ (rad/s²) of every sample of a batch, into `wdot`: `readings` holds the samples one
+    /// after the other, [`Estimator::sensors`] readings (m/s²) each; `omegas` one gyro rate
+    /// (rad/s) per sample (gyro-aided; gyro-free it may be empty and is ignored); `wdot` one
+    /// entry per sample. The shapes are checked once, then the loop cannot fail. Up to
+    /// [`Estimator::MAX_FIXED_BATCH`] sensors the loop is the fixed-size kernel of
+    /// [`FixedEstimator::angular_acceleration_batch`] (vectorised across samples), beyond a
+    /// loop of [`Estimator::angular_acceleration`]; either way sample `k` gets exactly the
+    /// bits of [`Estimator::angular_acceleration`] on it.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the slice whose length does not fit.
+    pub fn angular_acceleration_batch(
+        &self,
+        readings: &[T],
+        omegas: &[Vector3<T>],
+        wdot: &mut [Vector3<T>],
+    ) -> Result<(), ShapeError> {
+        let n = self.sensors();
+        let samples = batch::samples(n, readings.len())?;
+        batch::check_rates(self.mode, "omegas (one per sample)", samples, omegas.len())?;
+        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
+        with_fixed_size!(
+            n,
+            |N| self.fixed::<N>().gains().wdot_rows(readings, omegas, wdot),
+            {
+                let zero = Vector3::zeros();
+                for (k, (sample, o)) in readings.chunks_exact(n).zip(wdot.iter_mut()).enumerate() {
+                    *o = self.angular_acceleration(sample, omegas.get(k).unwrap_or(&zero));
+                }
+            }
+        );
+        Ok(())
+    }
+
+    /// ω̇ (rad/s²) and f (m/s²) of every sample of a batch of a gyro-aided estimator, into
+    /// `wdot` and `force` (one entry per sample each); `readings` and `omegas` as in
+    /// [`Estimator::angular_acceleration_batch`], `omegas` required. Gyro-free there is no
+    /// force: `force` must be empty and only `wdot` is written. Bit-identical per sample to
+    /// [`Estimator::estimate`].
     ///
     /// # Errors
     /// A [`ShapeError`] naming the slice whose length does not fit.
@@ -238,24 +309,164 @@ impl<T: RealField + Copy> Estimator<T> {
         &self,
         readings: &[T],
         omegas: &[Vector3<T>],
-        out: &mut [Estimate<T>],
+        wdot: &mut [Vector3<T>],
+        force: &mut [Vector3<T>],
     ) -> Result<(), ShapeError> {
         let n = self.sensors();
-        let samples = readings.len() / n;
-        ShapeError::check(
-            "readings (a multiple of the sensor count)",
-            samples * n,
-            readings.len(),
+        let samples = batch::samples(n, readings.len())?;
+        batch::check_force(
+            self.mode,
+            "force (one per sample gyro-aided, none gyro-free)",
+            samples,
+            force.len(),
         )?;
-        if !(self.mode == Mode::GyroFree && omegas.is_empty()) {
-            ShapeError::check("omegas (one per sample)", samples, omegas.len())?;
+        if self.mode == Mode::GyroFree {
+            return self.angular_acceleration_batch(readings, omegas, wdot);
         }
-        ShapeError::check("out (one per sample)", samples, out.len())?;
-        let zero = Vector3::zeros();
-        for (k, (o, sample)) in out.iter_mut().zip(readings.chunks_exact(n)).enumerate() {
-            let w = omegas.get(k).unwrap_or(&zero);
-            *o = self.estimate(sample, w);
+        ShapeError::check("omegas (one per sample)", samples, omegas.len())?;
+        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
+        with_fixed_size!(
+            n,
+            |N| self
+                .fixed::<N>()
+                .gains()
+                .estimate_rows(readings, omegas, wdot, force),
+            {
+                for (((sample, w), wd), f) in readings
+                    .chunks_exact(n)
+                    .zip(omegas)
+                    .zip(wdot.iter_mut())
+                    .zip(force.iter_mut())
+                {
+                    (*wd, *f) = kernel::aided_estimate(
+                        &self.wdot_gain,
+                        &self.force_gain,
+                        &self.wdot_centripetal,
+                        &self.force_centripetal,
+                        sample,
+                        w,
+                    );
+                }
+            }
+        );
+        Ok(())
+    }
+
+    /// [`Estimator::angular_acceleration_batch`] in columns (structure of arrays):
+    /// `readings` holds one slice per sensor back to back (`readings[i S + k]` is reading
+    /// `A_{i+1}` of sample `k`, S samples), `omegas` the gyro rates as `[x, y, z]` slices of S
+    /// (gyro-free: empty, or S and ignored), `wdot` the outputs as `[x, y, z]` slices of S.
+    /// Bit-identical per sample to [`Estimator::angular_acceleration`].
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the slice whose length does not fit.
+    pub fn angular_acceleration_batch_soa(
+        &self,
+        readings: &[T],
+        omegas: [&[T]; 3],
+        wdot: [&mut [T]; 3],
+    ) -> Result<(), ShapeError> {
+        let n = self.sensors();
+        let samples = batch::samples(n, readings.len())?;
+        for w in omegas {
+            batch::check_rates(
+                self.mode,
+                "omegas (x, y, z: one per sample)",
+                samples,
+                w.len(),
+            )?;
         }
+        batch::check_each(
+            "wdot (x, y, z: one per sample)",
+            samples,
+            wdot.each_ref().map(|w| w.len()),
+        )?;
+        with_fixed_size!(
+            n,
+            |N| self
+                .fixed::<N>()
+                .gains()
+                .wdot_columns(readings, omegas, wdot),
+            {
+                let aided = self.mode == Mode::GyroAided;
+                let [ox, oy, oz] = wdot;
+                let mut sample = vec![T::zero(); n];
+                for k in 0..samples {
+                    for (i, a) in sample.iter_mut().enumerate() {
+                        *a = readings[i * samples + k];
+                    }
+                    let w = if aided {
+                        Vector3::new(omegas[0][k], omegas[1][k], omegas[2][k])
+                    } else {
+                        Vector3::zeros()
+                    };
+                    let wd = self.angular_acceleration(&sample, &w);
+                    (ox[k], oy[k], oz[k]) = (wd.x, wd.y, wd.z);
+                }
+            }
+        );
+        Ok(())
+    }
+
+    /// [`Estimator::estimate_batch`] in columns (see
+    /// [`Estimator::angular_acceleration_batch_soa`]): `force` as `[x, y, z]` slices of S
+    /// gyro-aided, empty gyro-free.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the slice whose length does not fit.
+    pub fn estimate_batch_soa(
+        &self,
+        readings: &[T],
+        omegas: [&[T]; 3],
+        wdot: [&mut [T]; 3],
+        force: [&mut [T]; 3],
+    ) -> Result<(), ShapeError> {
+        let n = self.sensors();
+        let samples = batch::samples(n, readings.len())?;
+        for f in &force {
+            batch::check_force(
+                self.mode,
+                "force (x, y, z: one per sample gyro-aided, none gyro-free)",
+                samples,
+                f.len(),
+            )?;
+        }
+        if self.mode == Mode::GyroFree {
+            return self.angular_acceleration_batch_soa(readings, omegas, wdot);
+        }
+        batch::check_each(
+            "omegas (x, y, z: one per sample)",
+            samples,
+            omegas.map(<[T]>::len),
+        )?;
+        batch::check_each(
+            "wdot (x, y, z: one per sample)",
+            samples,
+            wdot.each_ref().map(|w| w.len()),
+        )?;
+        with_fixed_size!(
+            n,
+            |N| self
+                .fixed::<N>()
+                .gains()
+                .estimate_columns(readings, omegas, wdot, force),
+            {
+                let [dx, dy, dz] = wdot;
+                let [fx, fy, fz] = force;
+                for k in 0..samples {
+                    let (wd, f) = kernel::aided_estimate_by(
+                        &self.wdot_gain,
+                        &self.force_gain,
+                        &self.wdot_centripetal,
+                        &self.force_centripetal,
+                        |i| readings[i * samples + k],
+                        &Vector3::new(omegas[0][k], omegas[1][k], omegas[2][k]),
+                    );
+                    (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
+                    (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
+                }
+            }
+        );
         Ok(())
     }
 

@@ -1,5 +1,6 @@
 //! The run-time estimator of a fixed sensor count: no heap, for firmware.
 
+use super::batch::{self, Gains};
 use super::kernel;
 use super::{AngularAccelSolver, Estimate, Mode};
 use crate::error::{ParameterError, Requirement, ShapeError};
@@ -227,6 +228,164 @@ impl<T: RealField + Copy, const N: usize> FixedEstimator<T, N> {
             angular_acceleration: wd,
             force: Some(f),
         }
+    }
+
+    /// The gains for the batch loops.
+    pub(super) fn gains(&self) -> Gains<'_, T, N> {
+        Gains {
+            mode: self.mode,
+            wdot: &self.wdot_gain,
+            force: &self.force_gain,
+            wdot_centripetal: &self.wdot_centripetal,
+            force_centripetal: &self.force_centripetal,
+        }
+    }
+
+    /// The estimator of already validated gains (a heap estimator's, for its batch loops):
+    /// `wdot` and `force` 3N scalars column-major, `force` empty gyro-free.
+    #[cfg(feature = "std")]
+    pub(super) fn from_validated(
+        mode: Mode,
+        wdot: &[T],
+        force: &[T],
+        wdot_centripetal: SMatrix<T, 3, 6>,
+        force_centripetal: SMatrix<T, 3, 6>,
+    ) -> Self {
+        Self {
+            mode,
+            wdot_gain: SMatrix::from_column_slice(wdot),
+            force_gain: if force.is_empty() {
+                SMatrix::zeros()
+            } else {
+                SMatrix::from_column_slice(force)
+            },
+            wdot_centripetal,
+            force_centripetal,
+        }
+    }
+
+    /// ω̇ (rad/s²) of every sample of a batch, into `wdot`: `readings` holds the samples one
+    /// after the other, `N` readings (m/s²) each; `omegas` one gyro rate (rad/s) per sample
+    /// (gyro-aided; gyro-free it may be empty and is ignored); `wdot` one entry per sample.
+    /// The shapes are checked once, then the loop cannot fail. Sample `k` gets exactly the
+    /// bits of [`FixedEstimator::angular_acceleration`] on it (the same kernel, vectorised
+    /// across samples; [`super::batch`] and `docs/performance.md`).
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the slice whose length does not fit.
+    pub fn angular_acceleration_batch(
+        &self,
+        readings: &[T],
+        omegas: &[Vector3<T>],
+        wdot: &mut [Vector3<T>],
+    ) -> Result<(), ShapeError> {
+        let samples = batch::samples(N, readings.len())?;
+        batch::check_rates(self.mode, "omegas (one per sample)", samples, omegas.len())?;
+        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
+        self.gains().wdot_rows(readings, omegas, wdot);
+        Ok(())
+    }
+
+    /// ω̇ (rad/s²) and f (m/s²) of every sample of a batch of a gyro-aided estimator, into
+    /// `wdot` and `force` (one entry per sample each); `readings` and `omegas` as in
+    /// [`FixedEstimator::angular_acceleration_batch`], `omegas` required. Gyro-free there is
+    /// no force: `force` must be empty and only `wdot` is written. Bit-identical per sample
+    /// to [`FixedEstimator::estimate`].
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the slice whose length does not fit.
+    pub fn estimate_batch(
+        &self,
+        readings: &[T],
+        omegas: &[Vector3<T>],
+        wdot: &mut [Vector3<T>],
+        force: &mut [Vector3<T>],
+    ) -> Result<(), ShapeError> {
+        let samples = batch::samples(N, readings.len())?;
+        batch::check_force(
+            self.mode,
+            "force (one per sample gyro-aided, none gyro-free)",
+            samples,
+            force.len(),
+        )?;
+        if self.mode == Mode::GyroFree {
+            return self.angular_acceleration_batch(readings, omegas, wdot);
+        }
+        ShapeError::check("omegas (one per sample)", samples, omegas.len())?;
+        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
+        self.gains().estimate_rows(readings, omegas, wdot, force);
+        Ok(())
+    }
+
+    /// [`FixedEstimator::angular_acceleration_batch`] in columns (structure of arrays):
+    /// `readings` holds one slice per sensor back to back (`readings[i S + k]` is reading
+    /// `A_{i+1}` of sample `k`, S samples), `omegas` the gyro rates as `[x, y, z]` slices of S
+    /// (gyro-free: empty, or S and ignored), `wdot` the outputs as `[x, y, z]` slices of S.
+    /// Bit-identical per sample to [`FixedEstimator::angular_acceleration`].
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the slice whose length does not fit.
+    pub fn angular_acceleration_batch_soa(
+        &self,
+        readings: &[T],
+        omegas: [&[T]; 3],
+        wdot: [&mut [T]; 3],
+    ) -> Result<(), ShapeError> {
+        let samples = batch::samples(N, readings.len())?;
+        for w in omegas {
+            batch::check_rates(
+                self.mode,
+                "omegas (x, y, z: one per sample)",
+                samples,
+                w.len(),
+            )?;
+        }
+        batch::check_each(
+            "wdot (x, y, z: one per sample)",
+            samples,
+            wdot.each_ref().map(|w| w.len()),
+        )?;
+        self.gains().wdot_columns(readings, omegas, wdot);
+        Ok(())
+    }
+
+    /// [`FixedEstimator::estimate_batch`] in columns (see
+    /// [`FixedEstimator::angular_acceleration_batch_soa`]): `force` as `[x, y, z]` slices of
+    /// S gyro-aided, empty gyro-free.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the slice whose length does not fit.
+    pub fn estimate_batch_soa(
+        &self,
+        readings: &[T],
+        omegas: [&[T]; 3],
+        wdot: [&mut [T]; 3],
+        force: [&mut [T]; 3],
+    ) -> Result<(), ShapeError> {
+        let samples = batch::samples(N, readings.len())?;
+        for f in &force {
+            batch::check_force(
+                self.mode,
+                "force (x, y, z: one per sample gyro-aided, none gyro-free)",
+                samples,
+                f.len(),
+            )?;
+        }
+        if self.mode == Mode::GyroFree {
+            return self.angular_acceleration_batch_soa(readings, omegas, wdot);
+        }
+        batch::check_each(
+            "omegas (x, y, z: one per sample)",
+            samples,
+            omegas.map(<[T]>::len),
+        )?;
+        batch::check_each(
+            "wdot (x, y, z: one per sample)",
+            samples,
+            wdot.each_ref().map(|w| w.len()),
+        )?;
+        self.gains().estimate_columns(readings, omegas, wdot, force);
+        Ok(())
     }
 
     /// The same estimator in another scalar type (e.g. `f32` for a microcontroller).

@@ -15,8 +15,20 @@ pub(super) fn accumulate<T: RealField + Copy>(
     gain: &[T],
     readings: &[T],
 ) -> Vector3<T> {
+    accumulate_by(init, gain, |i| readings[i])
+}
+
+/// [`accumulate`] with reading `A_i` given by `reading(i)`, `i < gain.len() / 3`: the one
+/// order of operations of every kernel, per sample and in batches of either layout.
+#[inline(always)]
+pub(super) fn accumulate_by<T: RealField + Copy>(
+    init: Vector3<T>,
+    gain: &[T],
+    reading: impl Fn(usize) -> T,
+) -> Vector3<T> {
     let (mut x, mut y, mut z) = (init.x, init.y, init.z);
-    for (k, &a) in gain.chunks_exact(3).zip(readings) {
+    for (i, k) in gain.chunks_exact(3).enumerate() {
+        let a = reading(i);
         x += k[0] * a;
         y += k[1] * a;
         z += k[2] * a;
@@ -60,14 +72,35 @@ pub(super) fn aided_estimate<T: RealField + Copy>(
         wdot_gain.len(),
         "one reading per sensor"
     );
+    aided_estimate_by(
+        wdot_gain,
+        force_gain,
+        wdot_centripetal,
+        force_centripetal,
+        |i| readings[i],
+        omega,
+    )
+}
+
+/// [`aided_estimate`] with reading `A_i` given by `reading(i)`, `i < wdot_gain.len() / 3`.
+#[inline(always)]
+pub(super) fn aided_estimate_by<T: RealField + Copy>(
+    wdot_gain: &[T],
+    force_gain: &[T],
+    wdot_centripetal: &SMatrix<T, 3, 6>,
+    force_centripetal: &SMatrix<T, 3, 6>,
+    reading: impl Fn(usize) -> T,
+    omega: &Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
     let w = centripetal_vector(omega);
     let mut wd = wdot_centripetal * w;
     let mut f = force_centripetal * w;
-    for ((kw, kf), &a) in wdot_gain
+    for (i, (kw, kf)) in wdot_gain
         .chunks_exact(3)
         .zip(force_gain.chunks_exact(3))
-        .zip(readings)
+        .enumerate()
     {
+        let a = reading(i);
         wd.x += kw[0] * a;
         wd.y += kw[1] * a;
         wd.z += kw[2] * a;

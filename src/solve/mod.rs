@@ -32,6 +32,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod batch;
 mod closed_form;
 #[cfg(feature = "design")]
 mod design;

@@ -175,27 +175,54 @@ fn estimator_length_checks() {
             ..
         })
     ));
-    let mut out = vec![
-        Estimate {
-            angular_acceleration: Vector3::zeros(),
-            force: None
-        };
-        2
-    ];
-    assert!(est.estimate_batch(&[0.0; 12], &[], &mut out).is_ok());
-    assert!(matches!(
-        est.estimate_batch(&[0.0; 13], &[], &mut out),
-        Err(crate::error::ShapeError { .. })
-    ));
-    assert!(matches!(
-        est.estimate_batch(&[0.0; 18], &[], &mut out),
-        Err(crate::error::ShapeError { .. })
-    ));
+    let mut out = vec![Vector3::zeros(); 2];
+    assert!(
+        est.angular_acceleration_batch(&[0.0; 12], &[], &mut out)
+            .is_ok()
+    );
+    let shape = |r: Result<(), crate::error::ShapeError>| r.unwrap_err();
+    let e = shape(est.angular_acceleration_batch(&[0.0; 13], &[], &mut out));
+    assert!(e.field.starts_with("readings"), "{e}");
+    let e = shape(est.angular_acceleration_batch(&[0.0; 18], &[], &mut out));
+    assert_eq!(
+        (e.field, e.expected, e.got),
+        ("wdot (one per sample)", 3, 2)
+    );
+    // gyro-free: no force output, the rates may be given (and are ignored)
+    let mut force = vec![Vector3::zeros(); 2];
+    let e = shape(est.estimate_batch(&[0.0; 12], &[], &mut out, &mut force));
+    assert!(e.field.starts_with("force"), "{e}");
+    assert!(
+        est.estimate_batch(&[0.0; 12], &[Vector3::zeros(); 2], &mut out, &mut [])
+            .is_ok()
+    );
     let aided = Estimator::gyro_aided(&config2(0.05).unwrap(), &AccelNoise::default()).unwrap();
-    assert!(matches!(
-        aided.estimate_batch(&[0.0; 12], &[], &mut out),
-        Err(crate::error::ShapeError { field, .. }) if field.starts_with("omegas")
+    let e = shape(aided.angular_acceleration_batch(&[0.0; 12], &[], &mut out));
+    assert!(e.field.starts_with("omegas"), "{e}");
+    let e = shape(aided.estimate_batch(&[0.0; 12], &[Vector3::zeros(); 2], &mut out, &mut []));
+    assert!(e.field.starts_with("force"), "{e}");
+    // columns: every one of the three slices is checked
+    let mut x = [0.0; 2];
+    let mut y = [0.0; 2];
+    let mut z = [0.0; 3];
+    let e =
+        shape(est.angular_acceleration_batch_soa(&[0.0; 12], [&[]; 3], [&mut x, &mut y, &mut z]));
+    assert_eq!((e.expected, e.got), (2, 3));
+    let mut z = [0.0; 2];
+    let e = shape(aided.angular_acceleration_batch_soa(
+        &[0.0; 12],
+        [&[0.0; 2], &[0.0; 2], &[0.0; 1]],
+        [&mut x, &mut y, &mut z],
     ));
+    assert!(e.field.starts_with("omegas"), "{e}");
+    let fixed: FixedEstimator<f64, 6> = aided.to_fixed().unwrap();
+    let e = shape(fixed.estimate_batch(
+        &[0.0; 12],
+        &[Vector3::zeros(); 2],
+        &mut out,
+        &mut force[..1],
+    ));
+    assert_eq!((e.expected, e.got), (2, 1));
 }
 
 #[test]

@@ -1,0 +1,436 @@
+//! Batches: many samples per call into plain caller-provided slices, shapes checked once
+//! (the public methods are on [`super::FixedEstimator`] and [`super::Estimator`]).
+//!
+//! # Layouts
+//!
+//! * **Rows** (`…_batch`): the readings of a sample one after the other, `N` per sample
+//!   (`readings[k N + i]` is `A_{i+1}` of sample `k`), the gyro rates as `[Vector3<T>]`, the
+//!   outputs as `[Vector3<T>]`.
+//! * **Columns** (`…_batch_soa`, structure of arrays): one slice per sensor, back to back
+//!   (`readings[i S + k]`), the rates and outputs as three slices of `x`, `y` and `z`.
+//!
+//! # What the loop compiles to
+//!
+//! Each sample runs the per-sample kernel (`kernel.rs`) with the sensor count a constant, so
+//! the loop over the sensors is unrolled and the compiler vectorises across samples: every
+//! SIMD lane is one sample, doing exactly the operations of the per-sample path in the same
+//! order. A batch is therefore bit-identical to calling the per-sample method on each sample,
+//! for both layouts, both scalar types and both estimators (tested). On the default x86-64
+//! target (SSE2) that is 4 samples per iteration in `f32`, 2 in `f64`; in rows the sensors
+//! of 4 (2) samples are gathered with scalar loads and shuffles, in columns they are one
+//! vector load each. See `docs/performance.md` for the instructions and the ratios to the
+//! stream floor.
+
+use super::Mode;
+use super::kernel;
+use crate::error::ShapeError;
+use nalgebra::{RealField, SMatrix, Vector3};
+
+/// The gains of a fixed-size estimator, borrowed by the batch loops.
+pub(super) struct Gains<'a, T: RealField + Copy, const N: usize> {
+    pub mode: Mode,
+    pub wdot: &'a SMatrix<T, 3, N>,
+    pub force: &'a SMatrix<T, 3, N>,
+    pub wdot_centripetal: &'a SMatrix<T, 3, 6>,
+    pub force_centripetal: &'a SMatrix<T, 3, 6>,
+}
+
+/// The number of samples in `len` readings of `n` sensors.
+///
+/// # Errors
+/// A [`ShapeError`] (`readings`) unless `len` is a multiple of `n`.
+pub(super) fn samples(n: usize, len: usize) -> Result<usize, ShapeError> {
+    let samples = len.checked_div(n).unwrap_or(0);
+    ShapeError::check(
+        "readings (a multiple of the sensor count)",
+        samples * n,
+        len,
+    )?;
+    Ok(samples)
+}
+
+/// The gyro rates of `samples` samples: one per sample gyro-aided; none (or one per sample,
+/// ignored) gyro-free.
+///
+/// # Errors
+/// A [`ShapeError`] (`field`).
+pub(super) fn check_rates(
+    mode: Mode,
+    field: &'static str,
+    samples: usize,
+    len: usize,
+) -> Result<(), ShapeError> {
+    if mode == Mode::GyroFree && len == 0 {
+        return Ok(());
+    }
+    ShapeError::check(field, samples, len)
+}
+
+/// The force output of a batch: one per sample gyro-aided, none gyro-free.
+///
+/// # Errors
+/// A [`ShapeError`] (`field`).
+pub(super) fn check_force(
+    mode: Mode,
+    field: &'static str,
+    samples: usize,
+    len: usize,
+) -> Result<(), ShapeError> {
+    let expected = if mode == Mode::GyroAided { samples } else { 0 };
+    ShapeError::check(field, expected, len)
+}
+
+/// Every slice of `slices` has `samples` entries.
+///
+/// # Errors
+/// A [`ShapeError`] (`field`) naming the first that does not.
+pub(super) fn check_each(
+    field: &'static str,
+    samples: usize,
+    lens: [usize; 3],
+) -> Result<(), ShapeError> {
+    lens.iter()
+        .try_for_each(|&len| ShapeError::check(field, samples, len))
+}
+
+impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
+    fn centripetal(&self) -> Option<&SMatrix<T, 3, 6>> {
+        (self.mode == Mode::GyroAided).then_some(self.wdot_centripetal)
+    }
+
+    /// ω̇ of every sample, rows. Shapes checked by the caller: `readings` `N` per sample,
+    /// `omegas` one per sample gyro-aided, `out` one per sample.
+    #[inline(always)]
+    pub(super) fn wdot_rows(&self, readings: &[T], omegas: &[Vector3<T>], out: &mut [Vector3<T>]) {
+        let (samples, _) = readings.as_chunks::<N>();
+        let gain = self.wdot.as_slice();
+        match self.centripetal() {
+            None => {
+                let zero = Vector3::zeros();
+                for (a, o) in samples.iter().zip(out.iter_mut()) {
+                    *o = kernel::angular_acceleration(gain, None, a, &zero);
+                }
+            }
+            Some(kc) => {
+                for ((a, w), o) in samples.iter().zip(omegas).zip(out.iter_mut()) {
+                    *o = kernel::angular_acceleration(gain, Some(kc), a, w);
+                }
+            }
+        }
+    }
+
+    /// ω̇ and f of every sample of a gyro-aided estimator, rows.
+    #[inline(always)]
+    pub(super) fn estimate_rows(
+        &self,
+        readings: &[T],
+        omegas: &[Vector3<T>],
+        wdot: &mut [Vector3<T>],
+        force: &mut [Vector3<T>],
+    ) {
+        let (samples, _) = readings.as_chunks::<N>();
+        for (((a, w), wd), f) in samples
+            .iter()
+            .zip(omegas)
+            .zip(wdot.iter_mut())
+            .zip(force.iter_mut())
+        {
+            (*wd, *f) = kernel::aided_estimate(
+                self.wdot.as_slice(),
+                self.force.as_slice(),
+                self.wdot_centripetal,
+                self.force_centripetal,
+                a,
+                w,
+            );
+        }
+    }
+
+    /// ω̇ of every sample, columns: `readings` `N` slices of `samples`, `omegas` three slices
+    /// of `samples` gyro-aided, `out` three slices of `samples`.
+    #[inline(always)]
+    pub(super) fn wdot_columns(&self, readings: &[T], omegas: [&[T]; 3], out: [&mut [T]; 3]) {
+        let samples = readings.len() / N;
+        let columns: [&[T]; N] =
+            core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
+        let [ox, oy, oz] = out;
+        let (ox, oy, oz) = (&mut ox[..samples], &mut oy[..samples], &mut oz[..samples]);
+        let gain = self.wdot.as_slice();
+        match self.centripetal() {
+            None => {
+                for k in 0..samples {
+                    let wd = kernel::accumulate_by(Vector3::zeros(), gain, |i| columns[i][k]);
+                    (ox[k], oy[k], oz[k]) = (wd.x, wd.y, wd.z);
+                }
+            }
+            Some(kc) => {
+                let [wx, wy, wz] = omegas;
+                let (wx, wy, wz) = (&wx[..samples], &wy[..samples], &wz[..samples]);
+                for k in 0..samples {
+                    let w = Vector3::new(wx[k], wy[k], wz[k]);
+                    let init = kc * crate::model::centripetal_vector(&w);
+                    let wd = kernel::accumulate_by(init, gain, |i| columns[i][k]);
+                    (ox[k], oy[k], oz[k]) = (wd.x, wd.y, wd.z);
+                }
+            }
+        }
+    }
+
+    /// ω̇ and f of every sample of a gyro-aided estimator, columns.
+    #[inline(always)]
+    pub(super) fn estimate_columns(
+        &self,
+        readings: &[T],
+        omegas: [&[T]; 3],
+        wdot: [&mut [T]; 3],
+        force: [&mut [T]; 3],
+    ) {
+        let samples = readings.len() / N;
+        let columns: [&[T]; N] =
+            core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
+        let [wx, wy, wz] = omegas;
+        let (wx, wy, wz) = (&wx[..samples], &wy[..samples], &wz[..samples]);
+        let [dx, dy, dz] = wdot;
+        let (dx, dy, dz) = (&mut dx[..samples], &mut dy[..samples], &mut dz[..samples]);
+        let [fx, fy, fz] = force;
+        let (fx, fy, fz) = (&mut fx[..samples], &mut fy[..samples], &mut fz[..samples]);
+        for k in 0..samples {
+            let (wd, f) = kernel::aided_estimate_by(
+                self.wdot.as_slice(),
+                self.force.as_slice(),
+                self.wdot_centripetal,
+                self.force_centripetal,
+                |i| columns[i][k],
+                &Vector3::new(wx[k], wy[k], wz[k]),
+            );
+            (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
+            (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
+        }
+    }
+}
+
+#[cfg(all(test, feature = "design"))]
+mod tests {
+    use crate::array::{Accelerometer, Layout, config1, config2, tetrahedron};
+    use crate::solve::{AccelNoise, Design, DesignOptions, Estimator, FixedEstimator, Mode};
+    use nalgebra::{RealField, Vector3};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use simba::scalar::SupersetOf;
+
+    /// Samples per batch: not a multiple of any vector width, so the loops' tails run too.
+    const SAMPLES: usize = 37;
+
+    fn bits<T: RealField + Copy>(v: &Vector3<T>) -> [u64; 3] {
+        v.map(crate::stream::to_f64)
+            .into_iter()
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+            .try_into()
+            .unwrap()
+    }
+
+    fn assert_bits<T: RealField + Copy>(what: &str, got: &[Vector3<T>], want: &[Vector3<T>]) {
+        assert_eq!(got.len(), want.len(), "{what}");
+        for (k, (g, w)) in got.iter().zip(want).enumerate() {
+            assert_eq!(bits(g), bits(w), "{what}: sample {k}: {g} against {w}");
+        }
+    }
+
+    /// The rows of `v` as three columns.
+    fn columns<T: Copy>(v: &[Vector3<T>]) -> [Vec<T>; 3] {
+        core::array::from_fn(|c| v.iter().map(|w| w[c]).collect())
+    }
+
+    fn from_columns<T: RealField + Copy>(c: &[Vec<T>; 3]) -> Vec<Vector3<T>> {
+        (0..c[0].len())
+            .map(|k| Vector3::new(c[0][k], c[1][k], c[2][k]))
+            .collect()
+    }
+
+    /// Every batch method of `heap` (and of its fixed form when `N` fits) against the
+    /// per-sample methods, bit for bit, in rows and in columns.
+    fn check<T: RealField + Copy, const N: usize>(heap: &Estimator<T>, rng: &mut ChaCha8Rng) {
+        let n = heap.sensors();
+        let aided = heap.mode() == Mode::GyroAided;
+        let readings: Vec<T> = (0..n * SAMPLES)
+            .map(|_| nalgebra::convert(rng.random_range(-50.0..50.0)))
+            .collect();
+        let omegas: Vec<Vector3<T>> = (0..SAMPLES)
+            .map(|_| Vector3::from_fn(|_, _| nalgebra::convert(rng.random_range(-10.0..10.0))))
+            .collect();
+        let samples: Vec<&[T]> = readings.chunks_exact(n).collect();
+        let want: Vec<Vector3<T>> = samples
+            .iter()
+            .zip(&omegas)
+            .map(|(a, w)| heap.angular_acceleration(a, w))
+            .collect();
+        let want_force: Vec<Vector3<T>> = if aided {
+            samples
+                .iter()
+                .zip(&omegas)
+                .map(|(a, w)| heap.estimate(a, w).force.unwrap())
+                .collect()
+        } else {
+            Vec::new()
+        };
+        // sensor-major copy of the readings, and the rates as columns
+        let soa: Vec<T> = (0..n)
+            .flat_map(|i| samples.iter().map(move |a| a[i]))
+            .collect();
+        let w_cols = columns(&omegas);
+        let w_soa: [&[T]; 3] = [&w_cols[0], &w_cols[1], &w_cols[2]];
+        let what = format!("{} sensors, {}", n, heap.mode());
+
+        let mut out = vec![Vector3::zeros(); SAMPLES];
+        let mut force = vec![Vector3::zeros(); if aided { SAMPLES } else { 0 }];
+        heap.angular_acceleration_batch(&readings, &omegas, &mut out)
+            .unwrap();
+        assert_bits(&format!("{what}: heap rows"), &out, &want);
+        if !aided {
+            // the rates are optional gyro-free
+            heap.angular_acceleration_batch(&readings, &[], &mut out)
+                .unwrap();
+            assert_bits(&format!("{what}: heap rows, no rates"), &out, &want);
+        }
+        heap.estimate_batch(&readings, &omegas, &mut out, &mut force)
+            .unwrap();
+        assert_bits(&format!("{what}: heap estimate rows"), &out, &want);
+        assert_bits(
+            &format!("{what}: heap estimate rows, force"),
+            &force,
+            &want_force,
+        );
+
+        let mut o = [
+            vec![T::zero(); SAMPLES],
+            vec![T::zero(); SAMPLES],
+            vec![T::zero(); SAMPLES],
+        ];
+        let fs = if aided { SAMPLES } else { 0 };
+        let mut f = [
+            vec![T::zero(); fs],
+            vec![T::zero(); fs],
+            vec![T::zero(); fs],
+        ];
+        {
+            let [ox, oy, oz] = &mut o;
+            heap.angular_acceleration_batch_soa(&soa, w_soa, [ox, oy, oz])
+                .unwrap();
+        }
+        assert_bits(&format!("{what}: heap columns"), &from_columns(&o), &want);
+        {
+            let [ox, oy, oz] = &mut o;
+            let [fx, fy, fz] = &mut f;
+            heap.estimate_batch_soa(&soa, w_soa, [ox, oy, oz], [fx, fy, fz])
+                .unwrap();
+        }
+        assert_bits(
+            &format!("{what}: heap estimate columns"),
+            &from_columns(&o),
+            &want,
+        );
+        if aided {
+            assert_bits(
+                &format!("{what}: heap estimate columns, force"),
+                &from_columns(&f),
+                &want_force,
+            );
+        }
+
+        if N != n {
+            return;
+        }
+        let fixed: FixedEstimator<T, N> = heap.to_fixed().unwrap();
+        fixed
+            .angular_acceleration_batch(&readings, &omegas, &mut out)
+            .unwrap();
+        assert_bits(&format!("{what}: fixed rows"), &out, &want);
+        fixed
+            .estimate_batch(&readings, &omegas, &mut out, &mut force)
+            .unwrap();
+        assert_bits(&format!("{what}: fixed estimate rows"), &out, &want);
+        assert_bits(
+            &format!("{what}: fixed estimate rows, force"),
+            &force,
+            &want_force,
+        );
+        {
+            let [ox, oy, oz] = &mut o;
+            let [fx, fy, fz] = &mut f;
+            fixed
+                .estimate_batch_soa(&soa, w_soa, [ox, oy, oz], [fx, fy, fz])
+                .unwrap();
+        }
+        assert_bits(
+            &format!("{what}: fixed estimate columns"),
+            &from_columns(&o),
+            &want,
+        );
+        if aided {
+            assert_bits(
+                &format!("{what}: fixed estimate columns, force"),
+                &from_columns(&f),
+                &want_force,
+            );
+        }
+        {
+            let [ox, oy, oz] = &mut o;
+            fixed
+                .angular_acceleration_batch_soa(&soa, w_soa, [ox, oy, oz])
+                .unwrap();
+        }
+        assert_bits(&format!("{what}: fixed columns"), &from_columns(&o), &want);
+        // and the fixed per-sample path is the heap one (the existing guarantee)
+        for (a, w) in samples.iter().zip(&omegas) {
+            let a: &[T; N] = (*a).try_into().unwrap();
+            assert_eq!(
+                bits(&fixed.angular_acceleration(a, w)),
+                bits(&heap.angular_acceleration(a, w))
+            );
+        }
+    }
+
+    fn both<const N: usize>(e: &Estimator<f64>, rng: &mut ChaCha8Rng)
+    where
+        f32: SupersetOf<f64>,
+    {
+        check::<f64, N>(e, rng);
+        check::<f32, N>(&e.cast::<f32>(), rng);
+    }
+
+    fn design(layout: &Layout, mode: Mode) -> Option<Estimator<f64>> {
+        Design::new(
+            layout,
+            &AccelNoise::default(),
+            mode,
+            &DesignOptions::default(),
+        )
+        .ok()
+        .map(Design::into_estimator)
+    }
+
+    #[test]
+    fn batches_are_the_per_sample_estimates_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0xba7c4);
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            for layout in [config1(0.05).unwrap(), config2(0.05).unwrap()] {
+                if let Some(e) = design(&layout, mode) {
+                    both::<6>(&e, &mut rng);
+                }
+            }
+            both::<12>(&design(&tetrahedron(0.1).unwrap(), mode).unwrap(), &mut rng);
+            // beyond the fixed kernels: the heap loop
+            let sensors = (0..20)
+                .map(|i| {
+                    let a = f64::from(i);
+                    let p = Vector3::new((1.3 * a).cos(), (0.7 * a).sin(), (0.3 * a).cos()) * 0.2;
+                    let u = Vector3::new((2.1 * a).sin(), (1.1 * a).cos(), 1.0);
+                    Accelerometer::new(p, u).unwrap()
+                })
+                .collect();
+            let wide = Layout::new(sensors).unwrap();
+            both::<20>(&design(&wide, mode).unwrap(), &mut rng);
+        }
+    }
+}
