@@ -588,7 +588,7 @@ impl<T: RealField + Copy> Tracker<T> {
 
     /// One finite gyro sample (rad/s): the per-sample work of the module docs, and the
     /// boundary and timer work when due.
-    #[inline]
+    #[inline(always)]
     fn step(&mut self, p: &Params<T>, w: &Vector3<T>) -> Event {
         let k = self.samples;
         self.samples = k + 1;
@@ -1035,7 +1035,17 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
     }
 
     /// React to what the estimator saw: decide at trusted boundaries, fall back otherwise.
+    /// Most samples are quiet: that test is inlined, the rest is not.
+    #[inline(always)]
     fn react(&self, s: &mut FrequencyThresholdState<T>, event: Event) {
+        if event != Event::Quiet {
+            self.react_to(s, event);
+        }
+    }
+
+    #[inline(never)]
+    #[cold]
+    fn react_to(&self, s: &mut FrequencyThresholdState<T>, event: Event) {
         let want = match event {
             Event::Quiet => return,
             Event::Lost => CentripetalMode::MechanicalLowPass,
@@ -1080,7 +1090,7 @@ impl<T: RealField + Copy> Process for FrequencyThreshold<T> {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn step(&self, state: &mut Self::State, input: CentripetalInput<T>) -> Vector3<T> {
         let event = state.tracker.step(&self.params, &input.omega_gyro);
         self.react(state, event);
