@@ -8,7 +8,8 @@
 //!   on random generic layouts (N = 6 gyro-free is configuration 1: a generic 6-sensor layout
 //!   is gyro-aided only), beside `design/thin_qr_Nx12/N={1000,10000}`, the same-run baseline:
 //!   one faer Householder QR (R only) of a seeded N × 12 matrix, the least a gyro-free design
-//!   of N sensors computes (issue 11, target 2: N = 1000 in ≤ 1 ms).
+//!   of N sensors computes (issue 11, target 2: N = 1000 in ≤ 1 ms); `…_weighted/N=1000` are
+//!   the same designs with per-sensor σ spread over three decades.
 //!
 //! Inputs are seeded (ChaCha8, fixed seeds): positions 0.02–0.5 m, random unit axes, noise
 //! std 1e-3 m/s², readings ±50 m/s², rates ±10 rad/s.
@@ -152,12 +153,31 @@ fn design(c: &mut Criterion) {
                 Mode::GyroFree if n == 6 => "gyro_free(config1)".to_owned(),
                 other => other.to_string().replace('-', "_"),
             };
-            g.bench_function(BenchmarkId::new(name, format!("N={n}")), |b| {
+            g.bench_function(BenchmarkId::new(&name, format!("N={n}")), |b| {
                 b.iter(|| {
                     let d = Design::new(black_box(&layout), &NOISE, mode, &Default::default());
                     black_box(d.expect("identifiable"))
                 })
             });
+            if n == 1000 {
+                // unequal weights: σ log-uniform over three decades (the rows really sort)
+                let mut rng = ChaCha8Rng::seed_from_u64(77);
+                let spread = AccelNoise::PerSensor(
+                    (0..n)
+                        .map(|_| 1e-3 * 10f64.powf(rng.random_range(0.0..3.0)))
+                        .collect(),
+                );
+                g.bench_function(
+                    BenchmarkId::new(format!("{name}_weighted"), "N=1000"),
+                    |b| {
+                        b.iter(|| {
+                            let d =
+                                Design::new(black_box(&layout), &spread, mode, &Default::default());
+                            black_box(d.expect("identifiable"))
+                        })
+                    },
+                );
+            }
         }
     }
     g.finish();

@@ -15,11 +15,17 @@ pub(super) fn accumulate<T: RealField + Copy>(
     gain: &[T],
     readings: &[T],
 ) -> Vector3<T> {
-    accumulate_by(init, gain, |i| readings[i])
+    let (mut x, mut y, mut z) = (init.x, init.y, init.z);
+    for (k, &a) in gain.chunks_exact(3).zip(readings) {
+        x += k[0] * a;
+        y += k[1] * a;
+        z += k[2] * a;
+    }
+    Vector3::new(x, y, z)
 }
 
-/// [`accumulate`] with reading `A_i` given by `reading(i)`, `i < gain.len() / 3`: the one
-/// order of operations of every kernel, per sample and in batches of either layout.
+/// [`accumulate`] with reading `A_i` given by `reading(i)`, `i < gain.len() / 3` (the
+/// batches in columns): the same operations in the same order, so the same bits.
 #[inline(always)]
 pub(super) fn accumulate_by<T: RealField + Copy>(
     init: Vector3<T>,
@@ -72,17 +78,26 @@ pub(super) fn aided_estimate<T: RealField + Copy>(
         wdot_gain.len(),
         "one reading per sensor"
     );
-    aided_estimate_by(
-        wdot_gain,
-        force_gain,
-        wdot_centripetal,
-        force_centripetal,
-        |i| readings[i],
-        omega,
-    )
+    let w = centripetal_vector(omega);
+    let mut wd = wdot_centripetal * w;
+    let mut f = force_centripetal * w;
+    for ((kw, kf), &a) in wdot_gain
+        .chunks_exact(3)
+        .zip(force_gain.chunks_exact(3))
+        .zip(readings)
+    {
+        wd.x += kw[0] * a;
+        wd.y += kw[1] * a;
+        wd.z += kw[2] * a;
+        f.x += kf[0] * a;
+        f.y += kf[1] * a;
+        f.z += kf[2] * a;
+    }
+    (wd, f)
 }
 
-/// [`aided_estimate`] with reading `A_i` given by `reading(i)`, `i < wdot_gain.len() / 3`.
+/// [`aided_estimate`] with reading `A_i` given by `reading(i)`, `i < wdot_gain.len() / 3`
+/// (the batches in columns): the same operations in the same order, so the same bits.
 #[inline(always)]
 pub(super) fn aided_estimate_by<T: RealField + Copy>(
     wdot_gain: &[T],
