@@ -24,6 +24,24 @@ pub(super) fn accumulate<T: RealField + Copy>(
     Vector3::new(x, y, z)
 }
 
+/// [`accumulate`] with reading `A_i` given by `reading(i)`, `i < gain.len() / 3` (the
+/// batches in columns): the same operations in the same order, so the same bits.
+#[inline(always)]
+pub(super) fn accumulate_by<T: RealField + Copy>(
+    init: Vector3<T>,
+    gain: &[T],
+    reading: impl Fn(usize) -> T,
+) -> Vector3<T> {
+    let (mut x, mut y, mut z) = (init.x, init.y, init.z);
+    for (i, k) in gain.chunks_exact(3).enumerate() {
+        let a = reading(i);
+        x += k[0] * a;
+        y += k[1] * a;
+        z += k[2] * a;
+    }
+    Vector3::new(x, y, z)
+}
+
 /// ω̇ = `K A` (+ `K_c w(ω)` gyro-aided, added first, as in [`aided_estimate`], so that both
 /// give the same bits).
 #[inline(always)]
@@ -68,6 +86,36 @@ pub(super) fn aided_estimate<T: RealField + Copy>(
         .zip(force_gain.chunks_exact(3))
         .zip(readings)
     {
+        wd.x += kw[0] * a;
+        wd.y += kw[1] * a;
+        wd.z += kw[2] * a;
+        f.x += kf[0] * a;
+        f.y += kf[1] * a;
+        f.z += kf[2] * a;
+    }
+    (wd, f)
+}
+
+/// [`aided_estimate`] with reading `A_i` given by `reading(i)`, `i < wdot_gain.len() / 3`
+/// (the batches in columns): the same operations in the same order, so the same bits.
+#[inline(always)]
+pub(super) fn aided_estimate_by<T: RealField + Copy>(
+    wdot_gain: &[T],
+    force_gain: &[T],
+    wdot_centripetal: &SMatrix<T, 3, 6>,
+    force_centripetal: &SMatrix<T, 3, 6>,
+    reading: impl Fn(usize) -> T,
+    omega: &Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
+    let w = centripetal_vector(omega);
+    let mut wd = wdot_centripetal * w;
+    let mut f = force_centripetal * w;
+    for (i, (kw, kf)) in wdot_gain
+        .chunks_exact(3)
+        .zip(force_gain.chunks_exact(3))
+        .enumerate()
+    {
+        let a = reading(i);
         wd.x += kw[0] * a;
         wd.y += kw[1] * a;
         wd.z += kw[2] * a;
