@@ -38,7 +38,11 @@
 //! (when they fit) and seeded random layouts; everything is deterministic for a seed.
 //!
 //! The designer's own criterion is checked against [`Design::new`] and
-//! [`budget::wdot_covariance`] on its result: the reported figures come from those.
+//! [`budget::wdot_covariance`] on its result: the reported figures come from those. In the
+//! fused mode ([`DesignerMode::Fused`]: ω, ω̇ and f estimated jointly with a gyro, designed at
+//! a given rate) the criterion is that of the ω̇ block of the fused Cramér–Rao bound, and the
+//! figures come from [`FusedDesign::new`] and [`budget::fused_cramer_rao_bound`];
+//! [`Criterion::WeightedTheta`] also weighs the bound on ω (`docs/designer.md`, §7).
 //!
 //! # Progress, time limit and cancellation
 //!
@@ -58,11 +62,14 @@ mod space;
 pub use envelope::{Envelope, Outline, Shape};
 
 use crate::array::{AccelArray, Accelerometer, Layout, MIN_AXIS_NORM, Preset};
-use crate::budget::{self, BudgetInputs, ErrorBudget};
+use crate::budget::{self, BudgetInputs, ErrorBudget, FusedBudget};
 use crate::error::{LayoutError, ParameterError, Requirement, ShapeError, SolveError};
-use crate::solve::{AccelNoise, Design, DesignOptions, Mode};
+use crate::solve::{
+    AccelNoise, Design, DesignOptions, FusedDesign, FusedOptions, GyroTriad, Mode,
+    subset_information,
+};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
-use objective::{Kind, Row, Spec};
+use objective::{FusedSpec, Kind, Row, Spec};
 use space::{AxisFreedom, Space};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -128,28 +135,92 @@ impl Axes {
 }
 
 /// The estimator the layout is designed for.
-///
-/// A fused mode (ω, ω̇ and f estimated jointly with a gyro at a given rate:
-/// [`crate::solve::FusedDesign`], `docs/fused.md`) fits the same machinery: its nuisance is f
-/// plus the rate error, whose prior information is the gyro's, i.e. the regularised nuisance
-/// of the gyro-free criterion with the centripetal columns linearised at that rate
-/// (`docs/designer.md`, "Extension: the fused mode"); it would be checked against
-/// [`crate::budget::fused_cramer_rao_bound`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum DesignerMode {
     /// [`Mode::GyroFree`]: f and the centripetal products are nuisance parameters.
     GyroFree,
     /// [`Mode::GyroAided`]: the gyro gives the centripetal terms; f is estimated with ω̇.
     GyroAided,
+    /// Fused maximum-likelihood estimation of (ω, ω̇, f) with a gyro triad
+    /// ([`crate::solve::FusedDesign`], `docs/fused.md`) at a given rate: the criterion is that
+    /// of the ω̇ block of the Cramér–Rao bound [`budget::fused_cramer_rao_bound`] there
+    /// (`docs/designer.md`, §7). Its linear part is the gyro-aided design.
+    Fused(FusedMode),
+}
+
+/// The operating point of [`DesignerMode::Fused`]: the rate the layout is designed for and the
+/// gyro triad that is fused with the array.
+///
+/// At the rate ω₀ the fused estimator's information is that of the linear model with
+/// regressor `[C E(ω₀), T, F]` (`E = ∂w/∂ω`) plus the gyro's on ω; the array's share of the
+/// information about ω grows as `|ω₀|²`, so at rest the fused criterion is the gyro-aided one.
+/// A gyro channel whose range `rate` reaches (`|ω₀_j| ≥ range`) is dropped from the
+/// information, as [`budget::FusedBudget::new`] drops it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct FusedMode {
+    /// ω₀, rad/s, body frame (every component within ±[`FusedMode::MAX_RATE`]).
+    pub rate: Vector3<f64>,
+    /// The gyro triad (its noise covariance and range).
+    pub gyro: GyroTriad,
+}
+
+impl FusedMode {
+    /// The largest rate component the designer accepts, rad/s: the crate's default sample
+    /// bound ([`SampleBounds::DEFAULT_MAX_RATE`](crate::stream::SampleBounds::DEFAULT_MAX_RATE),
+    /// 10⁴ rad/s), which is also the fused estimator's clamp.
+    pub const MAX_RATE: f64 = crate::stream::SampleBounds::DEFAULT_MAX_RATE;
+
+    /// The fused mode at `rate` (rad/s, body frame) with `gyro` (checked by
+    /// [`DesignerProblem::validate`]).
+    pub fn new(rate: Vector3<f64>, gyro: GyroTriad) -> Self {
+        Self { rate, gyro }
+    }
+
+    /// Which gyro channels are in range at the rate: `|ω₀_j| < range` ([`GyroTriad::in_range`]).
+    pub fn channels_in_range(&self) -> [bool; 3] {
+        self.gyro.in_range(&self.rate)
+    }
+
+    /// The checks of [`DesignerProblem::validate`] on the mode: the rate finite and within
+    /// ±[`FusedMode::MAX_RATE`] per component (`mode.rate`), the gyro's covariance
+    /// (`mode.gyro.covariance`) and range (`mode.gyro.range`) as its constructors require.
+    fn validate(&self) -> Result<(), ParameterError> {
+        Requirement::MagnitudeAtMost(Self::MAX_RATE)
+            .check_all("mode.rate", self.rate.iter().copied())?;
+        let rename = |e: ParameterError, field| ParameterError { field, ..e };
+        let checked = GyroTriad::with_covariance(*self.gyro.covariance())
+            .map_err(|e| rename(e, "mode.gyro.covariance"))?;
+        if let Some(r) = self.gyro.range() {
+            checked
+                .with_range(r)
+                .map_err(|e| rename(e, "mode.gyro.range"))?;
+        }
+        Ok(())
+    }
 }
 
 impl DesignerMode {
-    /// The estimator's mode.
+    /// [`DesignerMode::Fused`] at `rate` (rad/s, body frame) with `gyro`.
+    pub fn fused(rate: Vector3<f64>, gyro: GyroTriad) -> Self {
+        DesignerMode::Fused(FusedMode::new(rate, gyro))
+    }
+
+    /// The estimator's mode: for [`DesignerMode::Fused`] that of its linear part,
+    /// [`Mode::GyroAided`] (the fused design contains the gyro-aided one).
     pub fn estimator_mode(self) -> Mode {
         match self {
             DesignerMode::GyroFree => Mode::GyroFree,
-            DesignerMode::GyroAided => Mode::GyroAided,
+            DesignerMode::GyroAided | DesignerMode::Fused(_) => Mode::GyroAided,
+        }
+    }
+
+    /// The fused operating point, if this is the fused mode.
+    pub fn fused_mode(&self) -> Option<&FusedMode> {
+        match self {
+            DesignerMode::Fused(f) => Some(f),
+            _ => None,
         }
     }
 }
@@ -174,10 +245,23 @@ pub enum Criterion {
     /// E-optimal: the largest eigenvalue of Σ (rad²/s⁴).
     E,
     /// `Σ_k wdot_k Σ_kk + force · tr Cov(f)`: per-axis weights of the ω̇ variances (body axes)
-    /// and a weight of the specific-force variance (gyro-aided only; gyro-free f is not
-    /// estimated). The units of the weights are the user's: e.g. `wdot = r²` and `force = 1`
+    /// and a weight of the specific-force variance (gyro-aided and fused only; gyro-free f is
+    /// not estimated). The units of the weights are the user's: e.g. `wdot = r²` and `force = 1`
     /// weigh the tangential error at a lever arm r against the error of f, both in m²/s⁴.
     Weighted {
+        /// Weights of the ω̇ variances along the body x, y, z (non-negative).
+        wdot: Vector3<f64>,
+        /// Weight of `tr Cov(f)` (non-negative; zero gyro-free).
+        force: f64,
+    },
+    /// [`Criterion::Weighted`] plus `Σ_k omega_k Cov(ω)_kk`: also per-axis weights of the
+    /// variances of ω (body axes), which only the fused mode estimates (Cov from the
+    /// Cramér–Rao bound of θ = (ω, ω̇, f), `docs/designer.md` §7). E.g. `omega = (2|ω₀| r)²`
+    /// per axis weighs the centripetal error at a lever arm r, `2|ω₀| r |δω|` to first order,
+    /// against the tangential one, `r |δω̇|` (`wdot = r²`).
+    WeightedTheta {
+        /// Weights of the ω variances along the body x, y, z (non-negative; zero unless fused).
+        omega: Vector3<f64>,
         /// Weights of the ω̇ variances along the body x, y, z (non-negative).
         wdot: Vector3<f64>,
         /// Weight of `tr Cov(f)` (non-negative; zero gyro-free).
@@ -326,7 +410,8 @@ pub struct FailureReport {
 }
 
 /// A layout's criterion against the envelope's bound, from [`Design::new`] and
-/// [`budget::wdot_covariance`].
+/// [`budget::wdot_covariance`] (fused: [`FusedDesign::new`] and
+/// [`budget::fused_cramer_rao_bound`]).
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct Evaluation {
@@ -346,6 +431,9 @@ pub struct Evaluation {
     pub trace_bound: f64,
     /// `Cov(ω̇)` with every sensor (rad²/s⁴, body frame).
     pub wdot_covariance: Matrix3<f64>,
+    /// Fused mode: the bound on `Cov(ω)` with every sensor (rad²/s², body frame; the ω block
+    /// of [`budget::fused_cramer_rao_bound`]); `None` in the other modes.
+    pub omega_covariance: Option<Matrix3<f64>>,
     /// With failures tolerated, what they cost.
     pub failures: Option<FailureReport>,
 }
@@ -373,10 +461,18 @@ pub struct DesignerResult {
     /// The layout: fixed sensors first (as given), then the added ones (without a noise std
     /// of their own, so that the noise model of whoever uses the layout applies).
     pub layout: Layout,
-    /// Its estimator design with every sensor.
+    /// Its estimator design with every sensor (fused: the gyro-aided linear part,
+    /// [`FusedDesign::linear`]).
     pub design: Design,
-    /// Its error budget ([`DesignerProblem::budget`]).
+    /// Its error budget ([`DesignerProblem::budget`]) of [`DesignerResult::design`].
     pub budget: ErrorBudget,
+    /// Fused mode: the fused design of the layout with the mode's gyro (default
+    /// [`FusedOptions`]); `None` in the other modes.
+    pub fused_design: Option<FusedDesign>,
+    /// Fused mode: its bound at the mode's rate ([`FusedBudget::new`]: the Cramér–Rao bound of
+    /// θ = (ω, ω̇, f) beside the gyro-aided design, the gain); the reported criterion comes
+    /// from it. `None` in the other modes.
+    pub fused: Option<FusedBudget>,
     /// Criterion, bound, ratio, covariance, failures.
     pub evaluation: Evaluation,
     /// The start it came from.
@@ -496,7 +592,12 @@ impl DesignerProblem {
     /// `starts` (at least 1), `count` (at least 1 sensor to add), `sensors` (at least 6, and
     /// with failures tolerated at least 6 + k; at most the number of candidates),
     /// `tolerate_failures` (at most N − 6, and at most [`MAX_FAILURE_CASES`] cases), `axes`
-    /// (finite, non-zero), `wdot`/`force` (non-negative; `force` zero gyro-free);
+    /// (finite, non-zero), `wdot`/`force`/`omega` (non-negative; `force` zero gyro-free,
+    /// `omega` zero unless fused); in the fused mode `mode.rate` (finite, every component
+    /// within ±[`FusedMode::MAX_RATE`]), `mode.gyro.covariance` and `mode.gyro.range` (as
+    /// [`GyroTriad`]'s constructors require), and each gyro channel saturated at the rate
+    /// (`|ω₀_j| ≥ range`) adds one to the least N (`sensors`) and to N − k
+    /// (`tolerate_failures`), since the array must then resolve that direction of ω;
     /// [`DesignerError::Layout`] for invalid fixed sensors; [`DesignerError::Solve`] for a
     /// fixed sensor's unusable noise std; [`DesignerError::Unsatisfiable`] when no layout can
     /// be identifiable: a single board gyro-free (every sensor in one plane), collinear
@@ -508,19 +609,22 @@ impl DesignerProblem {
 
     /// The criterion of `layout` (the whole layout, fixed sensors included, N sensors) in
     /// this problem, with its bound and ratio, from [`Design::new`] and
-    /// [`budget::wdot_covariance`] (every failure case designed on its own).
+    /// [`budget::wdot_covariance`] (fused: [`FusedDesign::new`] with the mode's gyro and
+    /// [`budget::fused_cramer_rao_bound`] at its rate, the saturated channels dropped; every
+    /// failure case designed on its own).
     ///
     /// # Errors
     /// The errors of [`DesignerProblem::validate`]; [`DesignerError::Shape`] when the layout
     /// does not have N sensors; [`DesignerError::Solve`] when it (or a failure case) is not
-    /// identifiable.
+    /// identifiable (fused: [`SolveError::RateNotIdentifiable`] when a saturated gyro channel
+    /// leaves a direction of ω that the array does not see).
     pub fn evaluate<A: AccelArray + ?Sized>(
         &self,
         layout: &A,
     ) -> Result<Evaluation, DesignerError> {
         let prep = self.prepare()?;
         ShapeError::check("layout (sensors)", prep.n_total, layout.len())?;
-        Ok(prep.truth(layout.accelerometers())?.0)
+        Ok(prep.truth(layout.accelerometers())?.evaluation)
     }
 
     /// Search with the default [`RunOptions`] (no time limit, no cancellation, no progress).
@@ -546,19 +650,67 @@ impl DesignerProblem {
 
 /// The positive, degree-one form of a criterion (the reported value for all but D, whose
 /// reported value is `3 ln` of it): `tr Σ`, `(det Σ)^{1/3}`, `λ_max`, the weighted sum.
-fn criterion_value(
-    criterion: &Criterion,
-    wdot: &Matrix3<f64>,
-    force: Option<&Matrix3<f64>>,
-) -> f64 {
+fn criterion_value(criterion: &Criterion, cov: &TruthCovariances) -> f64 {
+    let wdot = &cov.wdot;
+    let weighted = |w: &Vector3<f64>, wf: f64, wo: &Vector3<f64>| {
+        (0..3).map(|k| w[k] * wdot[(k, k)]).sum::<f64>()
+            + wf * cov.force.map_or(0.0, |f| f.trace())
+            + cov
+                .omega
+                .map_or(0.0, |o| (0..3).map(|k| wo[k] * o[(k, k)]).sum::<f64>())
+    };
     match criterion {
         Criterion::A => wdot.trace(),
         Criterion::D => wdot.determinant().max(0.0).cbrt(),
         Criterion::E => SymmetricEigen::new(*wdot).eigenvalues.max(),
-        Criterion::Weighted { wdot: w, force: wf } => {
-            (0..3).map(|k| w[k] * wdot[(k, k)]).sum::<f64>() + wf * force.map_or(0.0, |f| f.trace())
+        Criterion::Weighted { wdot: w, force: wf } => weighted(w, *wf, &Vector3::zeros()),
+        Criterion::WeightedTheta {
+            omega,
+            wdot: w,
+            force: wf,
+        } => weighted(w, *wf, omega),
+    }
+}
+
+/// The covariances of one layout (or failure case) from the library's designs (body frame).
+struct TruthCovariances {
+    wdot: Matrix3<f64>,
+    force: Option<Matrix3<f64>>,
+    omega: Option<Matrix3<f64>>,
+}
+
+/// The designs of a layout: the linear one and, fused, the fused design and its budget.
+type Designs = (Design, Option<(FusedDesign, FusedBudget)>);
+
+/// What [`Prepared::truth`] computes: the evaluation and the designs of the whole layout.
+pub(crate) struct Truth {
+    evaluation: Evaluation,
+    design: Design,
+    fused: Option<(FusedDesign, FusedBudget)>,
+}
+
+/// `min Σ_k w_k/(g_k + a_k)` over `a ≥ 0`, `Σ a_k ≤ total` (water filling): the least
+/// weighted sum of the variances `1/(g_k + a_k)` when the information `total` can be added to
+/// the diagonal `g` in any split. Infinite when a weighted `g_k + total` is zero.
+fn water_filling(w: &Vector3<f64>, g: &Vector3<f64>, total: f64) -> f64 {
+    // the active axes take a_k = t √w_k − g_k; add them in order of g_k/√w_k
+    let mut order: Vec<usize> = (0..3).filter(|&k| w[k] > 0.0).collect();
+    order.sort_by(|&a, &b| (g[a] / w[a].sqrt()).total_cmp(&(g[b] / w[b].sqrt())));
+    let (mut sum_g, mut sum_r) = (0.0, 0.0);
+    for (m, &k) in order.iter().enumerate() {
+        sum_g += g[k];
+        sum_r += w[k].sqrt();
+        let t = (total + sum_g) / sum_r;
+        let next = order.get(m + 1).map(|&j| g[j] / w[j].sqrt());
+        if next.is_none_or(|b| t <= b) {
+            if t.is_nan() || t <= 0.0 {
+                return f64::INFINITY;
+            }
+            let inactive: f64 = order[m + 1..].iter().map(|&j| w[j] / g[j]).sum();
+            return sum_r / t + inactive;
         }
     }
+    0.0
 }
 
 /// The reported value of the positive form `v`.
@@ -581,6 +733,8 @@ struct Bounds {
 /// A validated problem in the designer's scaled envelope-frame terms.
 pub(crate) struct Prepared {
     mode: Mode,
+    /// The fused operating point (body frame), with `mode` gyro-aided.
+    fused: Option<FusedMode>,
     criterion: Criterion,
     tolerate: usize,
     noise: f64,
@@ -607,7 +761,9 @@ impl Prepared {
     /// The scale from the designer's units to the criterion's (rad²/s⁴ and the weights').
     fn scale(&self) -> f64 {
         match self.criterion {
-            Criterion::Weighted { .. } => self.sigma_ref * self.sigma_ref,
+            Criterion::Weighted { .. } | Criterion::WeightedTheta { .. } => {
+                self.sigma_ref * self.sigma_ref
+            }
             _ => (self.sigma_ref / self.radius).powi(2),
         }
     }
@@ -632,15 +788,56 @@ impl Prepared {
         self.envelope.rotation() * u
     }
 
-    /// The truth: criterion, bound and ratio of a whole layout from [`Design::new`] and
-    /// [`budget`], with the nominal design.
-    fn truth(&self, sensors: &[Accelerometer]) -> Result<(Evaluation, Design), DesignerError> {
+    /// The covariances of `sensors` from the library's designs: [`Design::new`] and
+    /// [`budget`]; fused, [`FusedDesign::new`] and [`budget::fused_cramer_rao_bound`] with the
+    /// mode's channels in range (with `whole`, also [`FusedBudget::new`] and the designs).
+    fn covariances(
+        &self,
+        sensors: &[Accelerometer],
+        whole: bool,
+    ) -> Result<(TruthCovariances, Option<Designs>), DesignerError> {
         let noise = AccelNoise::Default(self.noise);
-        let options = DesignOptions::default();
-        let design = Design::new(sensors, &noise, self.mode, &options)?;
-        let wdot = budget::wdot_covariance(&design);
-        let force = budget::force_covariance(&design);
-        let nominal = criterion_value(&self.criterion, &wdot, force.as_ref());
+        match &self.fused {
+            None => {
+                let design = Design::new(sensors, &noise, self.mode, &DesignOptions::default())?;
+                let cov = TruthCovariances {
+                    wdot: budget::wdot_covariance(&design),
+                    force: budget::force_covariance(&design),
+                    omega: None,
+                };
+                Ok((cov, whole.then_some((design, None))))
+            }
+            Some(f) => {
+                let fd = FusedDesign::new(sensors, &noise, &[f.gyro], &FusedOptions::default())?;
+                let in_range = [f.channels_in_range()];
+                if whole {
+                    let fb = FusedBudget::with_channels(&fd, &f.rate, &in_range)?;
+                    let cov = TruthCovariances {
+                        wdot: fb.wdot_covariance(),
+                        force: Some(fb.force_covariance()),
+                        omega: Some(fb.omega_covariance()),
+                    };
+                    let design = fd.linear().clone();
+                    Ok((cov, Some((design, Some((fd, fb))))))
+                } else {
+                    let crb = budget::fused_cramer_rao_bound(&fd, &f.rate, &in_range)?;
+                    let cov = TruthCovariances {
+                        wdot: budget::theta_block(&crb, 1),
+                        force: Some(budget::theta_block(&crb, 2)),
+                        omega: Some(budget::theta_block(&crb, 0)),
+                    };
+                    Ok((cov, None))
+                }
+            }
+        }
+    }
+
+    /// The truth: criterion, bound and ratio of a whole layout from the library's designs
+    /// ([`Prepared::covariances`]), with the nominal designs.
+    fn truth(&self, sensors: &[Accelerometer]) -> Result<Truth, DesignerError> {
+        let (cov, designs) = self.covariances(sensors, true)?;
+        let (design, fused) = designs.expect("the whole layout's designs");
+        let nominal = criterion_value(&self.criterion, &cov);
         let scale = self.scale();
         let bound = self.bounds.criterion * scale;
         let (worst, failures) = if self.tolerate == 0 {
@@ -649,12 +846,7 @@ impl Prepared {
             let mut worst = (f64::NEG_INFINITY, Vec::new());
             for case in &self.spec.cases {
                 let sub: Vec<Accelerometer> = case.iter().map(|&i| sensors[i].clone()).collect();
-                let d = Design::new(&sub, &noise, self.mode, &options)?;
-                let v = criterion_value(
-                    &self.criterion,
-                    &budget::wdot_covariance(&d),
-                    budget::force_covariance(&d).as_ref(),
-                );
+                let v = criterion_value(&self.criterion, &self.covariances(&sub, false)?.0);
                 if v > worst.0 {
                     let removed = (0..sensors.len()).filter(|i| !case.contains(i)).collect();
                     worst = (v, removed);
@@ -671,18 +863,20 @@ impl Prepared {
             (worst.0, Some(report))
         };
         let trace_bound = self.bounds.trace * (self.sigma_ref / self.radius).powi(2);
-        Ok((
-            Evaluation {
+        Ok(Truth {
+            evaluation: Evaluation {
                 criterion: reported(&self.criterion, worst),
                 bound: reported(&self.criterion, bound),
                 ratio: worst / bound,
-                trace: wdot.trace(),
+                trace: cov.wdot.trace(),
                 trace_bound,
-                wdot_covariance: wdot,
+                wdot_covariance: cov.wdot,
+                omega_covariance: cov.omega,
                 failures,
             },
             design,
-        ))
+            fused,
+        })
     }
 }
 
@@ -708,6 +902,40 @@ fn cases(n: usize, k: usize) -> Vec<Vec<usize>> {
             }
         }
     }
+}
+
+/// The channel mask (bit j = channel j) of the channels in range.
+fn channel_mask(in_range: &[bool; 3]) -> usize {
+    (0..3).filter(|&j| in_range[j]).fold(0, |m, j| m | (1 << j))
+}
+
+/// The checks of a weighted criterion's weights: non-negative, `force` zero gyro-free,
+/// `omega` zero unless fused, not all zero.
+fn check_weights(
+    mode: Mode,
+    fused: bool,
+    wdot: &Vector3<f64>,
+    force: f64,
+    omega: &Vector3<f64>,
+) -> Result<(), DesignerError> {
+    Requirement::NonNegative.check_all("wdot", wdot.iter().copied())?;
+    Requirement::NonNegative.check("force", force)?;
+    Requirement::NonNegative.check_all("omega", omega.iter().copied())?;
+    if mode == Mode::GyroFree && force != 0.0 {
+        return Err(ParameterError::new("force", Requirement::Zero, force).into());
+    }
+    if !fused && let Some(k) = omega.iter().position(|&w| w != 0.0) {
+        return Err(ParameterError::new("omega", Requirement::Zero, omega[k])
+            .with_component(k)
+            .into());
+    }
+    if wdot.iter().chain(omega.iter()).all(|&w| w == 0.0) && force == 0.0 {
+        return Err(DesignerError::Unsatisfiable {
+            field: "criterion",
+            reason: "every weight is zero",
+        });
+    }
+    Ok(())
 }
 
 /// `C(n, k)`, saturating.
@@ -755,12 +983,20 @@ impl DesignerProblem {
             Requirement::AtLeast(1.0).check("count", *count as f64)?;
         }
         let mode = self.mode.estimator_mode();
+        let fused = self.mode.fused_mode().copied();
+        if let Some(f) = &fused {
+            f.validate()?;
+        }
+        // fused: a saturated gyro channel leaves its direction of ω to the array, one more
+        // unknown for the sensors
+        let saturated = fused.map_or(0, |f| f.channels_in_range().iter().filter(|&&b| !b).count());
+        let min_sensors = 6 + saturated;
         let n_total = self.sensors.total();
         let k = self.tolerate_failures;
-        Requirement::AtLeast(6.0).check("sensors", n_total as f64)?;
+        Requirement::AtLeast(min_sensors as f64).check("sensors", n_total as f64)?;
         Requirement::IntegerIn {
             min: 0,
-            max: (n_total - 6) as u64,
+            max: (n_total - min_sensors) as u64,
         }
         .check("tolerate_failures", k as f64)?;
         if binomial(n_total, k) > MAX_FAILURE_CASES {
@@ -770,23 +1006,17 @@ impl DesignerProblem {
             });
         }
         // the criterion
-        let (kind, wdot_body, force_weight) = match self.criterion {
-            Criterion::A => (Kind::A, Vector3::zeros(), 0.0),
-            Criterion::D => (Kind::D, Vector3::zeros(), 0.0),
-            Criterion::E => (Kind::E, Vector3::zeros(), 0.0),
+        let (kind, wdot_body, force_weight, omega_body) = match self.criterion {
+            Criterion::A => (Kind::A, Vector3::zeros(), 0.0, Vector3::zeros()),
+            Criterion::D => (Kind::D, Vector3::zeros(), 0.0, Vector3::zeros()),
+            Criterion::E => (Kind::E, Vector3::zeros(), 0.0, Vector3::zeros()),
             Criterion::Weighted { wdot, force } => {
-                Requirement::NonNegative.check_all("wdot", wdot.iter().copied())?;
-                Requirement::NonNegative.check("force", force)?;
-                if mode == Mode::GyroFree && force != 0.0 {
-                    return Err(ParameterError::new("force", Requirement::Zero, force).into());
-                }
-                if wdot.iter().all(|&w| w == 0.0) && force == 0.0 {
-                    return Err(DesignerError::Unsatisfiable {
-                        field: "criterion",
-                        reason: "every weight is zero",
-                    });
-                }
-                (Kind::Weighted, wdot, force)
+                check_weights(mode, fused.is_some(), &wdot, force, &Vector3::zeros())?;
+                (Kind::Weighted, wdot, force, Vector3::zeros())
+            }
+            Criterion::WeightedTheta { omega, wdot, force } => {
+                check_weights(mode, fused.is_some(), &wdot, force, &omega)?;
+                (Kind::Weighted, wdot, force, omega)
             }
         };
         // the axes
@@ -880,8 +1110,18 @@ impl DesignerProblem {
             });
         }
         let sigma_ref = fixed_stds.iter().copied().fold(noise, f64::min);
+        let rot: Matrix3<f64> = *envelope.rotation().matrix();
+        let fused_spec = fused.map(|f| {
+            let info =
+                subset_information(f.gyro.covariance(), channel_mask(&f.channels_in_range()));
+            FusedSpec {
+                rate: rot.transpose() * f.rate,
+                prior: rot.transpose() * info * rot * (sigma_ref * sigma_ref / (radius * radius)),
+            }
+        });
         let mut prep = Prepared {
             mode,
+            fused,
             criterion: self.criterion,
             tolerate: k,
             noise,
@@ -893,8 +1133,12 @@ impl DesignerProblem {
             spec: Spec {
                 mode,
                 kind,
-                wdot_weight: Matrix3::zeros(),
+                wdot_weight: rot.transpose() * Matrix3::from_diagonal(&wdot_body) * rot
+                    / (radius * radius),
                 force_weight,
+                omega_weight: rot.transpose() * Matrix3::from_diagonal(&omega_body) * rot
+                    / (radius * radius),
+                fused: fused_spec,
                 cases: cases(n_total, k),
             },
             // the search space and the bounds need the frame (`row_of`): set below
@@ -912,9 +1156,6 @@ impl DesignerProblem {
             },
             budget: self.budget,
         };
-        let rot = prep.envelope.rotation().matrix();
-        prep.spec.wdot_weight =
-            rot.transpose() * Matrix3::from_diagonal(&wdot_body) * rot / (radius * radius);
         let fixed_rows: Vec<Row> = fixed
             .iter()
             .zip(&fixed_stds)
@@ -985,7 +1226,22 @@ impl DesignerProblem {
             Kind::D | Kind::E => 3.0 / lambda_robust,
             Kind::Weighted => {
                 let root: f64 = wdot_body.iter().map(|w| w.sqrt()).sum::<f64>() / radius;
-                root * root / lambda_robust + force_weight * 9.0 / force_info
+                let omega_part = match &prep.fused {
+                    Some(f) if omega_body.iter().any(|&w| w > 0.0) => {
+                        // the diagonal of ω's information is at most the gyro's plus, in all,
+                        // 4 |ω₀|² Σ_i |l_i − c|²/σ_i² (designer's units: over σ_ref²)
+                        let gyro = subset_information(
+                            f.gyro.covariance(),
+                            channel_mask(&f.channels_in_range()),
+                        );
+                        let total = 4.0 * f.rate.norm_squared() * lambda_robust * radius * radius
+                            / (sigma_ref * sigma_ref);
+                        water_filling(&omega_body, &gyro.diagonal(), total)
+                            / (sigma_ref * sigma_ref)
+                    }
+                    _ => 0.0,
+                };
+                root * root / lambda_robust + force_weight * 9.0 / force_info + omega_part
             }
         };
         prep.bounds = Bounds {

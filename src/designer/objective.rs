@@ -9,6 +9,11 @@
 //! (u_y p_z + u_z p_y)/√2]`. The ω̇ covariance in units of `σ_ref²/R²` is then
 //!
 //! * gyro-aided: the ω̇ block of `J⁻¹`, `J = Σ M_i M_iᵀ`, `M_i = w [u; p × u]`;
+//! * fused at the rate ω₀ (envelope frame, rad/s): the ω̇ block of `J⁻¹`, now 9 × 9 over
+//!   (ω, f, ω̇), `J = Σ M_i M_iᵀ + diag(Γ, 0, 0)`, `M_i = w [a_i; u; p × u]` with
+//!   `a_i = (ω₀·p) u + (ω₀·u) p − 2 (u·p) ω₀` (the gyro-sensitivity row `C_i E(ω₀)`, scaled)
+//!   and Γ the gyro's information in units of `R²/σ_ref²`; inverted by blocks, the 6 × 6
+//!   gyro-aided block first, then the 3 × 3 Schur complement of ω;
 //! * gyro-free: `Σ = S⁻¹`, `S = Tᵀ P T`, where `P = I − U H Uᵀ` removes the nuisance
 //!   `N = w [u; c̃]` (thin SVD `N = U diag(s) Vᵀ`): exactly (`H = 1` on the singular values
 //!   above a relative tolerance, the rank decision of [`crate::solve::Design`]) or
@@ -18,7 +23,7 @@
 //!   than 12 sensors need.
 //!
 //! For a criterion `v(Σ)` with `G = ∂v/∂Σ` the gradients are, with `B = J⁻¹ A J⁻¹` (`A` the
-//! blocks of `G` and the force weight) gyro-aided, `∂v/∂M_i = −2 B M_i`; gyro-free, with
+//! blocks of `G` and the force weight) gyro-aided and fused, `∂v/∂M_i = −2 B M_i`; gyro-free, with
 //! `Y = P T Σ G Σ` and `N⁺_τ T = V diag(q) Uᵀ T` (`q = τ²s/(1 + τ²s²)`, or `1/s` exactly),
 //! `∂v/∂T = −2 Y` and `∂v/∂N = 2 Y (N⁺_τ T)ᵀ`. No N × N matrix is formed.
 
@@ -138,7 +143,7 @@ pub(crate) enum Kind {
     D,
     /// `λ_max(Σ)`, smoothed as `(tr Σ^p)^{1/p}`.
     E,
-    /// `tr(W Σ) + w_f tr Σ_f`.
+    /// `tr(W Σ) + w_f tr Σ_f + tr(W_ω Σ_ω)`.
     Weighted,
 }
 
@@ -149,11 +154,25 @@ pub(crate) struct Spec {
     pub kind: Kind,
     /// Weighted: the ω̇ weight matrix (envelope frame, scaled units).
     pub wdot_weight: Matrix3<f64>,
-    /// Weighted: the weight of `tr Σ_f` (gyro-aided only).
+    /// Weighted: the weight of `tr Σ_f` (gyro-aided and fused only).
     pub force_weight: f64,
+    /// Weighted: the ω weight matrix (envelope frame, scaled units; fused only).
+    pub omega_weight: Matrix3<f64>,
+    /// The fused mode's operating point (with `mode` gyro-aided, the linear part).
+    pub fused: Option<FusedSpec>,
     /// The rows that remain in each removal case (one case with every row when no failure
     /// is tolerated).
     pub cases: Vec<Vec<usize>>,
+}
+
+/// The operating point of the fused criterion, in the designer's terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FusedSpec {
+    /// ω₀ in the envelope frame, rad/s.
+    pub rate: Vector3<f64>,
+    /// The gyro's information about ω (channels in range), envelope frame, in units of
+    /// `R²/σ_ref²`: `σ_ref² Rᵀ Q_S⁻¹ R / R²`.
+    pub prior: Matrix3<f64>,
 }
 
 /// The smoothing of one optimisation stage.
@@ -214,15 +233,18 @@ impl Gradient {
 pub(crate) struct Covariances {
     /// ω̇ (units `σ_ref²/R²`).
     pub wdot: Matrix3<f64>,
-    /// f, gyro-aided (units `σ_ref²`).
+    /// f, gyro-aided and fused (units `σ_ref²`).
     pub force: Option<Matrix3<f64>>,
+    /// ω, fused (units `σ_ref²/R²`).
+    pub omega: Option<Matrix3<f64>>,
 }
 
-/// A criterion's value and `G = ∂v/∂Σ`, `∂v/∂Σ_f = force · I`.
+/// A criterion's value and `G = ∂v/∂Σ`, `∂v/∂Σ_f = force · I`, `∂v/∂Σ_ω = omega`.
 struct Value {
     v: f64,
     g: Matrix3<f64>,
     force: f64,
+    omega: Matrix3<f64>,
 }
 
 fn value_of(spec: &Spec, e_power: f64, cov: &Covariances, inverse: &Matrix3<f64>) -> Option<Value> {
@@ -232,6 +254,7 @@ fn value_of(spec: &Spec, e_power: f64, cov: &Covariances, inverse: &Matrix3<f64>
             v: sigma.trace(),
             g: Matrix3::identity(),
             force: 0.0,
+            omega: Matrix3::zeros(),
         },
         Kind::D => {
             let det = sigma.determinant();
@@ -243,6 +266,7 @@ fn value_of(spec: &Spec, e_power: f64, cov: &Covariances, inverse: &Matrix3<f64>
                 v,
                 g: inverse * (v / 3.0),
                 force: 0.0,
+                omega: Matrix3::zeros(),
             }
         }
         Kind::E => {
@@ -259,6 +283,7 @@ fn value_of(spec: &Spec, e_power: f64, cov: &Covariances, inverse: &Matrix3<f64>
                     v: lmax,
                     g: vec(k) * vec(k).transpose(),
                     force: 0.0,
+                    omega: Matrix3::zeros(),
                 }
             } else {
                 let sum: f64 = lambda.iter().map(|l| (l / lmax).powf(e_power)).sum();
@@ -267,15 +292,22 @@ fn value_of(spec: &Spec, e_power: f64, cov: &Covariances, inverse: &Matrix3<f64>
                 for k in 0..3 {
                     g += vec(k) * vec(k).transpose() * (lambda[k] / v).powf(e_power - 1.0);
                 }
-                Value { v, g, force: 0.0 }
+                Value {
+                    v,
+                    g,
+                    force: 0.0,
+                    omega: Matrix3::zeros(),
+                }
             }
         }
         Kind::Weighted => {
             let f = cov.force.map_or(0.0, |c| c.trace());
+            let o = cov.omega.map_or(0.0, |c| (spec.omega_weight * c).trace());
             Value {
-                v: (spec.wdot_weight * sigma).trace() + spec.force_weight * f,
+                v: (spec.wdot_weight * sigma).trace() + spec.force_weight * f + o,
                 g: spec.wdot_weight,
                 force: spec.force_weight,
+                omega: spec.omega_weight,
             }
         }
     };
@@ -327,6 +359,7 @@ fn gyro_aided(
     let cov = Covariances {
         wdot: jinv.fixed_view::<3, 3>(3, 3).into_owned(),
         force: Some(jinv.fixed_view::<3, 3>(0, 0).into_owned()),
+        omega: None,
     };
     let inverse = cholesky_inverse3(&cov.wdot)?;
     let value = value_of(spec, stage.e_power, &cov, &inverse)?;
@@ -343,6 +376,104 @@ fn gyro_aided(
             let r = &rows[i];
             grad.u[i] += (gf + gt.cross(&r.p)) * r.w;
             grad.p[i] += r.u.cross(&gt) * r.w;
+        }
+    }
+    Some((value.v, cov))
+}
+
+/// The whitened fused row `w [a; u; p × u]` of a sensor at the rate `omega` (envelope frame,
+/// rad/s): `a = (ω·p) u + (ω·u) p − 2 (u·p) ω`, the derivative of its centripetal reading
+/// `uᵀ (ω ωᵀ − |ω|² I) p` with respect to ω.
+fn fused_row(r: &Row, omega: &Vector3<f64>) -> SVector<f64, 9> {
+    let a = r.u * omega.dot(&r.p) + r.p * omega.dot(&r.u) - omega * (2.0 * r.u.dot(&r.p));
+    let t = r.p.cross(&r.u);
+    SVector::<f64, 9>::from_fn(|k, _| {
+        r.w * match k {
+            0..3 => a[k],
+            3..6 => r.u[k - 3],
+            _ => t[k - 6],
+        }
+    })
+}
+
+/// The covariances of a fused case and, with `grad`, the criterion's gradient added (scaled
+/// by `c`) into it. The information over (ω, f, ω̇) is `J = Σ M_i M_iᵀ + diag(Γ, 0, 0)`; the
+/// linear 6 × 6 block `J_LL` is the gyro-aided information, factored and floored as there (the
+/// case is identifiable exactly when the gyro-aided one is, unless saturated gyro channels
+/// leave a direction of ω to the array), then ω's Schur complement
+/// `S = J_ωω + Γ − J_ωL J_LL⁻¹ J_Lω`, floored against `J_ωω + Γ`, and
+/// `J⁻¹ = [S⁻¹, −S⁻¹ Yᵀ; −Y S⁻¹, J_LL⁻¹ + Y S⁻¹ Yᵀ]` with `Y = J_LL⁻¹ J_Lω`.
+fn fused(
+    rows: &[Row],
+    case: &[usize],
+    spec: &Spec,
+    fs: &FusedSpec,
+    stage: &Stage,
+    grad: Option<(&mut Gradient, f64)>,
+) -> Option<(f64, Covariances)> {
+    let m: Vec<SVector<f64, 9>> = case
+        .iter()
+        .map(|&i| fused_row(&rows[i], &fs.rate))
+        .collect();
+    let mut j = SMatrix::<f64, 9, 9>::zeros();
+    for mi in &m {
+        j += mi * mi.transpose();
+    }
+    let jll: Matrix6<f64> = j.fixed_view::<6, 6>(3, 3).into_owned();
+    let jll_inv = jll.cholesky()?.inverse();
+    let eig = SymmetricEigen::new(jll).eigenvalues;
+    if !above_floor(eig.min(), eig.max()) {
+        return None;
+    }
+    let jlw: SMatrix<f64, 6, 3> = j.fixed_view::<6, 3>(3, 0).into_owned();
+    let jww: Matrix3<f64> = j.fixed_view::<3, 3>(0, 0).into_owned() + fs.prior;
+    let y = jll_inv * jlw;
+    let s = jww - jlw.transpose() * y;
+    let s = (s + s.transpose()) * 0.5;
+    let (es, ew) = (
+        SymmetricEigen::new(s).eigenvalues,
+        SymmetricEigen::new(jww).eigenvalues,
+    );
+    if !above_floor(es.min(), ew.max()) {
+        return None;
+    }
+    let s_inv = cholesky_inverse3(&s)?;
+    let cross = -(y * s_inv); // 6 × 3: the (L, ω) block of J⁻¹
+    let lin = jll_inv + y * s_inv * y.transpose();
+    let mut jinv = SMatrix::<f64, 9, 9>::zeros();
+    jinv.fixed_view_mut::<3, 3>(0, 0).copy_from(&s_inv);
+    jinv.fixed_view_mut::<6, 3>(3, 0).copy_from(&cross);
+    jinv.fixed_view_mut::<3, 6>(0, 3)
+        .copy_from(&cross.transpose());
+    jinv.fixed_view_mut::<6, 6>(3, 3).copy_from(&lin);
+    let cov = Covariances {
+        wdot: lin.fixed_view::<3, 3>(3, 3).into_owned(),
+        force: Some(lin.fixed_view::<3, 3>(0, 0).into_owned()),
+        omega: Some(s_inv),
+    };
+    let inverse = cholesky_inverse3(&cov.wdot)?;
+    let value = value_of(spec, stage.e_power, &cov, &inverse)?;
+    if let Some((grad, c)) = grad {
+        let mut a = SMatrix::<f64, 9, 9>::zeros();
+        a.fixed_view_mut::<3, 3>(0, 0).copy_from(&value.omega);
+        a.fixed_view_mut::<3, 3>(6, 6).copy_from(&value.g);
+        for k in 3..6 {
+            a[(k, k)] = value.force;
+        }
+        let b = jinv * a * jinv;
+        let om = &fs.rate;
+        for (&i, mi) in case.iter().zip(&m) {
+            let g = b * mi * (-2.0 * c);
+            let ga = g.fixed_rows::<3>(0).into_owned();
+            let gf = g.fixed_rows::<3>(3).into_owned();
+            let gt = g.fixed_rows::<3>(6).into_owned();
+            let r = &rows[i];
+            let og = om.dot(&ga);
+            // ∂(a·g_a)/∂u and /∂p
+            let au = ga * om.dot(&r.p) + om * r.p.dot(&ga) - r.p * (2.0 * og);
+            let ap = om * r.u.dot(&ga) + ga * om.dot(&r.u) - r.u * (2.0 * og);
+            grad.u[i] += (gf + gt.cross(&r.p) + au) * r.w;
+            grad.p[i] += (r.u.cross(&gt) + ap) * r.w;
         }
     }
     Some((value.v, cov))
@@ -414,6 +545,7 @@ fn gyro_free_regularized(
     let cov = Covariances {
         wdot: sigma,
         force: None,
+        omega: None,
     };
     let value = value_of(spec, stage.e_power, &cov, &s_mat)?;
     if let Some((grad, c)) = grad {
@@ -484,6 +616,7 @@ pub(crate) fn gyro_free_svd(
     let cov = Covariances {
         wdot: sigma,
         force: None,
+        omega: None,
     };
     let value = value_of(spec, stage.e_power, &cov, &s_mat)?;
     if let Some((grad, c)) = grad {
@@ -519,7 +652,10 @@ pub(crate) fn case_value(
     grad: Option<(&mut Gradient, f64)>,
 ) -> Option<(f64, Covariances)> {
     match spec.mode {
-        Mode::GyroAided => gyro_aided(rows, case, spec, stage, grad),
+        Mode::GyroAided => match &spec.fused {
+            Some(fs) => fused(rows, case, spec, fs, stage, grad),
+            None => gyro_aided(rows, case, spec, stage, grad),
+        },
         Mode::GyroFree => match stage.nuisance {
             Nuisance::Regularized(tau) => gyro_free_regularized(rows, case, spec, stage, tau, grad),
             Nuisance::Exact(_) => gyro_free_svd(rows, case, spec, stage, grad),

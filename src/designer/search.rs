@@ -915,15 +915,18 @@ pub(crate) fn run(
         let Ok(layout) = Layout::new(sensors) else {
             continue;
         };
-        let Ok((evaluation, design)) = prep.truth(layout.sensors()) else {
+        let Ok(truth) = prep.truth(layout.sensors()) else {
             continue;
         };
-        let budget = ErrorBudget::new(&design, &prep.budget)?;
+        let budget = ErrorBudget::new(&truth.design, &prep.budget)?;
+        let (fused_design, fused) = truth.fused.unzip();
         return Ok(DesignerResult {
             layout,
-            design,
+            design: truth.design,
             budget,
-            evaluation,
+            fused_design,
+            fused,
+            evaluation: truth.evaluation,
             start: f.start,
             stats: RunStats {
                 starts_run,

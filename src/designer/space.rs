@@ -260,7 +260,7 @@ pub(crate) fn same_sensor(a: &Row, b: &Row) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::designer::objective::{Kind, Nuisance, Spec, Stage, evaluate};
+    use crate::designer::objective::{FusedSpec, Kind, Nuisance, Spec, Stage, evaluate};
     use crate::solve::Mode;
 
     fn spaces() -> Vec<Space> {
@@ -307,7 +307,17 @@ mod tests {
         let mut rng = SplitMix64::new(11);
         for space in spaces() {
             let n = space.n_rows();
-            for mode in [Mode::GyroAided, Mode::GyroFree] {
+            // fused at 7 rad/s (scaled units: |p| ≤ 1) with a gyro prior of the size of the
+            // array's information about ω
+            let fused = FusedSpec {
+                rate: Vector3::new(3.0, -2.0, 6.0),
+                prior: Matrix3::new(40.0, 3.0, 0.0, 3.0, 25.0, -2.0, 0.0, -2.0, 60.0),
+            };
+            for (mode, fused) in [
+                (Mode::GyroAided, None),
+                (Mode::GyroFree, None),
+                (Mode::GyroAided, Some(fused)),
+            ] {
                 for kind in [Kind::A, Kind::D, Kind::E, Kind::Weighted] {
                     for (stage, cases) in [
                         (
@@ -334,6 +344,12 @@ mod tests {
                             kind,
                             wdot_weight: Matrix3::new(2.0, 0.3, 0.0, 0.3, 1.0, 0.1, 0.0, 0.1, 0.5),
                             force_weight: if mode == Mode::GyroAided { 0.7 } else { 0.0 },
+                            omega_weight: if fused.is_some() {
+                                Matrix3::new(0.5, 0.1, 0.0, 0.1, 0.2, 0.0, 0.0, 0.0, 0.9)
+                            } else {
+                                Matrix3::zeros()
+                            },
+                            fused,
                             cases,
                         };
                         let pt = space.random_point(&mut rng);
@@ -355,7 +371,8 @@ mod tests {
                             let fd = (fa - fb) / (2.0 * h);
                             assert!(
                                 (fd - analytic).abs() <= 1e-6 * v.abs().max(1.0) + 1e-5 * fd.abs(),
-                                "{mode} {kind:?} {stage:?} param {k}: fd {fd} analytic {analytic}"
+                                "{mode} fused {} {kind:?} {stage:?} param {k}: fd {fd} analytic {analytic}",
+                                fused.is_some()
                             );
                         }
                     }

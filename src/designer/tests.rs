@@ -205,6 +205,8 @@ fn regularised_forms_agree() {
             kind: Kind::A,
             wdot_weight: Matrix3::zeros(),
             force_weight: 0.0,
+            omega_weight: Matrix3::zeros(),
+            fused: None,
             cases: vec![(0..n).collect()],
         };
         for tau in [0.5, 30.0, 1e4] {
@@ -237,6 +239,137 @@ fn regularised_forms_agree() {
                 assert!((g1.u[i] - g2.u[i]).norm() <= gt * (1.0 + g2.u[i].norm()));
                 assert!((g1.p[i] - g2.p[i]).norm() <= gt * (1.0 + g2.p[i].norm()));
             }
+        }
+    }
+}
+
+/// A fused problem: N sensors in `envelope`, fused at `rate` with a gyro of std 0.01 rad/s
+/// (and `range`), accelerometers of 1e-3 m/s².
+fn fused_problem(
+    n: usize,
+    envelope: Envelope,
+    rate: Vector3<f64>,
+    range: Option<f64>,
+    criterion: Criterion,
+) -> DesignerProblem {
+    let mut gyro = GyroTriad::new(0.01).unwrap();
+    if let Some(r) = range {
+        gyro = gyro.with_range(r).unwrap();
+    }
+    DesignerProblem::new(SensorSpec::Count(n), envelope)
+        .with_mode(DesignerMode::fused(rate, gyro))
+        .with_criterion(criterion)
+        .with_noise_std(1e-3)
+        .with_starts(2)
+}
+
+/// Fused mode: the designer's fast criterion equals the truth (`FusedDesign::new` +
+/// `budget::fused_cramer_rao_bound`) to 1e-9 relative, and its gradient (positions and axes,
+/// body frame) equals central differences of the truth, on random layouts and on the
+/// designer's own results, in a rotated envelope, for A, D, E and the weighted criteria with
+/// an ω weight, with and without a saturated gyro channel.
+#[test]
+fn fused_criterion_and_gradient_agree_with_the_fused_bound() {
+    let rot = Rotation3::from_euler_angles(0.3, 0.5, -0.7);
+    let env = Envelope::cuboid(Vector3::new(0.03, 0.04, 0.05))
+        .unwrap()
+        .rotated(&rot);
+    let theta = Criterion::WeightedTheta {
+        omega: Vector3::new(2.0, 1.0, 0.5),
+        wdot: Vector3::new(1e-3, 2e-3, 1e-3),
+        force: 1e-4,
+    };
+    let cases = [
+        (7, Vector3::new(4.0, -12.0, 15.0), None, Criterion::A, true),
+        (8, Vector3::new(0.5, 0.3, -0.2), None, Criterion::D, false),
+        (9, Vector3::new(4.0, -12.0, 15.0), None, Criterion::E, false),
+        (8, Vector3::new(4.0, -12.0, 15.0), Some(13.0), theta, true),
+        // the z channel saturates: ω_z from the array alone
+        (
+            9,
+            Vector3::new(3.0, -2.0, 25.0),
+            Some(20.0),
+            Criterion::A,
+            false,
+        ),
+    ];
+    let mut rng = rng::SplitMix64::new(21);
+    for (n, rate, range, crit, run) in cases {
+        let p = fused_problem(n, env.clone(), rate, range, crit);
+        let prep = p.prepare().unwrap();
+        let mut layouts: Vec<Vec<Accelerometer>> = (0..2)
+            .map(|_| {
+                (0..n)
+                    .map(|_| {
+                        let q = Vector3::new(0.03, 0.04, 0.05).component_mul(&(rng.in_unit_ball()));
+                        Accelerometer::new(env.to_body(&q), rng.unit_vector()).unwrap()
+                    })
+                    .collect()
+            })
+            .collect();
+        if run {
+            let r = p.run().unwrap();
+            assert!(r.fused.is_some() && r.fused_design.is_some());
+            layouts.push(r.layout.sensors().to_vec());
+        }
+        for sensors in layouts {
+            let rows: Vec<Row> = sensors.iter().map(|s| prep.row_of(s, 1e-3)).collect();
+            let mut g = Gradient::zeros(n);
+            let fast = objective::evaluate(&rows, &prep.spec, &Stage::EXACT, Some(&mut g)).unwrap();
+            let scale = prep.scale();
+            let truth_value = truth(&p, &sensors);
+            assert!(
+                (reported(&crit, fast * scale) / truth_value - 1.0).abs() < 1e-9,
+                "{n} {crit:?}: fast {} truth {truth_value}",
+                reported(&crit, fast * scale)
+            );
+            let rmat = p.envelope.rotation();
+            let radius = prep.radius;
+            let dreport = match crit {
+                Criterion::D => 3.0 / fast,
+                _ => scale,
+            };
+            let along = |f: &dyn Fn(f64) -> Vec<Accelerometer>, h: f64| {
+                let d = |h: f64| (truth(&p, &f(h)) - truth(&p, &f(-h))) / (2.0 * h);
+                (4.0 * d(h / 2.0) - d(h)) / 3.0
+            };
+            let (mut worst, mut largest): (f64, f64) = (0.0, 0.0);
+            for i in 0..n {
+                let dl = rmat * g.p[i] / radius * dreport;
+                let u = rows[i].u;
+                let du = rmat * ((Matrix3::identity() - u * u.transpose()) * g.u[i]) * dreport;
+                for k in 0..3 {
+                    let e = Vector3::from_fn(|j, _| if j == k { 1.0 } else { 0.0 });
+                    let moved = |t: f64| {
+                        let mut s = sensors.clone();
+                        s[i] = Accelerometer::new(
+                            sensors[i].position() + e * t,
+                            sensors[i].axis().into_inner(),
+                        )
+                        .unwrap();
+                        s
+                    };
+                    let fd = along(&moved, 1e-6 * radius);
+                    worst = worst.max((fd - dl[k]).abs());
+                    largest = largest.max(dl[k].abs());
+                    let turned = |t: f64| {
+                        let mut s = sensors.clone();
+                        s[i] = Accelerometer::new(
+                            *sensors[i].position(),
+                            sensors[i].axis().into_inner() + e * t,
+                        )
+                        .unwrap();
+                        s
+                    };
+                    let fd = along(&turned, 1e-6);
+                    worst = worst.max((fd - du[k]).abs() * radius);
+                    largest = largest.max(du[k].abs() * radius);
+                }
+            }
+            assert!(
+                worst <= 1e-5 * largest.max(truth_value.abs() / radius * radius),
+                "{n} {crit:?}: gradient off by {worst:e} (largest {largest:e})"
+            );
         }
     }
 }
