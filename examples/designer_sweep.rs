@@ -6,9 +6,18 @@
 //!
 //! Run with `cargo run --release --example designer_sweep [-- N_MIN N_MAX [STARTS]]` (about
 //! 40 s for the whole sweep with the default 12 random starts, release build, one core).
+//!
+//! `cargo run --release --example designer_sweep -- fused` prints the fused-mode tables of
+//! `docs/designer.md` §7 instead: N = 6, 8 and 12 in a ball and a cube, a 0.01 rad/s gyro, the
+//! design rate along (1, 2, 3)/√14 at 0, 5 and 20 rad/s; the gyro-aided optimum (ω exact)
+//! evaluated fused beside the fused optimum, and at 20 rad/s the A-optimal fused layout beside
+//! the one of `Criterion::WeightedTheta` with the weights of a lever arm (a few seconds).
 
 use leverarm::array::{Accelerometer, Layout, Preset};
-use leverarm::designer::{DesignerMode, DesignerProblem, Envelope, SensorSpec, Shape};
+use leverarm::designer::{
+    Criterion, DesignerMode, DesignerProblem, DesignerResult, Envelope, SensorSpec, Shape,
+};
+use leverarm::solve::GyroTriad;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -97,7 +106,92 @@ fn best_preset(p: &DesignerProblem, n: usize) -> Option<f64> {
         .reduce(f64::min)
 }
 
+/// The fused-mode tables (`docs/designer.md` §7).
+fn fused_tables() -> Result<(), Box<dyn std::error::Error>> {
+    let gyro = GyroTriad::new(0.01)?;
+    let dir = Vector3::new(1.0, 2.0, 3.0).normalize();
+    let speeds = [0.0, 5.0, 20.0];
+    let cases: Vec<(&str, Envelope, usize)> = vec![
+        ("ball", Envelope::ball(L)?, 6),
+        ("ball", Envelope::ball(L)?, 8),
+        ("ball", Envelope::ball(L)?, 12),
+        ("cube", Envelope::cube(L)?, 6),
+        ("cube", Envelope::cube(L)?, 8),
+        ("cube", Envelope::cube(L)?, 12),
+    ];
+    let problem = |env: &Envelope, n: usize, mode: DesignerMode| {
+        DesignerProblem::new(SensorSpec::Count(n), env.clone())
+            .with_mode(mode)
+            .with_noise_std(SIGMA)
+    };
+    let omega = |r: &DesignerResult| {
+        r.evaluation
+            .omega_covariance
+            .map_or(f64::NAN, |c| c.trace())
+    };
+    let mut first = String::from("| envelope, N | gyro-aided, ω exact |");
+    for v in speeds {
+        first.push_str(&format!(" {v} rad/s: gyro-aided optimum / fused optimum |"));
+    }
+    first.push('\n');
+    first.push_str(&"|---".repeat(2 + speeds.len()));
+    first.push_str("|\n");
+    let mut second = String::from(
+        "| envelope, N | criterion | tr Cov(ω̇) / bound | tr Cov(ω), rad²/s² | r²-normalised force error, (m/s²)² per m² |\n|---|---|---|---|---|\n",
+    );
+    let mut times = Vec::new();
+    for (name, env, n) in &cases {
+        let t = Instant::now();
+        let aided = problem(env, *n, DesignerMode::GyroAided).run()?;
+        times.push(t.elapsed().as_secs_f64());
+        first.push_str(&format!("| {name}, {n} | {:.4} |", aided.evaluation.ratio));
+        for v in speeds {
+            let rate = dir * v;
+            let p = problem(env, *n, DesignerMode::fused(rate, gyro));
+            let t = Instant::now();
+            let r = p.run()?;
+            times.push(t.elapsed().as_secs_f64());
+            let a = p.evaluate(&aided.layout)?;
+            assert!(r.evaluation.criterion <= a.criterion * (1.0 + 1e-9));
+            first.push_str(&format!(" {:.4} / {:.4} |", a.ratio, r.evaluation.ratio));
+            if v == 20.0 {
+                let w2 = 4.0 * v * v;
+                let weighted = Criterion::WeightedTheta {
+                    omega: Vector3::repeat(w2),
+                    wdot: Vector3::repeat(1.0),
+                    force: 0.0,
+                };
+                let t = Instant::now();
+                let rw = p.clone().with_criterion(weighted).run()?;
+                times.push(t.elapsed().as_secs_f64());
+                for (label, res) in [("A", &r), ("WeightedTheta", &rw)] {
+                    let e = &res.evaluation;
+                    second.push_str(&format!(
+                        "| {name}, {n} | {label} | {:.4} | {:.3e} | {:.3e} |\n",
+                        e.trace / e.trace_bound,
+                        omega(res),
+                        e.trace + w2 * omega(res),
+                    ));
+                }
+            }
+        }
+        first.push('\n');
+    }
+    println!("tr Cov(ω̇) over the bound 9σ²/(N R²), fused with a 0.01 rad/s gyro at the rate:\n");
+    println!("{first}");
+    println!("Fused at 20 rad/s, A against WeightedTheta (ω: (2|ω₀|)², ω̇: 1 per axis):\n");
+    println!("{second}");
+    let (min, max) = times
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
+    eprintln!("{} designs, {min:.3} to {max:.3} s each", times.len());
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    if std::env::args().nth(1).as_deref() == Some("fused") {
+        return fused_tables();
+    }
     let args: Vec<usize> = std::env::args()
         .skip(1)
         .map(|a| a.parse())
