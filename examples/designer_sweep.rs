@@ -137,7 +137,7 @@ fn fused_tables() -> Result<(), Box<dyn std::error::Error>> {
     first.push_str(&"|---".repeat(2 + speeds.len()));
     first.push_str("|\n");
     let mut second = String::from(
-        "| envelope, N | criterion | tr Cov(ω̇) / bound | tr Cov(ω), rad²/s² | r²-normalised force error, (m/s²)² per m² |\n|---|---|---|---|---|\n",
+        "| envelope, N | criterion | ratio to its bound | tr Cov(ω̇) / 9σ²/(NR²) | tr Cov(ω), rad²/s² | tr Cov(ω̇) + 4\\|ω₀\\|² tr Cov(ω), rad²/s⁴ |\n|---|---|---|---|---|---|\n",
     );
     let mut times = Vec::new();
     for (name, env, n) in &cases {
@@ -167,7 +167,8 @@ fn fused_tables() -> Result<(), Box<dyn std::error::Error>> {
                 for (label, res) in [("A", &r), ("WeightedTheta", &rw)] {
                     let e = &res.evaluation;
                     second.push_str(&format!(
-                        "| {name}, {n} | {label} | {:.4} | {:.3e} | {:.3e} |\n",
+                        "| {name}, {n} | {label} | {:.4} | {:.4} | {:.3e} | {:.3e} |\n",
+                        e.ratio,
                         e.trace / e.trace_bound,
                         omega(res),
                         e.trace + w2 * omega(res),

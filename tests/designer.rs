@@ -1073,6 +1073,16 @@ fn weighting_omega_trades_wdot_for_the_rate() {
     // and is better on the weighted criterion, by construction
     let a_theta = theta.evaluate(&a.layout).unwrap();
     assert!(t.evaluation.criterion < a_theta.criterion);
+    // six sensors leave nothing of the readings for ω once (f, ω̇) are solved: Cov(ω) is the
+    // gyro's for every layout, and the ω part of the bound is attained
+    let omega_only = Criterion::WeightedTheta {
+        omega: Vector3::new(1.0, 2.0, 3.0),
+        wdot: Vector3::zeros(),
+        force: 0.0,
+    };
+    let six = fused(6, Envelope::ball(L).unwrap(), rate, gyro()).with_criterion(omega_only);
+    let e = six.evaluate(&config1(L).unwrap()).unwrap();
+    assert!((e.criterion / 6e-4 - 1.0).abs() < 1e-9 && (e.ratio - 1.0).abs() < 1e-9);
 }
 
 /// Failure tolerance in the fused mode: every single removal leaves a fused design whose

@@ -1227,6 +1227,12 @@ impl DesignerProblem {
             Kind::Weighted => {
                 let root: f64 = wdot_body.iter().map(|w| w.sqrt()).sum::<f64>() / radius;
                 let omega_part = match &prep.fused {
+                    // six sensors left: nothing of the readings is left for ω once (f, ω̇)
+                    // are solved, Cov(ω) = Q for every layout (no channel is saturated then)
+                    Some(f) if n_total - k == 6 => {
+                        (Matrix3::from_diagonal(&omega_body) * f.gyro.covariance()).trace()
+                            / (sigma_ref * sigma_ref)
+                    }
                     Some(f) if omega_body.iter().any(|&w| w > 0.0) => {
                         // the diagonal of ω's information is at most the gyro's plus, in all,
                         // 4 |ω₀|² Σ_i |l_i − c|²/σ_i² (designer's units: over σ_ref²)
@@ -1236,8 +1242,15 @@ impl DesignerProblem {
                         );
                         let total = 4.0 * f.rate.norm_squared() * lambda_robust * radius * radius
                             / (sigma_ref * sigma_ref);
-                        water_filling(&omega_body, &gyro.diagonal(), total)
-                            / (sigma_ref * sigma_ref)
+                        let filled = water_filling(&omega_body, &gyro.diagonal(), total);
+                        // and the array's part has rank at most N − k − 6: on the 3 − rank
+                        // directions it misses, Cov(ω) is at least 1/λ_max(gyro)
+                        let missed = 3usize.saturating_sub(n_total - k - 6);
+                        let mut w = omega_body;
+                        w.as_mut_slice().sort_by(f64::total_cmp);
+                        let blind = w.iter().take(missed).sum::<f64>()
+                            / SymmetricEigen::new(gyro).eigenvalues.max();
+                        filled.max(blind) / (sigma_ref * sigma_ref)
                     }
                     _ => 0.0,
                 };
