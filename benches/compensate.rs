@@ -4,7 +4,8 @@
 //!
 //! The strategies filter with a 4th-order Butterworth low-pass at 0.5 Hz (as
 //! `benches/centripetal.rs`); `frequency_threshold_order2` repeats the threshold strategy with
-//! the CLI's default order 2. Inputs are a seeded buffer of 4096 samples: the eq. 5–6 vibration (10°, 2 Hz) at 200 Hz,
+//! the CLI's default order 2, beside `mechanical_low_pass_order2`, the strategy it runs above
+//! the threshold with the same filter. Inputs are a seeded buffer of 4096 samples: the eq. 5–6 vibration (10°, 2 Hz) at 200 Hz,
 //! perfect readings of configuration 1 (l = 5 cm) and of a triad at r = (1, 0.2, −0.1) m from
 //! the forward model, plus seeded white noise on the gyro (1e-3 rad/s), the triad (1e-2 m/s²)
 //! and the array (1e-3 m/s²), and a 0.2 °/s gyro bias. Each benchmark runs the whole buffer
@@ -214,10 +215,20 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
     );
     let cfg = FrequencyThresholdConfig::from_degrees(lpf, 0.2);
     pair(&mut g, "frequency_threshold", cfg, &array, bufs);
-    // the CLI's default filter order (2): half the filtering of the order-4 runs above
+    // the CLI's default filter order (2): half the filtering of the order-4 runs above, and
+    // the strategy that the threshold runs above Ω* with the same filter (the switch's own
+    // cost is the difference)
+    let lpf2 = LowPassSpec::new(2, 0.5).expect("valid filter");
     let mut cfg2 = cfg;
-    cfg2.low_pass = LowPassSpec::new(2, 0.5).expect("valid filter");
+    cfg2.low_pass = lpf2;
     pair(&mut g, "frequency_threshold_order2", cfg2, &array, bufs);
+    pair(
+        &mut g,
+        "mechanical_low_pass_order2",
+        MechanicalLowPassConfig::new(lpf2),
+        &array,
+        bufs,
+    );
     g.finish();
 }
 

@@ -481,7 +481,7 @@ impl<S: Signal> Process for ButterworthLowPass<S> {
     }
 
     /// Filter one sample. Infallible, allocation-free.
-    #[inline]
+    #[inline(always)]
     fn step(&self, state: &mut LowPassState<S>, x: S) -> S {
         self.run_sections(&mut state.s, x)
     }

@@ -60,7 +60,7 @@ impl<T: RealField + Copy> Process for LowPass<T> {
         self.filter.init()
     }
 
-    #[inline]
+    #[inline(always)]
     fn step(&self, state: &mut Self::State, input: CentripetalInput<T>) -> Vector3<T> {
         self.filter.step(state, input.f_p)
     }
@@ -115,7 +115,7 @@ impl<T: RealField + Copy> Process for Mechanical<T> {
 
     fn init(&self) {}
 
-    #[inline]
+    #[inline(always)]
     fn step(&self, _: &mut (), input: CentripetalInput<T>) -> Vector3<T> {
         input.f_p - centripetal(&input.omega_gyro, &self.lever_arm)
     }
@@ -185,7 +185,7 @@ impl<T: RealField + Copy> Process for MechanicalLowPass<T> {
         self.filter.init()
     }
 
-    #[inline]
+    #[inline(always)]
     fn step(&self, state: &mut Self::State, input: CentripetalInput<T>) -> Vector3<T> {
         let x = input.f_p - centripetal(&input.omega_gyro, &self.lever_arm);
         self.filter.step(state, x)

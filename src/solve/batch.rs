@@ -189,25 +189,93 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         let columns: [&[T]; N] =
             core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
         let [wx, wy, wz] = omegas;
-        let (wx, wy, wz) = (&wx[..samples], &wy[..samples], &wz[..samples]);
         let [dx, dy, dz] = wdot;
-        let (dx, dy, dz) = (&mut dx[..samples], &mut dy[..samples], &mut dz[..samples]);
         let [fx, fy, fz] = force;
-        let (fx, fy, fz) = (&mut fx[..samples], &mut fy[..samples], &mut fz[..samples]);
-        for k in 0..samples {
-            let (wd, f) = kernel::aided_estimate_by(
+        self.estimate_columns_into(
+            &columns,
+            [&wx[..samples], &wy[..samples], &wz[..samples]],
+            &mut dx[..samples],
+            &mut dy[..samples],
+            &mut dz[..samples],
+            &mut fx[..samples],
+            &mut fy[..samples],
+            &mut fz[..samples],
+        );
+    }
+
+    /// [`Self::estimate_columns`] on slices of one length, the six outputs separate `&mut`
+    /// parameters: the compiler then knows that no output overlaps another or an input (with
+    /// the outputs in arrays it gave up vectorising: 5× slower). The samples go in blocks of
+    /// [`BLOCK`], each column's block a fixed-size array, so no index inside a block is
+    /// checked; the tail goes one by one through the same kernel (the same bits).
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn estimate_columns_into(
+        &self,
+        columns: &[&[T]; N],
+        [wx, wy, wz]: [&[T]; 3],
+        dx: &mut [T],
+        dy: &mut [T],
+        dz: &mut [T],
+        fx: &mut [T],
+        fy: &mut [T],
+        fz: &mut [T],
+    ) {
+        let n = dx.len();
+        let full = n - n % BLOCK;
+        let sample = |k: usize| {
+            kernel::aided_estimate_by(
                 self.wdot.as_slice(),
                 self.force.as_slice(),
                 self.wdot_centripetal,
                 self.force_centripetal,
                 |i| columns[i][k],
                 &Vector3::new(wx[k], wy[k], wz[k]),
-            );
+            )
+        };
+        let blocks: [&[[T; BLOCK]]; N] =
+            core::array::from_fn(|i| columns[i][..full].as_chunks::<BLOCK>().0);
+        let (bx, by, bz) = (
+            wx[..full].as_chunks::<BLOCK>().0,
+            wy[..full].as_chunks::<BLOCK>().0,
+            wz[..full].as_chunks::<BLOCK>().0,
+        );
+        let outputs = dx[..full]
+            .as_chunks_mut::<BLOCK>()
+            .0
+            .iter_mut()
+            .zip(dy[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(dz[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(fx[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(fy[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(fz[..full].as_chunks_mut::<BLOCK>().0);
+        for (b, (((((ox, oy), oz), px), py), pz)) in outputs.enumerate() {
+            let a: [&[T; BLOCK]; N] = core::array::from_fn(|i| &blocks[i][b]);
+            let (wbx, wby, wbz) = (&bx[b], &by[b], &bz[b]);
+            for j in 0..BLOCK {
+                let (wd, f) = kernel::aided_estimate_by(
+                    self.wdot.as_slice(),
+                    self.force.as_slice(),
+                    self.wdot_centripetal,
+                    self.force_centripetal,
+                    |i| a[i][j],
+                    &Vector3::new(wbx[j], wby[j], wbz[j]),
+                );
+                (ox[j], oy[j], oz[j]) = (wd.x, wd.y, wd.z);
+                (px[j], py[j], pz[j]) = (f.x, f.y, f.z);
+            }
+        }
+        for k in full..n {
+            let (wd, f) = sample(k);
             (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
             (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
         }
     }
 }
+
+/// Samples per block of the column kernels: one SSE vector of f32, two of f64 (measured best
+/// of 4 and 8 in `benches/batch.rs`).
+const BLOCK: usize = 4;
 
 #[cfg(all(test, feature = "design"))]
 mod tests {

@@ -49,8 +49,8 @@
 //! columns (`Q_N` from the first; the gains, transposed, from the second) instead of forming
 //! either `Q`; no N × N matrix is formed and nothing is copied element by element between
 //! nalgebra and faer (the equilibrated design and the whitened regressor are column-major
-//! buffers viewed by faer). About 0.3 ms gyro-free and 0.2 ms gyro-aided for N = 1000, 5 ms
-//! and 4 ms for N = 10 000 (`benches/solve.rs`, `docs/performance.md`).
+//! buffers viewed by faer). About 0.3 ms gyro-free and 0.2 ms gyro-aided for N = 1000, 2.6 ms
+//! and 3.1 ms for N = 10 000 (`benches/solve.rs`, `docs/performance.md`).
 
 use super::Mode;
 use super::estimator::Estimator;
