@@ -270,7 +270,7 @@ fn bad_options_get_one_line_errors_and_leave_no_file() {
         &serde_json::to_string(&config1(0.05).unwrap()).unwrap(),
     );
     // (the last case writes out.json first: it is the candidates file there)
-    let cases: [(&[&str], &[&str]); 13] = [
+    let cases: [(&[&str], &[&str]); 17] = [
         (
             &["--sensors", "5", "--envelope", "ball:0.05"],
             &["--sensors", "6"],
@@ -316,7 +316,49 @@ fn bad_options_get_one_line_errors_and_leave_no_file() {
         ),
         (
             &["--sensors", "6", "--envelope", "ball:1", "--mode", "fused"],
-            &["--mode"],
+            &["--omega", "give --omega"],
+        ),
+        (
+            &[
+                "--sensors",
+                "6",
+                "--envelope",
+                "ball:1",
+                "--mode",
+                "fused",
+                "--omega",
+                "1,2,3",
+            ],
+            &["--gyro-noise", "white-noise std"],
+        ),
+        (
+            &[
+                "--sensors",
+                "6",
+                "--envelope",
+                "ball:1",
+                "--mode",
+                "fused",
+                "--omega",
+                "1,2,3",
+                "--without-gyro",
+            ],
+            &["--without-gyro", "needs a gyro"],
+        ),
+        (
+            &["--sensors", "6", "--envelope", "ball:1", "--omega", "1,2,3"],
+            &["--omega", "only applies to --mode fused"],
+        ),
+        (
+            &[
+                "--sensors",
+                "6",
+                "--envelope",
+                "ball:1",
+                "--gyro-noise",
+                "0.01",
+            ],
+            &["--gyro-noise", "only applies to --mode fused"],
         ),
         (
             &["--sensors", "6", "--envelope", "ball:1", "--max-time", "-1"],
@@ -391,6 +433,78 @@ const LONG: [&str; 8] = [
     "100000",
     "--output",
 ];
+
+/// `--mode fused` at 20 rad/s: six sensors in a cube designed for the fused estimator come
+/// within 1.2 of the bound, where the gyro-aided optimum, evaluated by `budget --mode fused` at
+/// the same rate and gyro, is far worse; the summary's ω std is the budget's.
+#[test]
+fn a_fused_design_beats_the_gyro_aided_optimum_at_high_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 20 rad/s along (1, 2, 3)/√14
+    let w = nalgebra::Vector3::new(1.0, 2.0, 3.0).normalize() * 20.0;
+    let omega = format!("--omega={},{},{}", w.x, w.y, w.z);
+    let common = ["--sensors", "6", "--envelope", "box:0.05,0.05,0.05"];
+    let noise = ["--accel-noise", "1e-3"];
+    let fused = json(&ok(&leverarm(
+        d,
+        &[
+            &["design"][..],
+            &common,
+            &noise,
+            &["--mode", "fused", &omega, "--gyro-noise", "0.01"],
+            &["--output", "fused.json"],
+        ]
+        .concat(),
+    )));
+    assert_eq!(fused["mode"], "fused");
+    let ratio = fused["ratio"].as_f64().unwrap();
+    assert!((1.0..1.2).contains(&ratio), "fused ratio {ratio}");
+    ok(&leverarm(
+        d,
+        &[
+            &["design"][..],
+            &common,
+            &noise,
+            &["--mode", "gyro-aided", "--output", "aided.json"],
+        ]
+        .concat(),
+    ));
+    let trace_of = |layout: &str| {
+        let b = json(&ok(&leverarm(
+            d,
+            &[
+                "budget",
+                "--layout",
+                layout,
+                "--mode",
+                "fused",
+                &omega,
+                "--gyro-noise",
+                "0.01",
+                "--accel-noise",
+                "1e-3",
+            ],
+        )));
+        let f = &b["fused"];
+        let t: f64 = (0..3)
+            .map(|i| f["crb_wdot_std"][i].as_f64().unwrap().powi(2))
+            .sum();
+        (t, f["crb_omega_std"].clone())
+    };
+    let (t_fused, omega_std) = trace_of("fused.json");
+    let (t_aided, _) = trace_of("aided.json");
+    let own = fused["trace"].as_f64().unwrap();
+    assert!((t_fused - own).abs() < 1e-9 * own, "{t_fused} vs {own}");
+    assert!(t_aided > 10.0 * t_fused, "{t_aided} vs {t_fused}");
+    for i in 0..3 {
+        let (a, b) = (
+            fused["omega_std"][i].as_f64().unwrap(),
+            omega_std[i].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 1e-9 * b, "{a} vs {b}");
+    }
+}
 
 #[test]
 fn the_time_limit_writes_the_best_layout_so_far() {

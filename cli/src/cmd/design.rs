@@ -5,8 +5,8 @@
 //! sensors have no `noise_std`, so `--accel-noise` of those commands applies), optionally its
 //! picture to `--svg` (three orthographic views, [`crate::picture`]), and prints a JSON
 //! summary on stdout (key order as in [`Summary`]): the criterion, the information bound of
-//! the envelope, their ratio, `Cov(ω̇)` and, with `--tolerate-failures`, the price of the
-//! worst failure.
+//! the envelope, their ratio, `Cov(ω̇)`, with `--mode fused` the design rate and the bound's
+//! std of ω there, and, with `--tolerate-failures`, the price of the worst failure.
 //!
 //! The search shows its progress on stderr when stderr is a terminal. `--max-time` bounds it,
 //! and the first Ctrl-C (SIGINT) stops it: either way the best layout found so far is written
@@ -16,11 +16,11 @@
 
 use crate::CliError;
 use crate::cleanup::Interrupts;
-use crate::design::ModeArg;
+use crate::design::{GyroArgs, ModeArg};
 use crate::json::{arr3, rows, to_json};
 use crate::layouts::{LayoutSource, load_layout};
 use crate::num::Num;
-use crate::options::{ACCEL_STD, ARM, parse_finite};
+use crate::options::{ACCEL_STD, ARM, RATE, parse_finite};
 use crate::output::{Input, Output};
 use crate::picture::layout_svg;
 use crate::text::quote;
@@ -157,9 +157,17 @@ pub struct Args {
     /// How the sensing axes may point.
     #[arg(long, value_enum, default_value_t = AxesArg::Any)]
     pub axes: AxesArg,
-    /// The estimator mode the layout is designed for (gyro-free or gyro-aided).
+    /// The estimator mode the layout is designed for. fused: the fused estimator with a gyro
+    /// at the rate --omega (needs --gyro-noise).
     #[arg(long, value_enum, default_value_t = ModeArg::GyroFree)]
     pub mode: ModeArg,
+    /// The rate the fused layout is designed for, rad/s, body frame, each in [-1e4, 1e4]
+    /// (--mode fused only, required there). Negative values: --omega=-1,2,3.
+    #[arg(long, value_name = "WX,WY,WZ", value_parser = |s: &str| RATE.parse_vec3(s), allow_hyphen_values = true)]
+    pub omega: Option<Vector3<f64>>,
+    /// The gyro fused with the array (--mode fused only; --without-gyro is not a design).
+    #[command(flatten)]
+    pub gyro: GyroArgs,
     /// What to minimise.
     #[arg(long, value_enum, default_value_t = CriterionArg::A)]
     pub criterion: CriterionArg,
@@ -248,6 +256,11 @@ pub struct Summary {
     pub wdot_std: [f64; 3],
     /// `Cov(ω̇)` with every sensor, rad²/s⁴, rows.
     pub wdot_covariance: [[f64; 3]; 3],
+    /// `--mode fused`: the design rate ω₀, rad/s (else `null`).
+    pub omega: Option<[f64; 3]>,
+    /// `--mode fused`: square roots of the Cramér–Rao bound's ω diagonal at ω₀, rad/s (else
+    /// `null`).
+    pub omega_std: Option<[f64; 3]>,
     /// With `--tolerate-failures`: what the worst failure costs (else `null`).
     pub failures: Option<FailureSummary>,
     /// The start the layout came from: `random N` or a preset name (`+ k` random sensors).
@@ -310,6 +323,13 @@ impl Summary {
             trace_bound: e.trace_bound,
             wdot_std: arr3(&Vector3::from_fn(|i, _| c[(i, i)].max(0.0).sqrt())),
             wdot_covariance: rows(c),
+            omega: args
+                .omega
+                .filter(|_| args.mode == ModeArg::Fused)
+                .map(|w| arr3(&w)),
+            omega_std: e
+                .omega_covariance
+                .map(|o| arr3(&Vector3::from_fn(|i, _| o[(i, i)].max(0.0).sqrt()))),
             failures: e.failures.as_ref().map(|f| FailureSummary {
                 tolerated: f.tolerated,
                 cases: f.cases,
@@ -339,6 +359,9 @@ fn option_of(field: &str) -> &'static str {
         "tolerate_failures" => "--tolerate-failures",
         "axes" => "--axes",
         "criterion" | "wdot" | "force" => "--criterion",
+        "mode.rate" => "--omega",
+        "mode.gyro.covariance" => "--gyro-noise",
+        "mode.gyro.range" => "--gyro-range",
         _ => "--envelope",
     }
 }
@@ -371,11 +394,47 @@ impl Args {
         match self.mode {
             ModeArg::GyroFree => Ok(DesignerMode::GyroFree),
             ModeArg::GyroAided => Ok(DesignerMode::GyroAided),
-            ModeArg::Fused => Err(CliError::option(
-                "--mode",
-                "the designer takes gyro-free or gyro-aided",
-            )),
+            ModeArg::Fused => {
+                if self.gyro.without_gyro {
+                    return Err(CliError::option(
+                        "--without-gyro",
+                        "the fused designer needs a gyro triad: give --gyro-noise",
+                    ));
+                }
+                let Some(rate) = self.omega else {
+                    return Err(CliError::option(
+                        "--omega",
+                        "--mode fused designs for a rate: give --omega WX,WY,WZ (rad/s)",
+                    ));
+                };
+                if self.gyro.gyro_noise.is_none() {
+                    return Err(CliError::option(
+                        "--gyro-noise",
+                        "--mode fused designs for a gyro: give its white-noise std per sample, \
+                         rad/s",
+                    ));
+                }
+                let gyro = self.gyro.triads()?.remove(0);
+                Ok(DesignerMode::fused(rate, gyro))
+            }
         }
+    }
+
+    /// Refuse the fused mode's options in the other modes.
+    fn check_fused_options(&self) -> Result<(), CliError> {
+        if self.mode == ModeArg::Fused {
+            return Ok(());
+        }
+        self.gyro.check_unused(self.mode)?;
+        for (option, given) in [
+            ("--omega", self.omega.is_some()),
+            ("--gyro-noise", self.gyro.gyro_noise.is_some()),
+        ] {
+            if given {
+                return Err(CliError::option(option, "only applies to --mode fused"));
+            }
+        }
+        Ok(())
     }
 
     /// The envelope, loading a candidates file.
@@ -395,6 +454,7 @@ impl Args {
 
     /// The problem the options describe.
     fn problem(&self) -> Result<(DesignerProblem, usize), CliError> {
+        self.check_fused_options()?;
         let (sensors, fixed) = match &self.fixed {
             Some(path) => {
                 let layout: Layout = load_layout(&LayoutSource::File(path.clone()))?;
