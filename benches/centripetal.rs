@@ -93,6 +93,13 @@ fn bench_type<T: RealField + Copy>(c: &mut Criterion, name: &str) {
         let mut st = lp.init();
         b.iter(|| run(&lp, &mut st, &buf))
     });
+    let lp2 = LowPassConfig::new(LowPassSpec::new(2, 0.5).expect("valid filter"))
+        .build(&stream)
+        .expect("valid");
+    g.bench_function(BenchmarkId::new("low_pass", "order2"), |b| {
+        let mut st = lp2.init();
+        b.iter(|| run(&lp2, &mut st, &buf))
+    });
 
     let me = MechanicalConfig.build(&stream).expect("valid");
     g.bench_function(BenchmarkId::new("mechanical", "-"), |b| {

@@ -68,41 +68,113 @@ const MAX_SECTIONS: usize = MAX_ORDER / 2;
 
 /// What a [`ButterworthLowPass`] can filter: a scalar or a vector of them, every component
 /// through the same design.
-pub trait Signal:
-    Copy
-    + fmt::Debug
-    + PartialEq
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<<Self as Signal>::Scalar, Output = Self>
-{
+///
+/// The filter runs on the signal's [`Lanes`](Signal::Lanes), the form its state is kept in:
+/// the signal itself for a scalar, and four lanes for a `Vector3` (the fourth held at zero),
+/// so that every operation of a step is one whole-register operation per component group and
+/// every state is stored and reloaded at the width it was written (a three-component state
+/// made the compiler mix lane widths, which stalls store-to-load forwarding on the
+/// recursion).
+pub trait Signal: Copy + fmt::Debug + PartialEq {
     /// The scalar type of the components (and of the filter's coefficients).
     type Scalar: RealField + Copy;
+    /// The form the filter computes and stores in: component-wise `+`, `−` and scaling.
+    type Lanes: Copy
+        + fmt::Debug
+        + PartialEq
+        + Add<Output = Self::Lanes>
+        + Sub<Output = Self::Lanes>
+        + Mul<Self::Scalar, Output = Self::Lanes>;
     /// All components zero.
     fn zero() -> Self;
+    /// The signal as lanes.
+    fn to_lanes(self) -> Self::Lanes;
+    /// The signal back from lanes.
+    fn from_lanes(lanes: Self::Lanes) -> Self;
 }
 
 impl Signal for f32 {
     type Scalar = f32;
+    type Lanes = f32;
     #[inline]
     fn zero() -> Self {
         0.0
+    }
+    #[inline(always)]
+    fn to_lanes(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: f32) -> Self {
+        lanes
     }
 }
 
 impl Signal for f64 {
     type Scalar = f64;
+    type Lanes = f64;
     #[inline]
     fn zero() -> Self {
         0.0
+    }
+    #[inline(always)]
+    fn to_lanes(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: f64) -> Self {
+        lanes
     }
 }
 
 impl<T: RealField + Copy> Signal for Vector3<T> {
     type Scalar = T;
+    type Lanes = Lanes4<T>;
     #[inline]
     fn zero() -> Self {
         Vector3::zeros()
+    }
+    #[inline(always)]
+    fn to_lanes(self) -> Lanes4<T> {
+        Lanes4([self.x, self.y, self.z, T::zero()])
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: Lanes4<T>) -> Self {
+        let [x, y, z, _] = lanes.0;
+        Vector3::new(x, y, z)
+    }
+}
+
+/// Four lanes of `T` with component-wise arithmetic: the [`Signal::Lanes`] of a `Vector3`
+/// (its components and a zero), aligned to 16 bytes in f32 and f64 alike.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(16))]
+pub struct Lanes4<T>(pub [T; 4]);
+
+impl<T: RealField + Copy> Add for Lanes4<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        let (a, b) = (self.0, o.0);
+        Self([a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]])
+    }
+}
+
+impl<T: RealField + Copy> Sub for Lanes4<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        let (a, b) = (self.0, o.0);
+        Self([a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]])
+    }
+}
+
+impl<T: RealField + Copy> Mul<T> for Lanes4<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, k: T) -> Self {
+        let a = self.0;
+        Self([a[0] * k, a[1] * k, a[2] * k, a[3] * k])
     }
 }
 
@@ -142,12 +214,15 @@ struct Tpt<T> {
     g: T,
     /// Damping `k = 1/Q` (second order; unused for first order).
     k: T,
-    /// Second order: `1 / (1 + g (g + k))`; first order: `g / (1 + g)`.
-    c1: T,
-    /// Second order: `g c1`.
-    c2: T,
-    /// Second order: `g c2`.
-    c3: T,
+    /// Twice `c1`, where second order `c1 = 1 / (1 + g (g + k))` and first order
+    /// `c1 = g / (1 + g)`. The gains are stored doubled because the integrators advance by
+    /// twice the products (`s ← 2 v − s`): doubling is exact, so the results are those of
+    /// the undoubled gains, one multiplication shorter on the loop-carried chain.
+    c1x2: T,
+    /// Second order: twice `c2 = g c1`.
+    c2x2: T,
+    /// Second order: twice `c3 = g c2`.
+    c3x2: T,
     /// Whether this is a second-order section.
     second: bool,
 }
@@ -244,15 +319,15 @@ pub struct ButterworthLowPass<S: Signal> {
 /// of the same signal type; using it with a different design than the one that made it only
 /// costs a transient.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LowPassState<S> {
+pub struct LowPassState<S: Signal> {
     /// Per section: `[band-pass integrator, low-pass integrator, its Kahan compensation]`.
-    s: [[S; 3]; MAX_SECTIONS],
+    s: [[S::Lanes; 3]; MAX_SECTIONS],
 }
 
 impl<S: Signal> Default for LowPassState<S> {
     fn default() -> Self {
         Self {
-            s: [[S::zero(); 3]; MAX_SECTIONS],
+            s: [[S::zero().to_lanes(); 3]; MAX_SECTIONS],
         }
     }
 }
@@ -268,7 +343,7 @@ impl<S: Signal> LowPassState<S> {
 /// Compensated (Kahan) addition: `sum − comp` holds the exact running value; returns the new
 /// `(sum, comp)` after adding `inc`.
 #[inline(always)]
-fn kahan_add<S: Signal>(sum: S, comp: S, inc: S) -> (S, S) {
+fn kahan_add<L: Copy + Add<Output = L> + Sub<Output = L>>(sum: L, comp: L, inc: L) -> (L, L) {
     let y = inc - comp;
     let t = sum + y;
     (t, (t - sum) - y)
@@ -299,9 +374,9 @@ impl<S: Signal> ButterworthLowPass<S> {
         let zero_tpt = Tpt {
             g,
             k: S::Scalar::zero(),
-            c1: S::Scalar::zero(),
-            c2: S::Scalar::zero(),
-            c3: S::Scalar::zero(),
+            c1x2: S::Scalar::zero(),
+            c2x2: S::Scalar::zero(),
+            c3x2: S::Scalar::zero(),
             second: false,
         };
         let mut tpt = [zero_tpt; MAX_SECTIONS];
@@ -317,8 +392,9 @@ impl<S: Signal> ButterworthLowPass<S> {
                 a1: (k - 1.0) / (k + 1.0),
                 a2: 0.0,
             };
+            let c1 = g / (one + g);
             tpt[n] = Tpt {
-                c1: g / (one + g),
+                c1x2: c1 + c1,
                 ..zero_tpt
             };
             n += 1;
@@ -342,9 +418,9 @@ impl<S: Signal> ButterworthLowPass<S> {
             tpt[n] = Tpt {
                 g,
                 k: kt,
-                c1,
-                c2,
-                c3: g * c2,
+                c1x2: c1 + c1,
+                c2x2: c2 + c2,
+                c3x2: (g * c2) + (g * c2),
                 second: true,
             };
             n += 1;
@@ -428,7 +504,8 @@ impl<S: Signal> ButterworthLowPass<S> {
     /// that feeds the output holds the value, the band-pass integrators and the compensations
     /// hold 0.
     pub fn settle(&self, state: &mut LowPassState<S>, value: S) {
-        let zero = S::zero();
+        let zero = S::zero().to_lanes();
+        let value = value.to_lanes();
         for (sec, s) in self.active().iter().zip(state.s.iter_mut()) {
             *s = if sec.second {
                 [zero, value, zero]
@@ -440,32 +517,35 @@ impl<S: Signal> ButterworthLowPass<S> {
 
     /// Run one sample through the sections.
     #[inline(always)]
-    fn run_sections(&self, state: &mut [[S; 3]; MAX_SECTIONS], x: S) -> S {
-        let two = S::Scalar::one() + S::Scalar::one();
-        let mut v = x;
+    fn run_sections(&self, state: &mut [[S::Lanes; 3]; MAX_SECTIONS], x: S) -> S {
+        let one = S::Scalar::one();
+        let half = one / (one + one);
+        let mut v = x.to_lanes();
         for (sec, s) in self.active().iter().zip(state.iter_mut()) {
             // s = [band-pass integrator, low-pass integrator, its Kahan compensation]; the
-            // low-pass integrator's true value is s[1] − s[2] (second order) or s[0] − s[2]
+            // low-pass integrator's true value is s[1] − s[2] (second order) or s[0] − s[2].
+            // `p2`, `v1x2`, `d2` are twice the TPT products p, v1, d (exactly: the gains
+            // are stored doubled), so halving them is exact too.
             if sec.second {
                 let v3 = (v - s[1]) + s[2];
-                let p = s[0] * sec.c2 + v3 * sec.c3;
-                let v1 = s[0] * sec.c1 + v3 * sec.c2;
-                let out = s[1] + (p - s[2]);
-                s[0] = v1 * two - s[0];
-                let (sum, comp) = kahan_add(s[1], s[2], p * two);
+                let p2 = s[0] * sec.c2x2 + v3 * sec.c3x2;
+                let v1x2 = s[0] * sec.c1x2 + v3 * sec.c2x2;
+                let out = s[1] + (p2 * half - s[2]);
+                s[0] = v1x2 - s[0];
+                let (sum, comp) = kahan_add(s[1], s[2], p2);
                 s[1] = sum;
                 s[2] = comp;
                 v = out;
             } else {
-                let d = ((v - s[0]) + s[2]) * sec.c1;
-                let out = s[0] + (d - s[2]);
-                let (sum, comp) = kahan_add(s[0], s[2], d * two);
+                let d2 = ((v - s[0]) + s[2]) * sec.c1x2;
+                let out = s[0] + (d2 * half - s[2]);
+                let (sum, comp) = kahan_add(s[0], s[2], d2);
                 s[0] = sum;
                 s[2] = comp;
                 v = out;
             }
         }
-        v
+        S::from_lanes(v)
     }
 }
 

@@ -232,7 +232,7 @@ impl<S: AngularAccelSolver> Process for ArraySolved<S> {
     type Output = Option<Vector3<S::Scalar>>;
     type State = ();
     fn init(&self) {}
-    #[inline]
+    #[inline(always)]
     fn step(
         &self,
         _: &mut (),

@@ -310,7 +310,7 @@ impl<T: RealField + Copy> Sums<T> {
 
     /// One sample `d` with third difference `dd` on the tracked axis: four adds and seven
     /// multiply-adds.
-    #[inline]
+    #[inline(always)]
     fn add(&mut self, d: &Vector3<T>, dd: T) {
         self.n += 1;
         self.s1 += d;

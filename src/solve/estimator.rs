@@ -195,7 +195,7 @@ impl<T: RealField + Copy> Estimator<T> {
     /// When `readings.len()` differs from [`Estimator::sensors`] (a programming error, like a
     /// slice index out of bounds; check once with [`Estimator::check_sample`] or use
     /// [`Estimator::try_estimate`] where the length comes from outside).
-    #[inline]
+    #[inline(always)]
     pub fn angular_acceleration(&self, readings: &[T], omega: &Vector3<T>) -> Vector3<T> {
         kernel::angular_acceleration(
             &self.wdot_gain,
@@ -525,7 +525,7 @@ impl<T: RealField + Copy> AngularAccelSolver for Estimator<T> {
     fn mode(&self) -> Mode {
         self.mode
     }
-    #[inline]
+    #[inline(always)]
     fn solve(&self, readings: &[T], omega: &Vector3<T>) -> Vector3<T> {
         self.angular_acceleration(readings, omega)
     }
