@@ -93,6 +93,94 @@ pub(super) fn check_each(
         .try_for_each(|&len| ShapeError::check(field, samples, len))
 }
 
+/// The slice lengths of a batch call, checked in one order by every estimator (the first that
+/// does not fit is the error).
+#[derive(Clone, Copy)]
+pub(super) struct Lengths<R, O> {
+    /// Sensors of the estimator.
+    pub sensors: usize,
+    /// `readings.len()`.
+    pub readings: usize,
+    /// The rates' length(s).
+    pub omegas: R,
+    /// The ω̇ output's length(s).
+    pub wdot: R,
+    /// The force output's length(s).
+    pub force: O,
+}
+
+impl Lengths<usize, usize> {
+    /// `…_batch` (rows): the samples, the rates (one per sample, none gyro-free), `wdot`.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the first slice that does not fit.
+    pub(super) fn wdot_rows(self, mode: Mode) -> Result<usize, ShapeError> {
+        let samples = samples(self.sensors, self.readings)?;
+        check_rates(mode, "omegas (one per sample)", samples, self.omegas)?;
+        ShapeError::check("wdot (one per sample)", samples, self.wdot)?;
+        Ok(samples)
+    }
+
+    /// `estimate_batch` (rows): gyro-free the force must be empty and the rest is
+    /// [`Self::wdot_rows`]; gyro-aided the rates and `wdot` have one entry per sample.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the first slice that does not fit.
+    pub(super) fn estimate_rows(self, mode: Mode) -> Result<usize, ShapeError> {
+        let samples = samples(self.sensors, self.readings)?;
+        check_force(
+            mode,
+            "force (one per sample gyro-aided, none gyro-free)",
+            samples,
+            self.force,
+        )?;
+        if mode == Mode::GyroFree {
+            return self.wdot_rows(mode);
+        }
+        ShapeError::check("omegas (one per sample)", samples, self.omegas)?;
+        ShapeError::check("wdot (one per sample)", samples, self.wdot)?;
+        Ok(samples)
+    }
+}
+
+impl Lengths<[usize; 3], [usize; 3]> {
+    /// `…_batch_soa` (columns): the samples, the rates' x, y, z (one per sample, none
+    /// gyro-free), `wdot`'s x, y, z.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the first slice that does not fit.
+    pub(super) fn wdot_columns(self, mode: Mode) -> Result<usize, ShapeError> {
+        let samples = samples(self.sensors, self.readings)?;
+        for len in self.omegas {
+            check_rates(mode, "omegas (x, y, z: one per sample)", samples, len)?;
+        }
+        check_each("wdot (x, y, z: one per sample)", samples, self.wdot)?;
+        Ok(samples)
+    }
+
+    /// `estimate_batch_soa` (columns), as [`Lengths::estimate_rows`] for three slices each.
+    ///
+    /// # Errors
+    /// A [`ShapeError`] naming the first slice that does not fit.
+    pub(super) fn estimate_columns(self, mode: Mode) -> Result<usize, ShapeError> {
+        let samples = samples(self.sensors, self.readings)?;
+        for len in self.force {
+            check_force(
+                mode,
+                "force (x, y, z: one per sample gyro-aided, none gyro-free)",
+                samples,
+                len,
+            )?;
+        }
+        if mode == Mode::GyroFree {
+            return self.wdot_columns(mode);
+        }
+        check_each("omegas (x, y, z: one per sample)", samples, self.omegas)?;
+        check_each("wdot (x, y, z: one per sample)", samples, self.wdot)?;
+        Ok(samples)
+    }
+}
+
 impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
     fn centripetal(&self) -> Option<&SMatrix<T, 3, 6>> {
         (self.mode == Mode::GyroAided).then_some(self.wdot_centripetal)

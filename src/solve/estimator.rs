@@ -281,9 +281,14 @@ impl<T: RealField + Copy> Estimator<T> {
         wdot: &mut [Vector3<T>],
     ) -> Result<(), ShapeError> {
         let n = self.sensors();
-        let samples = batch::samples(n, readings.len())?;
-        batch::check_rates(self.mode, "omegas (one per sample)", samples, omegas.len())?;
-        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
+        let lengths = batch::Lengths {
+            sensors: n,
+            readings: readings.len(),
+            omegas: omegas.len(),
+            wdot: wdot.len(),
+            force: 0,
+        };
+        lengths.wdot_rows(self.mode)?;
         with_fixed_size!(
             n,
             |N| self.fixed::<N>().gains().wdot_rows(readings, omegas, wdot),
@@ -313,18 +318,17 @@ impl<T: RealField + Copy> Estimator<T> {
         force: &mut [Vector3<T>],
     ) -> Result<(), ShapeError> {
         let n = self.sensors();
-        let samples = batch::samples(n, readings.len())?;
-        batch::check_force(
-            self.mode,
-            "force (one per sample gyro-aided, none gyro-free)",
-            samples,
-            force.len(),
-        )?;
+        let lengths = batch::Lengths {
+            sensors: n,
+            readings: readings.len(),
+            omegas: omegas.len(),
+            wdot: wdot.len(),
+            force: force.len(),
+        };
+        lengths.estimate_rows(self.mode)?;
         if self.mode == Mode::GyroFree {
             return self.angular_acceleration_batch(readings, omegas, wdot);
         }
-        ShapeError::check("omegas (one per sample)", samples, omegas.len())?;
-        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
         with_fixed_size!(
             n,
             |N| self
@@ -367,20 +371,14 @@ impl<T: RealField + Copy> Estimator<T> {
         wdot: [&mut [T]; 3],
     ) -> Result<(), ShapeError> {
         let n = self.sensors();
-        let samples = batch::samples(n, readings.len())?;
-        for w in omegas {
-            batch::check_rates(
-                self.mode,
-                "omegas (x, y, z: one per sample)",
-                samples,
-                w.len(),
-            )?;
-        }
-        batch::check_each(
-            "wdot (x, y, z: one per sample)",
-            samples,
-            wdot.each_ref().map(|w| w.len()),
-        )?;
+        let lengths = batch::Lengths {
+            sensors: n,
+            readings: readings.len(),
+            omegas: omegas.map(<[T]>::len),
+            wdot: wdot.each_ref().map(|w| w.len()),
+            force: [0; 3],
+        };
+        let samples = lengths.wdot_columns(self.mode)?;
         with_fixed_size!(
             n,
             |N| self
@@ -422,28 +420,17 @@ impl<T: RealField + Copy> Estimator<T> {
         force: [&mut [T]; 3],
     ) -> Result<(), ShapeError> {
         let n = self.sensors();
-        let samples = batch::samples(n, readings.len())?;
-        for f in &force {
-            batch::check_force(
-                self.mode,
-                "force (x, y, z: one per sample gyro-aided, none gyro-free)",
-                samples,
-                f.len(),
-            )?;
-        }
+        let lengths = batch::Lengths {
+            sensors: n,
+            readings: readings.len(),
+            omegas: omegas.map(<[T]>::len),
+            wdot: wdot.each_ref().map(|w| w.len()),
+            force: force.each_ref().map(|f| f.len()),
+        };
+        let samples = lengths.estimate_columns(self.mode)?;
         if self.mode == Mode::GyroFree {
             return self.angular_acceleration_batch_soa(readings, omegas, wdot);
         }
-        batch::check_each(
-            "omegas (x, y, z: one per sample)",
-            samples,
-            omegas.map(<[T]>::len),
-        )?;
-        batch::check_each(
-            "wdot (x, y, z: one per sample)",
-            samples,
-            wdot.each_ref().map(|w| w.len()),
-        )?;
         with_fixed_size!(
             n,
             |N| self

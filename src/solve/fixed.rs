@@ -279,9 +279,14 @@ impl<T: RealField + Copy, const N: usize> FixedEstimator<T, N> {
         omegas: &[Vector3<T>],
         wdot: &mut [Vector3<T>],
     ) -> Result<(), ShapeError> {
-        let samples = batch::samples(N, readings.len())?;
-        batch::check_rates(self.mode, "omegas (one per sample)", samples, omegas.len())?;
-        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
+        let lengths = batch::Lengths {
+            sensors: N,
+            readings: readings.len(),
+            omegas: omegas.len(),
+            wdot: wdot.len(),
+            force: 0,
+        };
+        lengths.wdot_rows(self.mode)?;
         self.gains().wdot_rows(readings, omegas, wdot);
         Ok(())
     }
@@ -301,18 +306,17 @@ impl<T: RealField + Copy, const N: usize> FixedEstimator<T, N> {
         wdot: &mut [Vector3<T>],
         force: &mut [Vector3<T>],
     ) -> Result<(), ShapeError> {
-        let samples = batch::samples(N, readings.len())?;
-        batch::check_force(
-            self.mode,
-            "force (one per sample gyro-aided, none gyro-free)",
-            samples,
-            force.len(),
-        )?;
+        let lengths = batch::Lengths {
+            sensors: N,
+            readings: readings.len(),
+            omegas: omegas.len(),
+            wdot: wdot.len(),
+            force: force.len(),
+        };
+        lengths.estimate_rows(self.mode)?;
         if self.mode == Mode::GyroFree {
             return self.angular_acceleration_batch(readings, omegas, wdot);
         }
-        ShapeError::check("omegas (one per sample)", samples, omegas.len())?;
-        ShapeError::check("wdot (one per sample)", samples, wdot.len())?;
         self.gains().estimate_rows(readings, omegas, wdot, force);
         Ok(())
     }
@@ -331,20 +335,14 @@ impl<T: RealField + Copy, const N: usize> FixedEstimator<T, N> {
         omegas: [&[T]; 3],
         wdot: [&mut [T]; 3],
     ) -> Result<(), ShapeError> {
-        let samples = batch::samples(N, readings.len())?;
-        for w in omegas {
-            batch::check_rates(
-                self.mode,
-                "omegas (x, y, z: one per sample)",
-                samples,
-                w.len(),
-            )?;
-        }
-        batch::check_each(
-            "wdot (x, y, z: one per sample)",
-            samples,
-            wdot.each_ref().map(|w| w.len()),
-        )?;
+        let lengths = batch::Lengths {
+            sensors: N,
+            readings: readings.len(),
+            omegas: omegas.map(<[T]>::len),
+            wdot: wdot.each_ref().map(|w| w.len()),
+            force: [0; 3],
+        };
+        lengths.wdot_columns(self.mode)?;
         self.gains().wdot_columns(readings, omegas, wdot);
         Ok(())
     }
@@ -362,28 +360,17 @@ impl<T: RealField + Copy, const N: usize> FixedEstimator<T, N> {
         wdot: [&mut [T]; 3],
         force: [&mut [T]; 3],
     ) -> Result<(), ShapeError> {
-        let samples = batch::samples(N, readings.len())?;
-        for f in &force {
-            batch::check_force(
-                self.mode,
-                "force (x, y, z: one per sample gyro-aided, none gyro-free)",
-                samples,
-                f.len(),
-            )?;
-        }
+        let lengths = batch::Lengths {
+            sensors: N,
+            readings: readings.len(),
+            omegas: omegas.map(<[T]>::len),
+            wdot: wdot.each_ref().map(|w| w.len()),
+            force: force.each_ref().map(|f| f.len()),
+        };
+        lengths.estimate_columns(self.mode)?;
         if self.mode == Mode::GyroFree {
             return self.angular_acceleration_batch_soa(readings, omegas, wdot);
         }
-        batch::check_each(
-            "omegas (x, y, z: one per sample)",
-            samples,
-            omegas.map(<[T]>::len),
-        )?;
-        batch::check_each(
-            "wdot (x, y, z: one per sample)",
-            samples,
-            wdot.each_ref().map(|w| w.len()),
-        )?;
         self.gains().estimate_columns(readings, omegas, wdot, force);
         Ok(())
     }

@@ -225,6 +225,72 @@ fn estimator_length_checks() {
     assert_eq!((e.expected, e.got), (2, 1));
 }
 
+/// The heap and the fixed estimators check a batch's shapes in one place: for every
+/// combination of slice lengths they accept the same calls and name the same slice.
+#[test]
+fn heap_and_fixed_batches_report_the_same_shape_errors() {
+    let free = Estimator::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
+    let aided = Estimator::gyro_aided(&config2(0.05).unwrap(), &AccelNoise::default()).unwrap();
+    let key = |r: Result<(), crate::error::ShapeError>| r.map_err(|e| (e.field, e.expected, e.got));
+    let mut cases = 0;
+    for est in [&free, &aided] {
+        let fixed: FixedEstimator<f64, 6> = est.to_fixed().unwrap();
+        for readings in [11, 12, 13] {
+            let a = vec![0.0; readings];
+            for (nw, nd, nf) in
+                (0..3).flat_map(|w| (1..3).flat_map(move |d| (0..3).map(move |f| (w, d, f))))
+            {
+                let w = vec![Vector3::zeros(); nw];
+                let (mut d1, mut d2) = (vec![Vector3::zeros(); nd], vec![Vector3::zeros(); nd]);
+                let (mut f1, mut f2) = (vec![Vector3::zeros(); nf], vec![Vector3::zeros(); nf]);
+                assert_eq!(
+                    key(est.angular_acceleration_batch(&a, &w, &mut d1)),
+                    key(fixed.angular_acceleration_batch(&a, &w, &mut d2))
+                );
+                assert_eq!(
+                    key(est.estimate_batch(&a, &w, &mut d1, &mut f1)),
+                    key(fixed.estimate_batch(&a, &w, &mut d2, &mut f2))
+                );
+                // columns: the last slice of each triple is the odd one out
+                let col = |n: usize| vec![0.0; n];
+                let (wx, wz) = (col(if nw == 0 { 0 } else { 2 }), col(nw));
+                let (mut dx1, mut dy1, mut dz1) = (col(2), col(2), col(nd));
+                let (mut dx2, mut dy2, mut dz2) = (col(2), col(2), col(nd));
+                let (mut fx1, mut fy1, mut fz1) = (col(nf.min(2)), col(nf.min(2)), col(nf));
+                let (mut fx2, mut fy2, mut fz2) = (col(nf.min(2)), col(nf.min(2)), col(nf));
+                assert_eq!(
+                    key(est.angular_acceleration_batch_soa(
+                        &a,
+                        [&wx, &wx, &wz],
+                        [&mut dx1, &mut dy1, &mut dz1]
+                    )),
+                    key(fixed.angular_acceleration_batch_soa(
+                        &a,
+                        [&wx, &wx, &wz],
+                        [&mut dx2, &mut dy2, &mut dz2]
+                    ))
+                );
+                assert_eq!(
+                    key(est.estimate_batch_soa(
+                        &a,
+                        [&wx, &wx, &wz],
+                        [&mut dx1, &mut dy1, &mut dz1],
+                        [&mut fx1, &mut fy1, &mut fz1]
+                    )),
+                    key(fixed.estimate_batch_soa(
+                        &a,
+                        [&wx, &wx, &wz],
+                        [&mut dx2, &mut dy2, &mut dz2],
+                        [&mut fx2, &mut fy2, &mut fz2]
+                    ))
+                );
+                cases += 4;
+            }
+        }
+    }
+    assert_eq!(cases, 2 * 3 * 18 * 4);
+}
+
 #[test]
 fn f32_estimator_agrees_with_f64() {
     let layout = tetrahedron(0.1).unwrap();
