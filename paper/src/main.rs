@@ -62,6 +62,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
+use summary::FILES;
 
 /// The default base seed (the paper's year).
 pub const DEFAULT_SEED: u64 = 2020;
@@ -244,32 +245,11 @@ impl Settings {
             .map(|r| (self.ratio_duration_s * r).floor() as u64 + 1)
             .sum::<u64>()
             * self.ratio_densities_deg_s_sqrt_hz.len() as u64;
-        // single runs (fig. 7, both scenarios, twice each), the sweeps, the 650 s trials
         // single runs (fig. 7: two scenarios, two arrays) and the gyro-only 650 s run, then per
         // trial: the low- and high-dynamic Monte Carlo, fig. 9, the 650 s runs, fig. 8, ratio
         4 * ramp + 2 * 651 + t * (4 * ramp + 2 * arms + 2 * 651 + 2 * vib * freqs + ratio)
     }
 }
-
-/// Every file a reproduction writes, in the order it writes them.
-pub const FILES: [&str; 16] = [
-    "fig2_attitude_error.csv",
-    "fig2_attitude_error.svg",
-    "fig6_centripetal_residual.csv",
-    "fig6_centripetal_residual.svg",
-    "fig7a_low_dynamic.csv",
-    "fig7a_low_dynamic.svg",
-    "fig7b_high_dynamic.csv",
-    "fig7b_high_dynamic.svg",
-    "fig9_inner_arm.csv",
-    "fig9_inner_arm.svg",
-    "fig8_vibration.csv",
-    "fig8_vibration.svg",
-    "fig_ratio_differentiation.csv",
-    "fig_ratio_differentiation.svg",
-    "summary.json",
-    "summary.md",
-];
 
 /// The files of a reproduction, staged in a hidden directory and swapped into the
 /// destination whole (module docs, *Output*).

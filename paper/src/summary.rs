@@ -171,7 +171,8 @@ struct Summary<'a> {
     files: Vec<&'static str>,
 }
 
-/// The files a reproduction writes, in order.
+/// Every file a reproduction writes, in the order it writes them (the staging in `main.rs`
+/// checks and swaps exactly these).
 pub const FILES: [&str; 16] = [
     "fig2_attitude_error.csv",
     "fig2_attitude_error.svg",
