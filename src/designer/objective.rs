@@ -218,6 +218,16 @@ impl Gradient {
         }
     }
 
+    /// Add the chain rule through one gyro-free row `r` (index `i`) of weight `w`, regressor
+    /// `w (u, p × u, c̃(p, u))` for the nuisance (f, centripetal) and ω̇: `gn` is the gradient
+    /// with respect to its nine nuisance entries, `gt` to its tangential `p × u`.
+    fn add_gyro_free_row(&mut self, i: usize, r: &Row, gn: &SVector<f64, 9>, gt: &Vector3<f64>) {
+        let form = centripetal_form(&gn.as_slice()[3..]);
+        let gf = Vector3::new(gn[0], gn[1], gn[2]);
+        self.u[i] += (gf + form * r.p + gt.cross(&r.p)) * r.w;
+        self.p[i] += (form * r.u + r.u.cross(gt)) * r.w;
+    }
+
     fn add_scaled(&mut self, other: &Gradient, c: f64) {
         for (a, b) in self.u.iter_mut().zip(&other.u) {
             *a += b * c;
@@ -555,11 +565,7 @@ fn gyro_free_regularized(
             let y = sgs * pt;
             let gn = b * y * (2.0 * c);
             let gt = y * (-2.0 * c);
-            let r = &rows[i];
-            let form = centripetal_form(&gn.as_slice()[3..]);
-            let gf = Vector3::new(gn[0], gn[1], gn[2]);
-            grad.u[i] += (gf + form * r.p + gt.cross(&r.p)) * r.w;
-            grad.p[i] += (form * r.u + r.u.cross(&gt)) * r.w;
+            grad.add_gyro_free_row(i, &rows[i], &gn, &gt);
         }
     }
     Some((value.v, cov))
@@ -632,11 +638,7 @@ pub(crate) fn gyro_free_svd(
                 2.0 * c * (0..3).map(|b| npt[(a, b)] * yi[b]).sum::<f64>()
             });
             let gt = yi * (-2.0 * c);
-            let r = &rows[i];
-            let form = centripetal_form(&gn.as_slice()[3..]);
-            let gf = Vector3::new(gn[0], gn[1], gn[2]);
-            grad.u[i] += (gf + form * r.p + gt.cross(&r.p)) * r.w;
-            grad.p[i] += (form * r.u + r.u.cross(&gt)) * r.w;
+            grad.add_gyro_free_row(i, &rows[i], &gn, &gt);
         }
     }
     Some((value.v, cov))
