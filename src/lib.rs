@@ -143,6 +143,8 @@
 pub mod array;
 #[cfg(feature = "design")]
 pub mod budget;
+#[cfg(feature = "design")]
+pub mod calibration;
 pub mod centripetal;
 pub mod compensate;
 #[cfg(feature = "design")]

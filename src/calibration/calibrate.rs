@@ -1,0 +1,349 @@
+//! The calibration, start to finish.
+
+use super::closure::{closure_angles, fit_rate_scale, transitions};
+use super::covariance::{covariance, gauge_conditions};
+use super::error::CalibrationError;
+use super::init::{check_orientations, gyro_biases, procrustes, relative_gyro_gains, rest_gains};
+use super::log::CalibrationLog;
+use super::nominal::NominalArray;
+use super::normal::reduced_normal;
+use super::params::Params;
+use super::problem::{Nuisances, Problem, solve_all};
+use super::report::{
+    CalibratedAccelerometer, CalibratedGyro, Calibration, CalibrationReport, Closure, Gauge,
+    Residuals, SampleCounts,
+};
+use super::residuals::{motion_sigma, moving_rms, rest_rms};
+use super::rest::{RestIntervals, noise_at_rest, rest_intervals, rest_windows};
+use super::solver::{Stage, iterate};
+use super::subspace::{Tolerances, gauge_check, split};
+use super::sufficiency::{describe_held, findings};
+use crate::error::{ParameterError, Requirement};
+use faer::Mat;
+use nalgebra::{Matrix3, Unit, Vector3};
+
+/// Standard gravity (m/s²), the default of [`CalibrationOptions::gravity`].
+pub const STANDARD_GRAVITY: f64 = 9.806_65;
+
+/// Rates below this (rad/s) barely excite the positions; see
+/// [`CalibrationOptions::min_moving`].
+pub const EXCITING_RATE: f64 = 1.0;
+
+/// How a calibration runs.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct CalibrationOptions {
+    /// Local gravity (m/s²): the magnitude of the specific force at rest. The common scale
+    /// of all accelerometers is relative to it (the two cannot be told apart).
+    pub gravity: f64,
+    /// Where the log is at rest.
+    pub rest: RestIntervals,
+    /// The units in which a direction counts as determined.
+    pub tolerances: Tolerances,
+    /// Longest gap between two intervals at rest whose rotation the gyros' closure uses (s).
+    pub max_transition: f64,
+    /// Fewest moving samples turning faster than [`EXCITING_RATE`] a calibration accepts.
+    pub min_moving: usize,
+}
+
+impl Default for CalibrationOptions {
+    /// Standard gravity, detected rest, default tolerances, transitions of at most 10 s,
+    /// at least 200 exciting samples.
+    fn default() -> Self {
+        Self {
+            gravity: STANDARD_GRAVITY,
+            rest: RestIntervals::default(),
+            tolerances: Tolerances::default(),
+            max_transition: 10.0,
+            min_moving: 200,
+        }
+    }
+}
+
+impl CalibrationOptions {
+    fn validate(&self) -> Result<(), ParameterError> {
+        Requirement::Positive.check("gravity", self.gravity)?;
+        Requirement::Positive.check("max_transition", self.max_transition)?;
+        self.tolerances.validate()
+    }
+}
+
+/// Build the problem: rest windows, moving samples, noise at rest.
+fn problem<'a>(
+    nominal: &NominalArray,
+    log: &'a CalibrationLog,
+    options: &CalibrationOptions,
+) -> Result<(Problem<'a>, super::rest::RestSummary), CalibrationError> {
+    if log.accels() != nominal.accelerometers.len() {
+        return Err(CalibrationError::Shape {
+            what: "accelerometer columns (one per accelerometer of the layout)",
+            expected: nominal.accelerometers.len(),
+            got: log.accels(),
+        });
+    }
+    if log.gyros() != nominal.gyros.len() {
+        return Err(CalibrationError::Shape {
+            what: "gyro triads (three columns each, one triad per gyro of the layout)",
+            expected: nominal.gyros.len(),
+            got: log.gyros(),
+        });
+    }
+    let rest = rest_intervals(log, &options.rest)?;
+    let pose_window = match &options.rest {
+        RestIntervals::Detect(d) => d.pose_window,
+        RestIntervals::Given { pose_window, .. } => *pose_window,
+    };
+    let windows = rest_windows(log, &rest, pose_window);
+    let channels = log.accels() + 3 * log.gyros();
+    let sigma_rest: Vec<f64> = noise_at_rest(&windows, channels)
+        .into_iter()
+        .map(|s| s.max(1e-12))
+        .collect();
+    let mut in_rest = vec![false; log.len()];
+    for w in &windows {
+        in_rest[w.range.0..w.range.1].iter_mut().for_each(|x| *x = true);
+    }
+    let moving = (0..log.len()).filter(|&s| !in_rest[s]).collect();
+    let pr = Problem {
+        log,
+        windows,
+        moving,
+        accel_range: nominal
+            .accelerometers
+            .iter()
+            .map(|a| a.range.unwrap_or(f64::INFINITY))
+            .collect(),
+        gyro_range: nominal
+            .gyros
+            .iter()
+            .map(|g| g.range.unwrap_or(f64::INFINITY))
+            .collect(),
+        gravity: options.gravity,
+        sigma_motion: sigma_rest.clone(),
+        sigma_rest,
+    };
+    Ok((pr, rest))
+}
+
+/// The starting point: gyro biases and gains at rest, relative gyro gains, nuisances,
+/// and the noise in motion they leave.
+fn start(nominal: &Params, pr: &mut Problem, min_moving: usize) -> Result<(Params, Nuisances), CalibrationError> {
+    let mut p = nominal.clone();
+    gyro_biases(&mut p, pr);
+    check_orientations(&p, pr)?;
+    rest_gains(&mut p, pr, nominal);
+    relative_gyro_gains(&mut p, pr);
+    let mut x = solve_all(&p, pr, None);
+    let exciting = x
+        .moving
+        .iter()
+        .flatten()
+        .filter(|x| super::forward::rate(x).norm() > EXCITING_RATE)
+        .count();
+    if exciting < min_moving {
+        return Err(CalibrationError::TooLittleMotion {
+            moving: exciting,
+            rate: EXCITING_RATE,
+            needed: min_moving,
+        });
+    }
+    for _ in 0..2 {
+        pr.sigma_motion = motion_sigma(&p, pr, &x);
+        x = solve_all(&p, pr, Some(&x));
+    }
+    Ok((p, x))
+}
+
+/// Turn, scale and move the solution into its final gauge (an exact change of
+/// description: the cost does not change), returning the closure's scale and its std.
+fn fix_gauges(
+    p: Params,
+    pr: &Problem,
+    x: &Nuisances,
+    nominal: &Params,
+    trs: &[super::closure::Transition],
+) -> (Params, f64, f64) {
+    let q = procrustes(&p.k, &nominal.k);
+    let mut p = p.rotated(&q);
+    let xr = Nuisances {
+        window_force: x.window_force.iter().map(|f| q * f).collect(),
+        moving: x.moving.clone(),
+    };
+    let (scale, scale_std) = if p.gyros() > 0 {
+        match fit_rate_scale(&p, pr, &xr, trs) {
+            // rates times s: gains divided by s, positions by s²
+            Some((s, sd)) => (1.0 / s, sd),
+            None => (nominal.gyro_scale() / p.gyro_scale(), 0.0),
+        }
+    } else {
+        (nominal.spread() / p.spread(), 0.0)
+    };
+    p = p.scaled(scale);
+    p = p.translated(&(nominal.centroid() - p.centroid()));
+    (p, scale, scale_std)
+}
+
+/// Calibrate the array `nominal` from its own `log` (`docs/calibration.md`).
+///
+/// `progress` hears of every stage and step; returning `false` stops the calibration with
+/// [`CalibrationError::Stopped`].
+///
+/// # Errors
+/// A [`CalibrationError`] naming what is missing or wrong: a log that does not fit the
+/// array, no interval at rest, too few orientations at rest, too little motion, a bad
+/// option, or an iteration that diverged.
+pub fn calibrate(
+    nominal: &NominalArray,
+    log: &CalibrationLog,
+    options: &CalibrationOptions,
+    progress: &mut dyn FnMut(Stage) -> bool,
+) -> Result<Calibration, CalibrationError> {
+    options.validate()?;
+    nominal.check()?;
+    let p0 = nominal.params();
+    let (mut pr, rest) = problem(nominal, log, options)?;
+    if !progress(Stage::Start) {
+        return Err(CalibrationError::Stopped);
+    }
+    let (p, x) = start(&p0, &mut pr, options.min_moving)?;
+    let tol = &options.tolerances;
+    let first = iterate(p, &pr, x, tol, 1, progress)?;
+    pr.sigma_motion = motion_sigma(&first.params, &pr, &first.nuisances);
+    let x = solve_all(&first.params, &pr, Some(&first.nuisances));
+    let second = iterate(first.params, &pr, x, tol, 2, progress)?;
+    if !progress(Stage::Finish) {
+        return Err(CalibrationError::Stopped);
+    }
+    let trs = transitions(&pr, &rest, options.max_transition);
+    let (p, gyro_scale, gyro_scale_std) = fix_gauges(second.params, &pr, &second.nuisances, &p0, &trs);
+    let x = solve_all(&p, &pr, Some(&second.nuisances));
+    let normal = reduced_normal(&p, &pr, &x);
+    let sp = split(&p, &normal.s, tol).ok_or(CalibrationError::Diverged("eigen-decomposition of the information"))?;
+    let conditions = gauge_conditions(&p, &p0.k);
+    // the scale's variance in log λ: λ = 1/s, so σ(log λ) = σ(s)/s
+    let scale_var = (gyro_scale_std * gyro_scale).powi(2);
+    let cov = covariance(&p, &normal.s, &sp, &conditions, scale_var)
+        .ok_or(CalibrationError::Diverged("inverse of the information"))?;
+    let x0 = solve_all(&p0, &pr, None);
+    let residuals = Residuals {
+        rest_before: rest_rms(&p0, &pr, &x0),
+        rest_after: rest_rms(&p, &pr, &x),
+        motion_before: moving_rms(&p0, &pr, &x0),
+        motion_after: moving_rms(&p, &pr, &x),
+    };
+    let closure = Closure {
+        before: closure_angles(&p0, &pr, &x0, &trs),
+        after: closure_angles(&p, &pr, &x, &trs),
+        gyro_scale,
+        gyro_scale_std: gyro_scale_std * gyro_scale * gyro_scale,
+    };
+    let gauges = gauge_words(&p, !trs.is_empty() && gyro_scale_std > 0.0);
+    let null_space = gauge_check(&p, &normal.s, tol).unwrap_or((0, 0.0));
+    let held = describe_held(&p, &pr, &normal.s, &sp);
+    let found = findings(&p, &pr, &normal.s, &conditions, &cov, tol);
+    let clipped = count_clipped(&pr);
+    let report = CalibrationReport {
+        samples: SampleCounts {
+            total: log.len(),
+            at_rest: pr.windows.iter().map(|w| w.count()).sum(),
+            windows: pr.windows.len(),
+            moving: x.moving.iter().filter(|m| m.is_some()).count(),
+            moving_dropped: x.moving.iter().filter(|m| m.is_none()).count(),
+            clipped,
+        },
+        rest,
+        residuals,
+        closure,
+        gauges,
+        null_space,
+        held,
+        findings: found,
+        iterations: first.iterations + second.iterations,
+        converged: first.converged && second.converged,
+    };
+    Ok(assemble(&p, &pr, &cov, report))
+}
+
+fn count_clipped(pr: &Problem) -> usize {
+    let mut n = 0;
+    for s in 0..pr.log.len() {
+        n += pr.log.accel(s).iter().enumerate().filter(|(i, y)| !pr.accel_valid(*i, **y)).count();
+        n += pr.log.gyro(s).iter().enumerate().filter(|(ch, g)| !pr.gyro_valid(*ch, **g)).count();
+    }
+    n
+}
+
+fn gauge_words(p: &Params, by_closure: bool) -> Vec<Gauge> {
+    let mut g = vec![
+        Gauge {
+            freedom: "translation",
+            fixed_by: "the centroid of the positions is the nominal one".into(),
+        },
+        Gauge {
+            freedom: "rotation",
+            fixed_by: "the sensing axes are turned onto the nominal ones (least squares)".into(),
+        },
+    ];
+    g.push(Gauge {
+        freedom: "scale",
+        fixed_by: if p.gyros() == 0 {
+            "the positions' spread about their centroid is the nominal one (no gyros)".into()
+        } else if by_closure {
+            "the gyros' rotation between poses at rest matches the turn of gravity (tilt closure)".into()
+        } else {
+            "the gyro gains keep their nominal scale (no transition between poses to close)".into()
+        },
+    });
+    g
+}
+
+fn block_std(cov: &Mat<f64>, o: usize, n: usize) -> Vec<f64> {
+    (0..n).map(|c| cov[(o + c, o + c)].max(0.0).sqrt()).collect()
+}
+
+fn assemble(p: &Params, pr: &Problem, cov: &Mat<f64>, report: CalibrationReport) -> Calibration {
+    let n = p.accels();
+    let accelerometers = (0..n)
+        .map(|i| {
+            let o = Params::accel_base(i);
+            let s = p.k[i].norm();
+            let u = p.k[i] / s;
+            let ck = Matrix3::from_fn(|a, b| cov[(o + a, o + b)]);
+            let proj = Matrix3::identity() - u * u.transpose();
+            let axis_var = (proj * ck * proj).trace() / (s * s);
+            let r = block_std(cov, o + 4, 3);
+            CalibratedAccelerometer {
+                position: p.r[i],
+                position_std: Vector3::new(r[0], r[1], r[2]),
+                axis: Unit::new_unchecked(u),
+                axis_std: axis_var.max(0.0).sqrt(),
+                scale: s,
+                scale_std: (u.transpose() * ck * u)[(0, 0)].max(0.0).sqrt(),
+                bias: p.b[i],
+                bias_std: cov[(o + 3, o + 3)].max(0.0).sqrt(),
+                noise_at_rest: pr.sigma_rest[i],
+                noise_in_motion: pr.sigma_motion[i],
+            }
+        })
+        .collect();
+    let gyros = (0..p.gyros())
+        .map(|j| {
+            let o = Params::gyro_base(n, j);
+            let g = block_std(cov, o, 12);
+            let ch = |m: usize| n + 3 * j + m;
+            CalibratedGyro {
+                gain: p.g[j],
+                gain_std: Matrix3::from_row_slice(&g[..9]),
+                bias: p.c[j],
+                bias_std: Vector3::new(g[9], g[10], g[11]),
+                noise_at_rest: Vector3::from_fn(|m, _| pr.sigma_rest[ch(m)]),
+                noise_in_motion: Vector3::from_fn(|m, _| pr.sigma_motion[ch(m)]),
+            }
+        })
+        .collect();
+    Calibration {
+        accelerometers,
+        gyros,
+        report,
+    }
+}

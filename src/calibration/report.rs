@@ -1,0 +1,187 @@
+//! What a calibration found: every parameter with its Cramér–Rao σ, the residuals before
+//! and after, the gauges and held directions, and what the data leave poorly determined.
+
+use super::rest::RestSummary;
+use nalgebra::{Matrix3, Unit, Vector3};
+
+/// One accelerometer as calibrated: it reads `scale · axisᵀ a(position) + bias`.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct CalibratedAccelerometer {
+    /// Position (m, body frame).
+    pub position: Vector3<f64>,
+    /// Cramér–Rao σ of each coordinate of the position (m).
+    pub position_std: Vector3<f64>,
+    /// Unit sensing axis.
+    pub axis: Unit<Vector3<f64>>,
+    /// Cramér–Rao σ of the axis direction (rad, the root of the variance summed over the
+    /// two directions across the axis).
+    pub axis_std: f64,
+    /// Scale (reading per m/s² along the axis).
+    pub scale: f64,
+    /// Cramér–Rao σ of the scale.
+    pub scale_std: f64,
+    /// Bias (m/s²).
+    pub bias: f64,
+    /// Cramér–Rao σ of the bias (m/s²).
+    pub bias_std: f64,
+    /// White-noise std of the reading at rest (m/s²).
+    pub noise_at_rest: f64,
+    /// Residual std of the reading in motion, what the model leaves (m/s²).
+    pub noise_in_motion: f64,
+}
+
+/// One gyro triad as calibrated: it reads `gain · ω + bias` in its chip's axes.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct CalibratedGyro {
+    /// Gain and misalignment (rows: the chip's channels).
+    pub gain: Matrix3<f64>,
+    /// Cramér–Rao σ of each entry of the gain.
+    pub gain_std: Matrix3<f64>,
+    /// Bias (rad/s).
+    pub bias: Vector3<f64>,
+    /// Cramér–Rao σ of the bias (rad/s).
+    pub bias_std: Vector3<f64>,
+    /// White-noise std of each channel at rest (rad/s).
+    pub noise_at_rest: Vector3<f64>,
+    /// Residual std of each channel in motion (rad/s).
+    pub noise_in_motion: Vector3<f64>,
+}
+
+/// Root-mean-square residual of each accelerometer (m/s²), with the nominal parameters and
+/// with the calibrated ones, at rest and in motion (`NaN` where a sensor had no reading).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct Residuals {
+    /// At rest, nominal.
+    pub rest_before: Vec<f64>,
+    /// At rest, calibrated.
+    pub rest_after: Vec<f64>,
+    /// In motion, nominal.
+    pub motion_before: Vec<f64>,
+    /// In motion, calibrated.
+    pub motion_after: Vec<f64>,
+}
+
+/// How one gauge of the model was fixed.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct Gauge {
+    /// Which freedom: `"translation"`, `"rotation"` or `"scale"`.
+    pub freedom: &'static str,
+    /// What fixes it, in words.
+    pub fixed_by: String,
+}
+
+/// A direction of the parameters the data determine worse than its tolerance, held at its
+/// nominal value.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct HeldDirection {
+    /// Its Cramér–Rao σ in tolerance units (above 1, or it would not be held).
+    pub sigma: f64,
+    /// What it moves, in words.
+    pub description: String,
+    /// What would determine it, in words.
+    pub remedy: String,
+}
+
+/// A kind of parameter the data leave poorly determined, and what would help.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct Finding {
+    /// The kind, e.g. `"positions along z"`.
+    pub what: String,
+    /// Its largest σ (in the kind's unit: m, rad, 1, m/s², rad/s).
+    pub worst_sigma: f64,
+    /// The sensor with that σ (`a7`, `g2`).
+    pub worst_sensor: String,
+    /// The largest σ over its tolerance.
+    pub relative: f64,
+    /// What would determine it better, in words (empty when nothing tried helps).
+    pub remedy: String,
+}
+
+/// Tilt closure between consecutive poses at rest (rad), nominal and calibrated, and the
+/// gyro scale it fixed.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct Closure {
+    /// Closure angle of each transition with the nominal parameters (rad).
+    pub before: Vec<f64>,
+    /// Closure angle of each transition calibrated (rad).
+    pub after: Vec<f64>,
+    /// The factor the closure applied to the gyro gains (1 when it fixed nothing).
+    pub gyro_scale: f64,
+    /// Its standard error.
+    pub gyro_scale_std: f64,
+}
+
+/// How many samples went where.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct SampleCounts {
+    /// Samples in the log.
+    pub total: usize,
+    /// Samples in windows at rest.
+    pub at_rest: usize,
+    /// Windows at rest (one gravity vector each).
+    pub windows: usize,
+    /// Moving samples used.
+    pub moving: usize,
+    /// Moving samples left out (their nuisance could not be determined).
+    pub moving_dropped: usize,
+    /// Readings left out as clipped (at or beyond their sensor's range).
+    pub clipped: usize,
+}
+
+/// Everything a calibration reports besides the parameters.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct CalibrationReport {
+    /// The intervals at rest and how they were found.
+    pub rest: RestSummary,
+    /// Where the samples went.
+    pub samples: SampleCounts,
+    /// Residuals per accelerometer, before and after.
+    pub residuals: Residuals,
+    /// Tilt closure between poses.
+    pub closure: Closure,
+    /// How each gauge was fixed.
+    pub gauges: Vec<Gauge>,
+    /// Directions of the information's numerical null space (tolerance units, below 1e-9
+    /// of its largest eigenvalue), and the smallest cosine of the principal angles between
+    /// them and the analytic gauges.
+    pub null_space: (usize, f64),
+    /// Directions held at their nominal values.
+    pub held: Vec<HeldDirection>,
+    /// What the data leave poorly determined.
+    pub findings: Vec<Finding>,
+    /// Levenberg–Marquardt iterations, both rounds.
+    pub iterations: usize,
+    /// Whether both rounds converged.
+    pub converged: bool,
+}
+
+/// A calibrated array and its report.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct Calibration {
+    /// The accelerometers, in the order of the nominal array.
+    pub accelerometers: Vec<CalibratedAccelerometer>,
+    /// The gyro triads, in order.
+    pub gyros: Vec<CalibratedGyro>,
+    /// What the calibration found.
+    pub report: CalibrationReport,
+}
