@@ -25,6 +25,13 @@ use nalgebra::{Matrix3, Unit, Vector3};
 /// Standard gravity (m/s²), the default of [`CalibrationOptions::gravity`].
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
+/// Rounds of the fit with the noise in motion re-estimated, at most.
+const MAX_NOISE_ROUNDS: usize = 8;
+
+/// The noise in motion has settled when no channel's estimate changes by more than this
+/// fraction between rounds.
+const NOISE_SETTLED: f64 = 0.03;
+
 /// Rates below this (rad/s) barely excite the positions; see
 /// [`CalibrationOptions::min_moving`].
 pub const EXCITING_RATE: f64 = 1.0;
@@ -101,7 +108,9 @@ fn problem<'a>(
         .collect();
     let mut in_rest = vec![false; log.len()];
     for w in &windows {
-        in_rest[w.range.0..w.range.1].iter_mut().for_each(|x| *x = true);
+        in_rest[w.range.0..w.range.1]
+            .iter_mut()
+            .for_each(|x| *x = true);
     }
     let moving = (0..log.len()).filter(|&s| !in_rest[s]).collect();
     let pr = Problem {
@@ -127,7 +136,11 @@ fn problem<'a>(
 
 /// The starting point: gyro biases and gains at rest, relative gyro gains, nuisances,
 /// and the noise in motion they leave.
-fn start(nominal: &Params, pr: &mut Problem, min_moving: usize) -> Result<(Params, Nuisances), CalibrationError> {
+fn start(
+    nominal: &Params,
+    pr: &mut Problem,
+    min_moving: usize,
+) -> Result<(Params, Nuisances), CalibrationError> {
     let mut p = nominal.clone();
     gyro_biases(&mut p, pr);
     check_orientations(&p, pr)?;
@@ -207,18 +220,39 @@ pub fn calibrate(
     }
     let (p, x) = start(&p0, &mut pr, options.min_moving)?;
     let tol = &options.tolerances;
-    let first = iterate(p, &pr, x, tol, 1, progress)?;
-    pr.sigma_motion = motion_sigma(&first.params, &pr, &first.nuisances);
-    let x = solve_all(&first.params, &pr, Some(&first.nuisances));
-    let second = iterate(first.params, &pr, x, tol, 2, progress)?;
+    let mut sol = iterate(p, &pr, x, tol, 1, progress)?;
+    let (mut iterations, mut converged) = (sol.iterations, sol.converged);
+    // the noise in motion and the fit, alternately, until the noise settles: a channel
+    // down-weighted by a poor start would otherwise keep its share of the misfit
+    for round in 2..=MAX_NOISE_ROUNDS {
+        let sigma = motion_sigma(&sol.params, &pr, &sol.nuisances);
+        let change = sigma
+            .iter()
+            .zip(&pr.sigma_motion)
+            .map(|(a, b)| (a / b - 1.0).abs())
+            .fold(0.0, f64::max);
+        pr.sigma_motion = sigma;
+        if change < NOISE_SETTLED {
+            break;
+        }
+        let x = solve_all(&sol.params, &pr, Some(&sol.nuisances));
+        sol = iterate(sol.params, &pr, x, tol, round, progress)?;
+        iterations += sol.iterations;
+        converged &= sol.converged;
+    }
+    let second = sol;
     if !progress(Stage::Finish) {
         return Err(CalibrationError::Stopped);
     }
     let trs = transitions(&pr, &rest, options.max_transition);
-    let (p, gyro_scale, gyro_scale_std) = fix_gauges(second.params, &pr, &second.nuisances, &p0, &trs);
+    let (p, gyro_scale, gyro_scale_std) =
+        fix_gauges(second.params, &pr, &second.nuisances, &p0, &trs);
     let x = solve_all(&p, &pr, Some(&second.nuisances));
+
     let normal = reduced_normal(&p, &pr, &x);
-    let sp = split(&p, &normal.s, tol).ok_or(CalibrationError::Diverged("eigen-decomposition of the information"))?;
+    let sp = split(&p, &normal.s, tol).ok_or(CalibrationError::Diverged(
+        "eigen-decomposition of the information",
+    ))?;
     let conditions = gauge_conditions(&p, &p0.k);
     // the scale's variance in log λ: λ = 1/s, so σ(log λ) = σ(s)/s
     let scale_var = (gyro_scale_std * gyro_scale).powi(2);
@@ -240,6 +274,12 @@ pub fn calibrate(
     let gauges = gauge_words(&p, !trs.is_empty() && gyro_scale_std > 0.0);
     let null_space = gauge_check(&p, &normal.s, tol).unwrap_or((0, 0.0));
     let held = describe_held(&p, &pr, &normal.s, &sp);
+    if let Some(h) = held.iter().find(|h| h.motion_would_fix) {
+        return Err(CalibrationError::NotExcited {
+            what: h.description.clone(),
+            remedy: h.remedy.clone(),
+        });
+    }
     let found = findings(&p, &pr, &normal.s, &conditions, &cov, tol);
     let clipped = count_clipped(&pr);
     let report = CalibrationReport {
@@ -258,8 +298,8 @@ pub fn calibrate(
         null_space,
         held,
         findings: found,
-        iterations: first.iterations + second.iterations,
-        converged: first.converged && second.converged,
+        iterations,
+        converged,
     };
     Ok(assemble(&p, &pr, &cov, report))
 }
@@ -267,8 +307,20 @@ pub fn calibrate(
 fn count_clipped(pr: &Problem) -> usize {
     let mut n = 0;
     for s in 0..pr.log.len() {
-        n += pr.log.accel(s).iter().enumerate().filter(|(i, y)| !pr.accel_valid(*i, **y)).count();
-        n += pr.log.gyro(s).iter().enumerate().filter(|(ch, g)| !pr.gyro_valid(*ch, **g)).count();
+        n += pr
+            .log
+            .accel(s)
+            .iter()
+            .enumerate()
+            .filter(|(i, y)| !pr.accel_valid(*i, **y))
+            .count();
+        n += pr
+            .log
+            .gyro(s)
+            .iter()
+            .enumerate()
+            .filter(|(ch, g)| !pr.gyro_valid(*ch, **g))
+            .count();
     }
     n
 }
@@ -289,7 +341,8 @@ fn gauge_words(p: &Params, by_closure: bool) -> Vec<Gauge> {
         fixed_by: if p.gyros() == 0 {
             "the positions' spread about their centroid is the nominal one (no gyros)".into()
         } else if by_closure {
-            "the gyros' rotation between poses at rest matches the turn of gravity (tilt closure)".into()
+            "the gyros' rotation between poses at rest matches the turn of gravity (tilt closure)"
+                .into()
         } else {
             "the gyro gains keep their nominal scale (no transition between poses to close)".into()
         },
@@ -298,7 +351,9 @@ fn gauge_words(p: &Params, by_closure: bool) -> Vec<Gauge> {
 }
 
 fn block_std(cov: &Mat<f64>, o: usize, n: usize) -> Vec<f64> {
-    (0..n).map(|c| cov[(o + c, o + c)].max(0.0).sqrt()).collect()
+    (0..n)
+        .map(|c| cov[(o + c, o + c)].max(0.0).sqrt())
+        .collect()
 }
 
 fn assemble(p: &Params, pr: &Problem, cov: &Mat<f64>, report: CalibrationReport) -> Calibration {

@@ -35,11 +35,18 @@ pub(crate) fn transitions(pr: &Problem, rest: &RestSummary, max_gap: f64) -> Vec
         }
         let last = pr.windows.iter().rposition(|w| w.interval == p - 1);
         let first = pr.windows.iter().position(|w| w.interval == p);
-        let (Some(a), Some(b)) = (last, first) else { continue };
+        let (Some(a), Some(b)) = (last, first) else {
+            continue;
+        };
         let (wa, wb) = (&pr.windows[a], &pr.windows[b]);
         let samples = ((wa.range.0 + wa.range.1) / 2, (wb.range.0 + wb.range.1) / 2);
-        let clipped = (samples.0..samples.1)
-            .any(|s| pr.log.gyro(s).iter().enumerate().any(|(ch, &g)| !pr.gyro_valid(ch, g)));
+        let clipped = (samples.0..samples.1).any(|s| {
+            pr.log
+                .gyro(s)
+                .iter()
+                .enumerate()
+                .any(|(ch, &g)| !pr.gyro_valid(ch, g))
+        });
         if !clipped {
             out.push(Transition {
                 from_window: a,
@@ -72,7 +79,12 @@ pub(crate) fn closure_error(
 }
 
 /// Closure angles (rad) of every transition at the rates as they are.
-pub(crate) fn closure_angles(p: &Params, pr: &Problem, x: &Nuisances, trs: &[Transition]) -> Vec<f64> {
+pub(crate) fn closure_angles(
+    p: &Params,
+    pr: &Problem,
+    x: &Nuisances,
+    trs: &[Transition],
+) -> Vec<f64> {
     trs.iter()
         .filter_map(|tr| closure_error(p, pr, x, tr, 1.0))
         .map(|e| e.norm().clamp(0.0, 1.0).asin())
@@ -82,7 +94,12 @@ pub(crate) fn closure_angles(p: &Params, pr: &Problem, x: &Nuisances, trs: &[Tra
 /// The rate scale `s` (rates times `s`, gyro gains divided by it) that best closes every
 /// transition, by Gauss–Newton on `Σ |e(s)|²`, with its standard error from the scatter of
 /// the closure errors; `None` without transitions.
-pub(crate) fn fit_rate_scale(p: &Params, pr: &Problem, x: &Nuisances, trs: &[Transition]) -> Option<(f64, f64)> {
+pub(crate) fn fit_rate_scale(
+    p: &Params,
+    pr: &Problem,
+    x: &Nuisances,
+    trs: &[Transition],
+) -> Option<(f64, f64)> {
     if trs.is_empty() {
         return None;
     }

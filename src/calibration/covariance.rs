@@ -9,9 +9,9 @@
 
 use super::params::Params;
 use super::subspace::{Split, complement, gauge_basis, scaled_information};
+use faer::linalg::solvers::DenseSolveCore;
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
-use faer::linalg::solvers::DenseSolveCore;
 use nalgebra::Vector3;
 
 /// The conditions that fix the gauges at `p`, as columns `A` of `Aᵀ δθ = 0`: centroid
@@ -22,7 +22,7 @@ pub(crate) fn gauge_conditions(p: &Params, nominal_axes: &[Vector3<f64>]) -> Mat
     let n = p.accels();
     let mut a = Mat::<f64>::zeros(dim, 7);
     let centroid = p.centroid();
-    for i in 0..n {
+    for (i, axis) in nominal_axes.iter().enumerate().take(n) {
         let o = Params::accel_base(i);
         for c in 0..3 {
             a[(o + 4 + c, c)] = 1.0 / n as f64;
@@ -30,7 +30,7 @@ pub(crate) fn gauge_conditions(p: &Params, nominal_axes: &[Vector3<f64>]) -> Mat
         let s = p.k[i].norm();
         let u = p.k[i] / s;
         let proj = (nalgebra::Matrix3::identity() - u * u.transpose()) / s;
-        let d = -(nominal_axes[i].cross_matrix()) * proj;
+        let d = -(axis.cross_matrix()) * proj;
         for row in 0..3 {
             for col in 0..3 {
                 a[(o + col, 3 + row)] = d[(row, col)];
@@ -97,7 +97,9 @@ pub(crate) fn covariance(
         let n = gs.col(6).as_mat() - &g6 * &coef;
         cov += (n.as_ref() * n.transpose()) * scale_var;
     }
-    Some(Mat::from_fn(dim, dim, |r, c| cov[(r, c)] * units[r] * units[c]))
+    Some(Mat::from_fn(dim, dim, |r, c| {
+        cov[(r, c)] * units[r] * units[c]
+    }))
 }
 
 /// The inverse of a symmetric positive definite matrix (Cholesky), `None` when it is not.

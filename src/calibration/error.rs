@@ -98,6 +98,24 @@ pub enum CalibrationError {
         /// What is wrong with it.
         why: &'static str,
     },
+    /// The array has no gyro triad. Without one, each moving sample's rate must come from
+    /// the accelerometers alone, where it is weakly determined and enters quadratically: the
+    /// per-sample nuisances then bias the maximum-likelihood estimate (the
+    /// incidental-parameter problem; `docs/calibration.md` §8).
+    #[error(
+        "the array has no gyro triad: calibration needs at least one (the rate of each moving \
+         sample cannot be told from the accelerometers alone without biasing the estimate)"
+    )]
+    NoGyro,
+    /// The log does not determine a direction of the parameters that some motion would:
+    /// too little or too narrow excitation.
+    #[error("the log does not determine {what}; {remedy}")]
+    NotExcited {
+        /// The direction, in words.
+        what: String,
+        /// The motion that would determine it, in words.
+        remedy: String,
+    },
     /// The nominal array cannot be calibrated as given (e.g. a gyro's axes are not a
     /// rotation, or no gyro and an array that cannot see ω).
     #[error("nominal array: {0}")]

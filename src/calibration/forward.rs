@@ -43,7 +43,12 @@ pub(crate) struct AccelTerms {
 }
 
 /// The prediction and derivatives of accelerometer `i` at nuisance `x`.
-pub(crate) fn accel_terms(p: &Params, i: usize, x: &Nuisance, w_matrix: &Matrix3<f64>) -> AccelTerms {
+pub(crate) fn accel_terms(
+    p: &Params,
+    i: usize,
+    x: &Nuisance,
+    w_matrix: &Matrix3<f64>,
+) -> AccelTerms {
     let (k, r) = (&p.k[i], &p.r[i]);
     let (f, wd, w) = (force(x), angular_acceleration(x), rate(x));
     let a = f + wd.cross(r) + w_matrix * r;
@@ -96,7 +101,9 @@ mod tests {
     fn derivatives_match_differences() {
         let p = params();
         let x = Nuisance::from_column_slice(&[0.1, 0.2, 9.8, 3.0, -2.0, 1.0, 0.5, -1.5, 2.5]);
-        let eval = |p: &Params, x: &Nuisance| accel_terms(p, 0, x, &centripetal_matrix(&rate(x))).predicted;
+        let eval = |p: &Params, x: &Nuisance| {
+            accel_terms(p, 0, x, &centripetal_matrix(&rate(x))).predicted
+        };
         let t = accel_terms(&p, 0, &x, &centripetal_matrix(&rate(&x)));
         let h = 1e-6;
         for n in 0..9 {
@@ -105,7 +112,11 @@ mod tests {
             let mut xm = x;
             xm[n] -= h;
             let d = (eval(&p, &xp) - eval(&p, &xm)) / (2.0 * h);
-            assert!((d - t.by_nuisance[n]).abs() < 1e-6, "nuisance {n}: {d} vs {}", t.by_nuisance[n]);
+            assert!(
+                (d - t.by_nuisance[n]).abs() < 1e-6,
+                "nuisance {n}: {d} vs {}",
+                t.by_nuisance[n]
+            );
         }
         let flat = p.to_flat();
         for n in 0..7 {
@@ -113,8 +124,12 @@ mod tests {
             fp[n] += h;
             let mut fm = flat.clone();
             fm[n] -= h;
-            let d = (eval(&p.from_flat_like(&fp), &x) - eval(&p.from_flat_like(&fm), &x)) / (2.0 * h);
-            assert!((d - t.by_params[n]).abs() < 1e-6, "param {n}: {d} vs {}", t.by_params[n]);
+            let d = (eval(&p.with_flat(&fp), &x) - eval(&p.with_flat(&fm), &x)) / (2.0 * h);
+            assert!(
+                (d - t.by_params[n]).abs() < 1e-6,
+                "param {n}: {d} vs {}",
+                t.by_params[n]
+            );
         }
     }
 }

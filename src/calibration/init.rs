@@ -37,11 +37,16 @@ pub(crate) fn check_orientations(p: &Params, pr: &Problem) -> Result<(), Calibra
         .collect();
     let mut distinct: Vec<Vector3<f64>> = Vec::new();
     for d in &dirs {
-        if distinct.iter().all(|e| e.dot(d).clamp(-1.0, 1.0).acos() > SAME_ORIENTATION) {
+        if distinct
+            .iter()
+            .all(|e| e.dot(d).clamp(-1.0, 1.0).acos() > SAME_ORIENTATION)
+        {
             distinct.push(*d);
         }
     }
-    let scatter = distinct.iter().fold(Matrix3::zeros(), |m, d| m + d * d.transpose());
+    let scatter = distinct
+        .iter()
+        .fold(Matrix3::zeros(), |m, d| m + d * d.transpose());
     let eig = scatter.symmetric_eigenvalues();
     let max = eig.max();
     let rank = eig.iter().filter(|&&l| l > 1e-2 * max).count();
@@ -95,10 +100,9 @@ pub(crate) fn rest_gains(p: &mut Params, pr: &Problem, nominal: &Params) {
 /// The rotation `Q` that best turns the directions of `k` onto those of `target`
 /// (orthogonal Procrustes on unit vectors).
 pub(crate) fn procrustes(k: &[Vector3<f64>], target: &[Vector3<f64>]) -> Matrix3<f64> {
-    let m = k
-        .iter()
-        .zip(target)
-        .fold(Matrix3::zeros(), |m, (a, b)| m + b.normalize() * a.normalize().transpose());
+    let m = k.iter().zip(target).fold(Matrix3::zeros(), |m, (a, b)| {
+        m + b.normalize() * a.normalize().transpose()
+    });
     let svd = m.svd(true, true);
     let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
     let d = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, (u * vt).determinant().signum()));
@@ -118,7 +122,13 @@ pub(crate) fn relative_gyro_gains(p: &mut Params, pr: &Problem) {
         .moving
         .iter()
         .copied()
-        .filter(|&s| pr.log.gyro(s).iter().enumerate().all(|(ch, &g)| pr.gyro_valid(ch, g)))
+        .filter(|&s| {
+            pr.log
+                .gyro(s)
+                .iter()
+                .enumerate()
+                .all(|(ch, &g)| pr.gyro_valid(ch, g))
+        })
         .collect();
     if rows.len() < 30 {
         return;

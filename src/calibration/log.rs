@@ -182,7 +182,10 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.to_string(), "sample 2, column g1y: reading is inf");
         let e = CalibrationLog::new(vec![0.0, 0.0], vec![0.0; 2], vec![], 1, 0).unwrap_err();
-        assert!(matches!(e, CalibrationError::TimeNotIncreasing { sample: 1, .. }));
+        assert!(matches!(
+            e,
+            CalibrationError::TimeNotIncreasing { sample: 1, .. }
+        ));
         let e = CalibrationLog::new(vec![0.0, 1.0], vec![0.0; 3], vec![], 1, 0).unwrap_err();
         assert!(e.to_string().contains("accelerometer readings"));
     }

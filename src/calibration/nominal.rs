@@ -38,41 +38,49 @@ pub struct NominalArray {
     pub gyros: Vec<NominalGyro>,
 }
 
+/// Finite and above zero.
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
 impl NominalArray {
-    /// Check what the calibration relies on: at least one accelerometer, finite positive
-    /// ranges, gyro axes that are a rotation (to 1e-6).
+    /// Check what the calibration relies on: at least one accelerometer and one gyro
+    /// triad, finite positive ranges, gyro axes that are a rotation (to 1e-6).
     pub(crate) fn check(&self) -> Result<(), CalibrationError> {
         if self.accelerometers.is_empty() {
             return Err(CalibrationError::Nominal("no accelerometers".into()));
         }
+        if self.gyros.is_empty() {
+            return Err(CalibrationError::NoGyro);
+        }
         for (i, a) in self.accelerometers.iter().enumerate() {
             if a.position.iter().any(|x| !x.is_finite()) {
-                return Err(CalibrationError::Nominal(format!("a{}: position is not finite", i + 1)));
+                return Err(CalibrationError::Nominal(format!(
+                    "a{}: position is not finite",
+                    i + 1
+                )));
             }
-            if let Some(r) = a.range {
-                if !(r.is_finite() && r > 0.0) {
-                    return Err(CalibrationError::Nominal(format!(
-                        "a{}: range must be finite and positive, got {r}",
-                        i + 1
-                    )));
-                }
+            if let Some(r) = a.range.filter(|r| !positive(*r)) {
+                return Err(CalibrationError::Nominal(format!(
+                    "a{}: range must be finite and positive, got {r}",
+                    i + 1
+                )));
             }
         }
         for (j, g) in self.gyros.iter().enumerate() {
             let err = (g.axes * g.axes.transpose() - Matrix3::identity()).amax();
-            if !(err <= 1e-6) || !(g.axes.determinant() > 0.0) {
+            let rotation = err <= 1e-6 && g.axes.determinant() > 0.0;
+            if !rotation {
                 return Err(CalibrationError::Nominal(format!(
                     "g{}: axes must be a rotation (orthonormal rows, determinant +1)",
                     j + 1
                 )));
             }
-            if let Some(r) = g.range {
-                if !(r.is_finite() && r > 0.0) {
-                    return Err(CalibrationError::Nominal(format!(
-                        "g{}: range must be finite and positive, got {r}",
-                        j + 1
-                    )));
-                }
+            if let Some(r) = g.range.filter(|r| !positive(*r)) {
+                return Err(CalibrationError::Nominal(format!(
+                    "g{}: range must be finite and positive, got {r}",
+                    j + 1
+                )));
             }
         }
         Ok(())
@@ -82,7 +90,11 @@ impl NominalArray {
     /// the chips' axes.
     pub(crate) fn params(&self) -> Params {
         Params {
-            k: self.accelerometers.iter().map(|a| a.axis.into_inner()).collect(),
+            k: self
+                .accelerometers
+                .iter()
+                .map(|a| a.axis.into_inner())
+                .collect(),
             b: vec![0.0; self.accelerometers.len()],
             r: self.accelerometers.iter().map(|a| a.position).collect(),
             g: self.gyros.iter().map(|g| g.axes).collect(),

@@ -65,7 +65,13 @@ impl Sums {
     /// The finished equations, the upper triangle copied from the lower.
     fn finish(self) -> Normal {
         let d = self.dim;
-        let s = Mat::from_fn(d, d, |r, c| if r >= c { self.s[c * d + r] } else { self.s[r * d + c] });
+        let s = Mat::from_fn(d, d, |r, c| {
+            if r >= c {
+                self.s[c * d + r]
+            } else {
+                self.s[r * d + c]
+            }
+        });
         Normal {
             s,
             g: self.g,
@@ -122,8 +128,17 @@ fn add_sample<const Q: usize>(rows: &[Row<Q>], acc: &mut Sums, block: &mut Block
             }
         }
     }
+    // a nuisance direction the sample cannot see (without a gyro, the rate of a sample at
+    // rest) has no information and nothing to eliminate: a ridge of 1e-12 of the trace
+    // keeps the factor finite without moving the rest
+    let ridge = 1e-12 * v.trace() / Q as f64;
+    for d in 0..Q {
+        v[(d, d)] += ridge;
+    }
     let Some(chol) = v.cholesky() else { return };
-    let Some(l_inv) = chol.l().try_inverse() else { return };
+    let Some(l_inv) = chol.l().try_inverse() else {
+        return;
+    };
     let z_gn = l_inv * gn;
     for r in rows {
         let z = l_inv * r.by_nuisance;
@@ -225,7 +240,8 @@ fn window_rows_of(
         params[3] = (base + 3, sc);
         rows.push(Row {
             e: (y - p.k[i].dot(f) - p.b[i]) * sc,
-            by_nuisance: SVector::<f64, 2>::new(p.k[i].dot(&e1), p.k[i].dot(&e2)) * (pr.gravity * sc),
+            by_nuisance: SVector::<f64, 2>::new(p.k[i].dot(&e1), p.k[i].dot(&e2))
+                * (pr.gravity * sc),
             params,
             len: 4,
         });
@@ -319,7 +335,12 @@ pub(crate) fn sample_information(
 
 /// The reduced information of one window at rest of `count` samples with gravity `f`,
 /// its readings as the model predicts them.
-pub(crate) fn window_information(p: &Params, pr: &Problem, f: &nalgebra::Vector3<f64>, count: usize) -> Mat<f64> {
+pub(crate) fn window_information(
+    p: &Params,
+    pr: &Problem,
+    f: &nalgebra::Vector3<f64>,
+    count: usize,
+) -> Mat<f64> {
     let dim = p.dim();
     let n = pr.accels();
     let mut acc = Sums::zeros(dim);

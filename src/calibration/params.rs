@@ -73,8 +73,8 @@ impl Params {
         v
     }
 
-    /// Parameters of the same shape as `self` from a flat vector.
-    pub fn from_flat_like(&self, v: &[f64]) -> Self {
+    /// Parameters of the same shape as `self` with the values of a flat vector.
+    pub fn with_flat(&self, v: &[f64]) -> Self {
         let n = self.accels();
         let mut out = self.clone();
         for i in 0..n {
@@ -97,7 +97,7 @@ impl Params {
         for (x, d) in v.iter_mut().zip(step) {
             *x += d;
         }
-        self.from_flat_like(&v)
+        self.with_flat(&v)
     }
 
     /// The same body described in a frame rotated by `q` (vectors `x ↦ q x`): gains and
@@ -164,7 +164,10 @@ mod tests {
         Params {
             k: vec![Vector3::new(1.0, 0.01, -0.02), Vector3::new(0.0, 0.99, 0.0)],
             b: vec![0.1, -0.2],
-            r: vec![Vector3::new(0.01, 0.02, 0.03), Vector3::new(-0.01, 0.0, 0.002)],
+            r: vec![
+                Vector3::new(0.01, 0.02, 0.03),
+                Vector3::new(-0.01, 0.0, 0.002),
+            ],
             g: vec![Matrix3::new(1.0, 0.1, 0.2, 0.3, 1.1, 0.4, 0.5, 0.6, 0.9)],
             c: vec![Vector3::new(0.01, 0.02, 0.03)],
         }
@@ -176,7 +179,7 @@ mod tests {
         let v = p.to_flat();
         assert_eq!(v.len(), p.dim());
         assert_eq!(v.len(), 2 * 7 + 12);
-        assert_eq!(p.from_flat_like(&v), p);
+        assert_eq!(p.with_flat(&v), p);
         assert_eq!(v[Params::accel_base(1) + 3], -0.2);
         assert_eq!(v[Params::gyro_base(2, 0) + 3], 0.3); // G row 1, column 0
         assert_eq!(v[Params::gyro_base(2, 0) + 11], 0.03);

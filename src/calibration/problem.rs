@@ -84,7 +84,12 @@ pub(crate) fn moving_cost(p: &Params, pr: &Problem, s: usize, x: &Nuisance) -> f
 }
 
 /// The normal equations of one moving sample's nuisance: `(JᵀJ, Jᵀe, ½ eᵀe)`.
-fn moving_normal(p: &Params, pr: &Problem, s: usize, x: &Nuisance) -> (SMatrix<f64, 9, 9>, Nuisance, f64) {
+fn moving_normal(
+    p: &Params,
+    pr: &Problem,
+    s: usize,
+    x: &Nuisance,
+) -> (SMatrix<f64, 9, 9>, Nuisance, f64) {
     let n = pr.accels();
     let w = rate(x);
     let wm = centripetal_matrix(&w);
@@ -120,7 +125,12 @@ fn moving_normal(p: &Params, pr: &Problem, s: usize, x: &Nuisance) -> (SMatrix<f
 /// The rate the gyros of sample `s` read at parameters `p`, by least squares over the
 /// channels within range (clipped channels at their reading, a lower bound of the rate,
 /// when the others leave a direction unseen); `None` without gyros.
-pub(crate) fn gyro_rate(p: &Params, pr: &Problem, s: usize, all_channels: bool) -> Option<Vector3<f64>> {
+pub(crate) fn gyro_rate(
+    p: &Params,
+    pr: &Problem,
+    s: usize,
+    all_channels: bool,
+) -> Option<Vector3<f64>> {
     if p.gyros() == 0 {
         return None;
     }
@@ -140,13 +150,22 @@ pub(crate) fn gyro_rate(p: &Params, pr: &Problem, s: usize, all_channels: bool) 
     // a direction no valid channel sees: start from every channel instead
     let eig = h.symmetric_eigenvalues();
     if eig.min() < 1e-9 * eig.max() {
-        return if all_channels { None } else { gyro_rate(p, pr, s, true) };
+        return if all_channels {
+            None
+        } else {
+            gyro_rate(p, pr, s, true)
+        };
     }
     Some(chol.solve(&r))
 }
 
 /// `f` and `ω̇` by weighted least squares at a given rate `w` (the gyro-aided solve).
-pub(crate) fn linear_part(p: &Params, pr: &Problem, s: usize, w: &Vector3<f64>) -> Option<Nuisance> {
+pub(crate) fn linear_part(
+    p: &Params,
+    pr: &Problem,
+    s: usize,
+    w: &Vector3<f64>,
+) -> Option<Nuisance> {
     let wm = centripetal_matrix(w);
     let mut x = Nuisance::zeros();
     x.fixed_rows_mut::<3>(6).copy_from(w);
@@ -170,7 +189,12 @@ pub(crate) fn linear_part(p: &Params, pr: &Problem, s: usize, w: &Vector3<f64>) 
 
 /// The nuisance of moving sample `s` at parameters `p`, by damped Gauss–Newton from `start`
 /// (or from the gyros' rate); `None` when the readings within range cannot determine it.
-pub(crate) fn solve_moving(p: &Params, pr: &Problem, s: usize, start: Option<&Nuisance>) -> Option<Nuisance> {
+pub(crate) fn solve_moving(
+    p: &Params,
+    pr: &Problem,
+    s: usize,
+    start: Option<&Nuisance>,
+) -> Option<Nuisance> {
     let mut x = match start {
         Some(x) => *x,
         None => {
@@ -205,7 +229,11 @@ pub(crate) fn solve_moving(p: &Params, pr: &Problem, s: usize, start: Option<&Nu
 
 /// Two unit vectors orthogonal to `u` and to each other.
 pub(crate) fn tangent_basis(u: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let pick = if u.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let pick = if u.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let e1 = u.cross(&pick).normalize();
     let e2 = u.cross(&e1);
     (e1, e2)
@@ -213,10 +241,17 @@ pub(crate) fn tangent_basis(u: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
 
 /// The gravity vector of window `w` at parameters `p`: `|f| = g` and the window's mean
 /// readings fitted by least squares, from `start` (or from the unconstrained fit).
-pub(crate) fn solve_window(p: &Params, pr: &Problem, w: usize, start: Option<&Vector3<f64>>) -> Vector3<f64> {
+pub(crate) fn solve_window(
+    p: &Params,
+    pr: &Problem,
+    w: usize,
+    start: Option<&Vector3<f64>>,
+) -> Vector3<f64> {
     let win = &pr.windows[w];
     let n = pr.accels();
-    let valid: Vec<bool> = (0..n).map(|i| pr.accel_valid(i, win.accel_mean[i])).collect();
+    let valid: Vec<bool> = (0..n)
+        .map(|i| pr.accel_valid(i, win.accel_mean[i]))
+        .collect();
     let mut f = match start {
         Some(f) => *f,
         None => {
@@ -270,7 +305,10 @@ pub(crate) fn solve_all(p: &Params, pr: &Problem, start: Option<&Nuisances>) -> 
             solve_moving(p, pr, s, from).or_else(|| from.and_then(|_| solve_moving(p, pr, s, None)))
         })
         .collect();
-    Nuisances { window_force, moving }
+    Nuisances {
+        window_force,
+        moving,
+    }
 }
 
 /// The whitened cost `½ Σ e²` of the whole problem at `p` with nuisances `x`.

@@ -90,6 +90,9 @@ pub struct HeldDirection {
     pub description: String,
     /// What would determine it, in words.
     pub remedy: String,
+    /// Whether a motion the log lacks would determine it (otherwise no motion does: the
+    /// layout itself hides it).
+    pub motion_would_fix: bool,
 }
 
 /// A kind of parameter the data leave poorly determined, and what would help.

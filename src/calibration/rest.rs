@@ -60,7 +60,8 @@ impl RestDetection {
     fn validate(&self) -> Result<(), ParameterError> {
         Requirement::Positive.check("rest.window", self.window)?;
         Requirement::AtLeast(1.0).check("rest.factor", self.factor)?;
-        Requirement::Between { min: 0.0, max: 1.0 }.check("rest.quiet_quantile", self.quiet_quantile)?;
+        Requirement::Between { min: 0.0, max: 1.0 }
+            .check("rest.quiet_quantile", self.quiet_quantile)?;
         Requirement::Positive.check("rest.accel_max", self.accel_max)?;
         Requirement::Positive.check("rest.gyro_max", self.gyro_max)?;
         Requirement::NonNegative.check("rest.margin", self.margin)?;
@@ -171,10 +172,8 @@ fn given(log: &CalibrationLog, intervals: &[(f64, f64)]) -> Result<RestSummary, 
         if b <= a + 1 {
             return Err(bad("it holds fewer than two samples of the log"));
         }
-        if let Some(&(_, prev)) = out.last() {
-            if a < prev {
-                return Err(bad("it overlaps the interval before it or comes before it"));
-            }
+        if out.last().is_some_and(|&(_, prev)| a < prev) {
+            return Err(bad("it overlaps the interval before it or comes before it"));
         }
         out.push((a, b));
     }
@@ -205,7 +204,12 @@ fn summary(
 /// The root-mean-square over channels of each channel's standard deviation over the
 /// centred window of `half` samples each side, for every sample (prefix sums: linear in the
 /// log's length).
-fn activity(samples: usize, channels: usize, half: usize, value: impl Fn(usize, usize) -> f64) -> Vec<f64> {
+fn activity(
+    samples: usize,
+    channels: usize,
+    half: usize,
+    value: impl Fn(usize, usize) -> f64,
+) -> Vec<f64> {
     let mut sum = vec![0.0; (samples + 1) * channels];
     let mut sq = vec![0.0; (samples + 1) * channels];
     // each channel is centred on its first value, so that the sums of squares do not
@@ -288,12 +292,21 @@ fn detect(log: &CalibrationLog, d: &RestDetection) -> Result<RestSummary, Calibr
             found: short,
         });
     }
-    Ok(summary(log, intervals, Some(accel_threshold), gyro_threshold))
+    Ok(summary(
+        log,
+        intervals,
+        Some(accel_threshold),
+        gyro_threshold,
+    ))
 }
 
 /// Cut each interval into windows of at most `pose_window` seconds (nearly equal lengths)
 /// and gather their statistics.
-pub(crate) fn rest_windows(log: &CalibrationLog, rest: &RestSummary, pose_window: f64) -> Vec<RestWindow> {
+pub(crate) fn rest_windows(
+    log: &CalibrationLog,
+    rest: &RestSummary,
+    pose_window: f64,
+) -> Vec<RestWindow> {
     let dt = median_interval(log);
     let per = ((pose_window / dt).floor() as usize).max(2);
     let mut out = Vec::new();
@@ -365,11 +378,22 @@ mod tests {
         let noise = |s: usize| ((s * 7919) % 101) as f64 / 101.0 - 0.5;
         let moving = |s: usize| (500..600).contains(&s);
         let accel = (0..n)
-            .map(|s| 9.8 + 0.01 * noise(s) + if moving(s) { 3.0 * (s as f64).sin() } else { 0.0 })
+            .map(|s| {
+                9.8 + 0.01 * noise(s)
+                    + if moving(s) {
+                        3.0 * (s as f64).sin()
+                    } else {
+                        0.0
+                    }
+            })
             .collect();
         let gyro = (0..n)
             .flat_map(|s| {
-                let w = if moving(s) { 2.0 * (s as f64 * 0.3).cos() } else { 0.0 };
+                let w = if moving(s) {
+                    2.0 * (s as f64 * 0.3).cos()
+                } else {
+                    0.0
+                };
                 [0.001 * noise(s + 1), w, 0.001 * noise(s + 2)]
             })
             .collect();
@@ -408,7 +432,10 @@ mod tests {
             pose_window: 1.0,
         };
         let e = rest_intervals(&log, &bad).unwrap_err();
-        assert!(e.to_string().starts_with("interval at rest 1 (5 s to 4 s)"), "{e}");
+        assert!(
+            e.to_string().starts_with("interval at rest 1 (5 s to 4 s)"),
+            "{e}"
+        );
         let outside = RestIntervals::Given {
             intervals: vec![(100.0, 200.0)],
             pose_window: 1.0,
@@ -421,7 +448,9 @@ mod tests {
         let n = 1000;
         let time: Vec<f64> = (0..n).map(|s| s as f64 * 0.01).collect();
         let accel = (0..n).map(|s| 9.8 + 3.0 * (s as f64 * 0.2).sin()).collect();
-        let gyro = (0..n).flat_map(|s| [(s as f64 * 0.1).sin(), 0.5, 0.0]).collect();
+        let gyro = (0..n)
+            .flat_map(|s| [(s as f64 * 0.1).sin(), 0.5, 0.0])
+            .collect();
         let log = CalibrationLog::new(time, accel, gyro, 1, 1).unwrap();
         let e = rest_intervals(&log, &RestIntervals::default()).unwrap_err();
         assert!(matches!(e, CalibrationError::NoRest { .. }), "{e}");

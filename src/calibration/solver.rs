@@ -18,8 +18,8 @@ pub(crate) type Progress<'a> = dyn FnMut(Stage) -> bool + 'a;
 pub enum Stage {
     /// Fitting the starting point (gains at rest, gyro gains, first nuisances).
     Start,
-    /// One Levenberg–Marquardt step: round (1 or 2; the second after the noise in motion
-    /// is re-estimated), iteration, and the cost `½ Σ e²` (whitened).
+    /// One Levenberg–Marquardt step: round (from 1; each later round after the noise in
+    /// motion is re-estimated), iteration, and the cost `½ Σ e²` (whitened).
     Step {
         /// Round of the iteration.
         round: usize,
@@ -37,7 +37,6 @@ pub enum Stage {
 pub(crate) struct Solution {
     pub params: Params,
     pub nuisances: Nuisances,
-    pub normal: Normal,
     pub iterations: usize,
     pub converged: bool,
 }
@@ -82,8 +81,9 @@ pub(crate) fn iterate(
         if !normal.cost.is_finite() {
             return Err(CalibrationError::Diverged("the cost is not finite"));
         }
-        let sp = split(&params, &normal.s, tol)
-            .ok_or(CalibrationError::Diverged("eigen-decomposition of the information"))?;
+        let sp = split(&params, &normal.s, tol).ok_or(CalibrationError::Diverged(
+            "eigen-decomposition of the information",
+        ))?;
         let mut accepted = false;
         for _ in 0..16 {
             let step = step_from(&sp, &normal, damping);
@@ -102,11 +102,13 @@ pub(crate) fn iterate(
                     .fold(0.0, f64::max);
                 params = trial;
                 x = tx;
-                normal = reduced_normal(&params, pr, &x);
                 damping = if damping < 1e-3 { 0.0 } else { damping / 10.0 };
                 accepted = true;
                 if gain <= CONVERGED_GAIN || size < 1e-9 {
                     converged = true;
+                    normal.cost = cost;
+                } else {
+                    normal = reduced_normal(&params, pr, &x);
                 }
                 break;
             }
@@ -130,7 +132,6 @@ pub(crate) fn iterate(
     Ok(Solution {
         params,
         nuisances: x,
-        normal,
         iterations,
         converged,
     })

@@ -6,7 +6,7 @@
 //! [`Tolerances`] entry, so that "σ above 1" means "the data know it worse than the drawing
 //! does".
 
-use super::params::{Params, PER_ACCEL, PER_GYRO};
+use super::params::Params;
 use crate::error::{ParameterError, Requirement};
 use faer::{Mat, Side};
 use nalgebra::{Matrix3, Vector3};
@@ -139,7 +139,9 @@ pub(crate) fn split(p: &Params, s: &Mat<f64>, tol: &Tolerances) -> Option<Split>
     let units = tol.units(p);
     let sd = scaled_information(s, &units);
     let gauges = gauge_basis(p);
-    let gauges_scaled = Mat::from_fn(gauges.nrows(), gauges.ncols(), |a, b| gauges[(a, b)] / units[a]);
+    let gauges_scaled = Mat::from_fn(gauges.nrows(), gauges.ncols(), |a, b| {
+        gauges[(a, b)] / units[a]
+    });
     let z = complement(&gauges_scaled);
     let reduced = z.transpose() * &sd * &z;
     let eig = reduced.self_adjoint_eigen(Side::Lower).ok()?;
@@ -176,7 +178,9 @@ pub(crate) fn gauge_check(p: &Params, s: &Mat<f64>, tol: &Tolerances) -> Option<
     let max = (0..n).map(|k| eig.S()[k].abs()).fold(0.0, f64::max);
     let null: Vec<usize> = (0..n).filter(|&k| eig.S()[k] < 1e-9 * max).collect();
     let gauges = gauge_basis(p);
-    let gs = Mat::from_fn(gauges.nrows(), gauges.ncols(), |a, b| gauges[(a, b)] / units[a]);
+    let gs = Mat::from_fn(gauges.nrows(), gauges.ncols(), |a, b| {
+        gauges[(a, b)] / units[a]
+    });
     let qg = gs.qr().compute_thin_Q();
     let mut nb = Mat::<f64>::zeros(n, null.len());
     for (c, &k) in null.iter().enumerate() {
@@ -191,6 +195,3 @@ pub(crate) fn gauge_check(p: &Params, s: &Mat<f64>, tol: &Tolerances) -> Option<
     let min_cos = sv.iter().take(m).copied().fold(1.0, f64::min);
     Some((null.len(), min_cos))
 }
-
-/// Flat entries per accelerometer and per gyro triad (re-exported for the report).
-pub(crate) const PER: (usize, usize) = (PER_ACCEL, PER_GYRO);

@@ -41,17 +41,30 @@ fn candidates(p: &Params, pr: &Problem) -> Vec<Candidate> {
     for (a, name) in AXES.iter().enumerate() {
         let e = Vector3::ith(a, 1.0);
         for (words, w, wd) in [
-            (format!("turn the array faster about {name}"), e * TURN_RATE, Vector3::zeros()),
-            (format!("accelerate its turns about {name} harder"), Vector3::zeros(), e * TURN_ACCELERATION),
+            (
+                format!("turn the array faster about {name}"),
+                e * TURN_RATE,
+                Vector3::zeros(),
+            ),
+            (
+                format!("accelerate its turns about {name} harder"),
+                Vector3::zeros(),
+                e * TURN_ACCELERATION,
+            ),
         ] {
             let mut x = Nuisance::zeros();
             x.fixed_rows_mut::<3>(0).copy_from(&gravity);
             x.fixed_rows_mut::<3>(3).copy_from(&wd);
             x.fixed_rows_mut::<3>(6).copy_from(&w);
             let wm = centripetal_matrix(&w);
-            let accel: Vec<f64> = (0..p.accels()).map(|i| accel_terms(p, i, &x, &wm).predicted).collect();
-            let gyro: Vec<f64> = (0..3 * p.gyros()).map(|ch| gyro_predicted(p, ch / 3, ch % 3, &w)).collect();
-            let info = sample_information(p, pr, &accel, &gyro, &x) * faer::Scale(DOSE * per_second);
+            let accel: Vec<f64> = (0..p.accels())
+                .map(|i| accel_terms(p, i, &x, &wm).predicted)
+                .collect();
+            let gyro: Vec<f64> = (0..3 * p.gyros())
+                .map(|ch| gyro_predicted(p, ch / 3, ch % 3, &w))
+                .collect();
+            let info =
+                sample_information(p, pr, &accel, &gyro, &x) * faer::Scale(DOSE * per_second);
             out.push(Candidate { words, info });
         }
     }
@@ -93,10 +106,16 @@ fn direction_words(v: &Vector3<f64>) -> String {
 fn describe(p: &Params, v: &[f64], units: &[f64]) -> String {
     let n = p.accels();
     let kind_energy = |range: &dyn Fn(usize) -> bool| -> f64 {
-        (0..v.len()).filter(|&a| range(a)).map(|a| v[a] * v[a]).sum()
+        (0..v.len())
+            .filter(|&a| range(a))
+            .map(|a| v[a] * v[a])
+            .sum()
     };
-    let in_accel = |a: usize, lo: usize, hi: usize| a < PER_ACCEL * n && (lo..hi).contains(&(a % PER_ACCEL));
-    let in_gyro = |a: usize, lo: usize, hi: usize| a >= PER_ACCEL * n && (lo..hi).contains(&((a - PER_ACCEL * n) % PER_GYRO));
+    let in_accel =
+        |a: usize, lo: usize, hi: usize| a < PER_ACCEL * n && (lo..hi).contains(&(a % PER_ACCEL));
+    let in_gyro = |a: usize, lo: usize, hi: usize| {
+        a >= PER_ACCEL * n && (lo..hi).contains(&((a - PER_ACCEL * n) % PER_GYRO))
+    };
     let kinds: [(&str, f64); 5] = [
         ("positions", kind_energy(&|a| in_accel(a, 4, 7))),
         ("gains and axes", kind_energy(&|a| in_accel(a, 0, 3))),
@@ -105,17 +124,27 @@ fn describe(p: &Params, v: &[f64], units: &[f64]) -> String {
         ("gyro biases", kind_energy(&|a| in_gyro(a, 9, 12))),
     ];
     let total: f64 = kinds.iter().map(|k| k.1).sum();
-    let (main, energy) = kinds.iter().fold(("", 0.0), |m, k| if k.1 > m.1 { (k.0, k.1) } else { m });
+    let (main, energy) = kinds
+        .iter()
+        .fold(("", 0.0), |m, k| if k.1 > m.1 { (k.0, k.1) } else { m });
     let share = (100.0 * energy / total).round();
     if main == "positions" {
         let shifts: Vec<Vector3<f64>> = (0..n)
             .map(|i| {
                 let o = Params::accel_base(i) + 4;
-                Vector3::new(v[o] * units[o], v[o + 1] * units[o + 1], v[o + 2] * units[o + 2])
+                Vector3::new(
+                    v[o] * units[o],
+                    v[o + 1] * units[o + 1],
+                    v[o + 2] * units[o + 2],
+                )
             })
             .collect();
         let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &b| shifts[b].norm_squared().total_cmp(&shifts[a].norm_squared()));
+        order.sort_by(|&a, &b| {
+            shifts[b]
+                .norm_squared()
+                .total_cmp(&shifts[a].norm_squared())
+        });
         let all: f64 = shifts.iter().map(|s| s.norm_squared()).sum();
         let mut kept = Vec::new();
         let mut acc = 0.0;
@@ -128,7 +157,10 @@ fn describe(p: &Params, v: &[f64], units: &[f64]) -> String {
         }
         kept.sort_unstable();
         let mean = kept.iter().fold(Vector3::zeros(), |m, &i| m + shifts[i]) / kept.len() as f64;
-        let spread: f64 = kept.iter().map(|&i| (shifts[i] - mean).norm_squared()).sum();
+        let spread: f64 = kept
+            .iter()
+            .map(|&i| (shifts[i] - mean).norm_squared())
+            .sum();
         let own: f64 = kept.iter().map(|&i| shifts[i].norm_squared()).sum();
         if spread <= 0.1 * own {
             format!(
@@ -137,7 +169,10 @@ fn describe(p: &Params, v: &[f64], units: &[f64]) -> String {
                 direction_words(&mean)
             )
         } else {
-            format!("the positions of {} ({share} % of the direction)", sensor_list('a', &kept))
+            format!(
+                "the positions of {} ({share} % of the direction)",
+                sensor_list('a', &kept)
+            )
         }
     } else {
         format!("mostly {main} ({share} % of the direction)")
@@ -150,7 +185,10 @@ fn axis_clusters(p: &Params) -> Vec<Vec<usize>> {
     let mut out: Vec<Vec<usize>> = Vec::new();
     for i in 0..p.accels() {
         let u = p.k[i].normalize();
-        match out.iter_mut().find(|c| p.k[c[0]].normalize().dot(&u).abs() >= cos) {
+        match out
+            .iter_mut()
+            .find(|c| p.k[c[0]].normalize().dot(&u).abs() >= cos)
+        {
             Some(c) => c.push(i),
             None => out.push(vec![i]),
         }
@@ -165,7 +203,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// `Sv` for a flat vector.
 fn apply(s: &Mat<f64>, v: &[f64]) -> Vec<f64> {
-    (0..s.nrows()).map(|r| (0..s.ncols()).map(|c| s[(r, c)] * v[c]).sum()).collect()
+    (0..s.nrows())
+        .map(|r| (0..s.ncols()).map(|c| s[(r, c)] * v[c]).sum())
+        .collect()
 }
 
 /// The held directions of `sp`, described, with the candidate motions that would
@@ -173,14 +213,21 @@ fn apply(s: &Mat<f64>, v: &[f64]) -> Vec<f64> {
 /// when the held directions contain it (the specific force absorbs it: those sensors see
 /// it only through their small misalignments); what remains is described by its largest
 /// parts.
-pub(crate) fn describe_held(p: &Params, pr: &Problem, s: &Mat<f64>, sp: &Split) -> Vec<HeldDirection> {
+pub(crate) fn describe_held(
+    p: &Params,
+    pr: &Problem,
+    s: &Mat<f64>,
+    sp: &Split,
+) -> Vec<HeldDirection> {
     let nh = sp.held.ncols();
     if nh == 0 {
         return Vec::new();
     }
     let dim = sp.held.nrows();
     let sd = scaled_information(s, &sp.units);
-    let held: Vec<Vec<f64>> = (0..nh).map(|c| (0..dim).map(|r| sp.held[(r, c)]).collect()).collect();
+    let held: Vec<Vec<f64>> = (0..nh)
+        .map(|c| (0..dim).map(|r| sp.held[(r, c)]).collect())
+        .collect();
     let in_held = |v: &[f64]| -> Vec<f64> {
         let mut out = vec![0.0; dim];
         for h in &held {
@@ -196,7 +243,9 @@ pub(crate) fn describe_held(p: &Params, pr: &Problem, s: &Mat<f64>, sp: &Split) 
     let mut named: Vec<(Vec<f64>, String, f64)> = Vec::new();
     let mut basis: Vec<Vec<f64>> = Vec::new();
     let gauges = gauge_basis(p);
-    let gauges = Mat::from_fn(dim, gauges.ncols(), |r, c| gauges[(r, c)] / sp.units[r]).qr().compute_thin_Q();
+    let gauges = Mat::from_fn(dim, gauges.ncols(), |r, c| gauges[(r, c)] / sp.units[r])
+        .qr()
+        .compute_thin_Q();
     let without_gauges = |v: &[f64]| -> Vec<f64> {
         let mut out = v.to_vec();
         for c in 0..gauges.ncols() {
@@ -233,8 +282,7 @@ pub(crate) fn describe_held(p: &Params, pr: &Problem, s: &Mat<f64>, sp: &Split) 
             }
             basis.push(w.iter().map(|x| x / wn).collect());
             // σ of the shift (m) if it alone were free: 1/√(vᵀ S v) with v per metre
-            let per_metre: Vec<f64> = v.iter().map(|x| x).copied().collect();
-            let info = dot(&per_metre, &apply(&sd, &per_metre));
+            let info = dot(&v, &apply(&sd, &v));
             let sigma_m = 1.0 / info.max(1e-300).sqrt();
             let words = format!(
                 "a common shift along {name} of the sensors sensing along ±{} ({}), relative to \
@@ -243,7 +291,11 @@ pub(crate) fn describe_held(p: &Params, pr: &Problem, s: &Mat<f64>, sp: &Split) 
                 sensor_list('a', &cluster),
                 sigma_m * 1e3
             );
-            named.push((h, words, sigma_m / sp.units[Params::accel_base(cluster[0]) + 4]));
+            named.push((
+                h,
+                words,
+                sigma_m / sp.units[Params::accel_base(cluster[0]) + 4],
+            ));
         }
     }
     // what the named ones leave of the held space, by its own eigen-directions
@@ -256,12 +308,18 @@ pub(crate) fn describe_held(p: &Params, pr: &Problem, s: &Mat<f64>, sp: &Split) 
         }
         let wn = dot(&w, &w).sqrt();
         if wn > 0.5 && basis.len() + rest.len() < nh {
-            rest.push((w.iter().map(|x| x / wn).collect(), 1.0 / sp.held_info[c].max(1e-300).sqrt()));
+            rest.push((
+                w.iter().map(|x| x / wn).collect(),
+                1.0 / sp.held_info[c].max(1e-300).sqrt(),
+            ));
         }
     }
     let cands = candidates(p, pr);
-    let scaled: Vec<Mat<f64>> = cands.iter().map(|c| scaled_information(&c.info, &sp.units)).collect();
-    let remedy = |h: &[f64]| -> String {
+    let scaled: Vec<Mat<f64>> = cands
+        .iter()
+        .map(|c| scaled_information(&c.info, &sp.units))
+        .collect();
+    let remedy = |h: &[f64]| -> (String, bool) {
         let n2 = dot(h, h);
         let base = dot(h, &apply(&sd, h)) / n2;
         let helps: Vec<&str> = cands
@@ -271,37 +329,51 @@ pub(crate) fn describe_held(p: &Params, pr: &Problem, s: &Mat<f64>, sp: &Split) 
             .map(|(cand, _)| cand.words.as_str())
             .collect();
         if helps.is_empty() {
-            "no motion tried determines it (turning or accelerating about x, y or z, or more \
-             poses at rest): the specific force absorbs it; a reference for it (a measured \
-             position, or sensors pointing other ways) would"
-                .into()
+            (
+                "no motion tried determines it (turning or accelerating about x, y or z, or \
+                 more poses at rest): the specific force absorbs it; a reference for it (a \
+                 measured position, or sensors pointing other ways) would"
+                    .into(),
+                false,
+            )
         } else {
-            helps.join("; or ")
+            (helps.join("; or "), true)
         }
     };
     let mut out: Vec<HeldDirection> = named
         .iter()
-        .map(|(h, words, sigma)| HeldDirection {
-            sigma: *sigma,
-            description: words.clone(),
-            remedy: remedy(h),
+        .map(|(h, words, sigma)| {
+            let (remedy, motion_would_fix) = remedy(h);
+            HeldDirection {
+                sigma: *sigma,
+                description: words.clone(),
+                remedy,
+                motion_would_fix,
+            }
         })
         .collect();
-    out.extend(rest.iter().map(|(h, sigma)| HeldDirection {
-        sigma: *sigma,
-        description: describe(p, h, &sp.units),
-        remedy: remedy(h),
+    out.extend(rest.iter().map(|(h, sigma)| {
+        let (remedy, motion_would_fix) = remedy(h);
+        HeldDirection {
+            sigma: *sigma,
+            description: describe(p, h, &sp.units),
+            remedy,
+            motion_would_fix,
+        }
     }));
     out
 }
 
-/// One kind of parameter: its name, unit tolerance, and the flat indices whose σ it
-/// reports (with the sensor each belongs to).
+/// The σ of every parameter of a kind from a covariance, each with its sensor's name.
+type Sigmas = Box<dyn Fn(&Mat<f64>) -> Vec<(f64, String)>>;
+
+/// One kind of parameter: its name, tolerance, display unit (name, factor from SI) and
+/// its σ's.
 struct Kind {
     what: String,
     tolerance: f64,
     unit: (&'static str, f64),
-    sigma: Box<dyn Fn(&Mat<f64>) -> Vec<(f64, String)>>,
+    sigma: Sigmas,
 }
 
 fn kinds(p: &Params, tol: &Tolerances) -> Vec<Kind> {
@@ -331,7 +403,8 @@ fn kinds(p: &Params, tol: &Tolerances) -> Vec<Kind> {
             (0..n)
                 .map(|i| {
                     let o = Params::accel_base(i);
-                    let tr: f64 = (0..3).map(|c| cov[(o + c, o + c)]).sum::<f64>() / k[i].norm_squared();
+                    let tr: f64 =
+                        (0..3).map(|c| cov[(o + c, o + c)]).sum::<f64>() / k[i].norm_squared();
                     (tr.max(0.0).sqrt(), format!("a{}", i + 1))
                 })
                 .collect()
@@ -377,7 +450,8 @@ fn kinds(p: &Params, tol: &Tolerances) -> Vec<Kind> {
 }
 
 fn worst(list: Vec<(f64, String)>) -> (f64, String) {
-    list.into_iter().fold((0.0, String::new()), |m, x| if x.0 > m.0 { x } else { m })
+    list.into_iter()
+        .fold((0.0, String::new()), |m, x| if x.0 > m.0 { x } else { m })
 }
 
 /// Shrinking a σ by this fraction makes a candidate worth naming.
@@ -406,8 +480,12 @@ pub(crate) fn findings(
         for cand in candidates(p, pr) {
             let mut with = s.clone();
             with += &cand.info;
-            let Some(sp2) = split(p, &with, tol) else { continue };
-            let Some(c2) = covariance(p, &with, &sp2, conditions, 0.0) else { continue };
+            let Some(sp2) = split(p, &with, tol) else {
+                continue;
+            };
+            let Some(c2) = covariance(p, &with, &sp2, conditions, 0.0) else {
+                continue;
+            };
             for (q, k) in ks.iter().enumerate() {
                 let after = worst((k.sigma)(&c2)).0;
                 if needs[q] && after <= (1.0 - WORTH) * base[q].0 {
@@ -425,7 +503,10 @@ pub(crate) fn findings(
                 None => String::new(),
                 Some((best, _)) => format!(
                     "{} (the first: σ {:.3}{u} → {:.3}{u})",
-                    t.iter().map(|x| x.1.as_str()).collect::<Vec<_>>().join("; or "),
+                    t.iter()
+                        .map(|x| x.1.as_str())
+                        .collect::<Vec<_>>()
+                        .join("; or "),
                     sigma * k.unit.1,
                     best * k.unit.1,
                     u = k.unit.0

@@ -28,6 +28,10 @@ pub enum SimError {
     /// The accelerometer array is invalid.
     #[error(transparent)]
     Layout(#[from] LayoutError),
+    /// A simulated calibration log is invalid (feature `design`).
+    #[cfg(feature = "design")]
+    #[error(transparent)]
+    Calibration(#[from] crate::calibration::CalibrationError),
 }
 
 pub(crate) fn check(

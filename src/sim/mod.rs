@@ -58,6 +58,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#[cfg(feature = "design")]
+pub mod calibration;
 mod error;
 pub mod montecarlo;
 mod sampler;

@@ -28,6 +28,8 @@ pub(crate) enum Substream {
     ArrayNoise = 5,
     TriadNoise = 6,
     User = 7,
+    CalibrationTruth = 8,
+    CalibrationNoise = 9,
 }
 
 /// One Monte Carlo trial: the base seed and the trial index, from which all its random draws
