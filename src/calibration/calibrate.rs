@@ -25,13 +25,6 @@ use nalgebra::{Matrix3, Unit, Vector3};
 /// Standard gravity (m/s²), the default of [`CalibrationOptions::gravity`].
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
-/// Rounds of the fit with the noise in motion re-estimated, at most.
-const MAX_NOISE_ROUNDS: usize = 8;
-
-/// The noise in motion has settled when no channel's estimate changes by more than this
-/// fraction between rounds.
-const NOISE_SETTLED: f64 = 0.03;
-
 /// Rates below this (rad/s) barely excite the positions; see
 /// [`CalibrationOptions::min_moving`].
 pub const EXCITING_RATE: f64 = 1.0;
@@ -134,7 +127,7 @@ fn problem<'a>(
     Ok((pr, rest))
 }
 
-/// The starting point: gyro biases and gains at rest, relative gyro gains, nuisances,
+/// The starting point: gyro biases and gains at rest, relative gyro gains, the nuisances,
 /// and the noise in motion they leave.
 fn start(
     nominal: &Params,
@@ -146,7 +139,7 @@ fn start(
     check_orientations(&p, pr)?;
     rest_gains(&mut p, pr, nominal);
     relative_gyro_gains(&mut p, pr);
-    let mut x = solve_all(&p, pr, None);
+    let x = solve_all(&p, pr, None);
     let exciting = x
         .moving
         .iter()
@@ -160,10 +153,8 @@ fn start(
             needed: min_moving,
         });
     }
-    for _ in 0..2 {
-        pr.sigma_motion = motion_sigma(&p, pr, &x);
-        x = solve_all(&p, pr, Some(&x));
-    }
+    pr.sigma_motion = motion_sigma(&p, pr, &x);
+    let x = solve_all(&p, pr, Some(&x));
     Ok((p, x))
 }
 
@@ -220,27 +211,8 @@ pub fn calibrate(
     }
     let (p, x) = start(&p0, &mut pr, options.min_moving)?;
     let tol = &options.tolerances;
-    let mut sol = iterate(p, &pr, x, tol, 1, progress)?;
-    let (mut iterations, mut converged) = (sol.iterations, sol.converged);
-    // the noise in motion and the fit, alternately, until the noise settles: a channel
-    // down-weighted by a poor start would otherwise keep its share of the misfit
-    for round in 2..=MAX_NOISE_ROUNDS {
-        let sigma = motion_sigma(&sol.params, &pr, &sol.nuisances);
-        let change = sigma
-            .iter()
-            .zip(&pr.sigma_motion)
-            .map(|(a, b)| (a / b - 1.0).abs())
-            .fold(0.0, f64::max);
-        pr.sigma_motion = sigma;
-        if change < NOISE_SETTLED {
-            break;
-        }
-        let x = solve_all(&sol.params, &pr, Some(&sol.nuisances));
-        sol = iterate(sol.params, &pr, x, tol, round, progress)?;
-        iterations += sol.iterations;
-        converged &= sol.converged;
-    }
-    let second = sol;
+    let second = iterate(p, &mut pr, x, tol, progress)?;
+    let (iterations, converged) = (second.iterations, second.converged);
     if !progress(Stage::Finish) {
         return Err(CalibrationError::Stopped);
     }

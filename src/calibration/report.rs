@@ -170,9 +170,9 @@ pub struct CalibrationReport {
     pub held: Vec<HeldDirection>,
     /// What the data leave poorly determined.
     pub findings: Vec<Finding>,
-    /// Levenberg–Marquardt iterations, both rounds.
+    /// Levenberg–Marquardt iterations.
     pub iterations: usize,
-    /// Whether both rounds converged.
+    /// Whether the iteration converged.
     pub converged: bool,
 }
 
