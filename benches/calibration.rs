@@ -4,10 +4,10 @@
 //!   MIMU4444 (eight chips, 24 accelerometer axes and 8 gyro triads at ±9.45 mm, ±1 mm),
 //!   62.5 Hz: twenty poses at rest of 24 s with 1 s turns, then 100 s of brisk motion,
 //!   37 431 samples in all. The target: under 3 s on 2 cores.
-//! * `reduced_normal_baseline/...`: the same-run floor of one Gauss–Newton step's
-//!   dominant work, a faer product of a 264 × (9 · 37 431) matrix with its transpose (the
-//!   rank-9 update per sample that the Schur complement accumulates), to read the
-//!   calibration's cost in units of steps.
+//! * `reduced_normal_baseline/m_mt`: the same-run floor of one Gauss–Newton step's
+//!   dominant work, a faer product of a 264 × (9 · moving samples) matrix with its
+//!   transpose (the rank-9 update per moving sample that the Schur complement
+//!   accumulates), to read the calibration's cost in units of steps.
 //!
 //! Inputs are seeded: the array's errors and the noise come from fixed trials.
 
