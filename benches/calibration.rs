@@ -12,18 +12,17 @@
 //! Inputs are seeded: the array's errors and the noise come from fixed trials.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use leverarm::calibration::{
-    CalibrationLog, CalibrationOptions, NominalAccelerometer, NominalArray, NominalGyro, calibrate,
-};
+use leverarm::array::{Accelerometer, GyroTriad, Layout};
+use leverarm::calibration::{CalibrationLog, CalibrationOptions, calibrate};
 use leverarm::sim::Trial;
 use leverarm::sim::calibration::{ArrayErrors, ArrayTruth, CalibrationSession};
-use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::hint::black_box;
 use std::time::Duration;
 
 /// Eight chips at the corners of an 18.9 mm square, alternately on top (axes along the
 /// board's) and bottom (turned 180° about (1, −1, 0)/√2), as the MIMU4444's.
-fn board() -> NominalArray {
+fn board() -> Layout {
     let h = 0.00945;
     let bottom = Matrix3::new(0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
     let mut accelerometers = Vec::new();
@@ -35,21 +34,16 @@ fn board() -> NominalArray {
         let z = if top { 0.001 } else { -0.001 };
         let axes = if top { Matrix3::identity() } else { bottom };
         for m in 0..3 {
-            accelerometers.push(NominalAccelerometer {
-                position: Vector3::new(x, y, z),
-                axis: Unit::new_normalize(axes.row(m).transpose()),
-                range: Some(16.0 * 9.806_65),
-            });
+            let a = Accelerometer::new(Vector3::new(x, y, z), axes.row(m).transpose())
+                .expect("unit axis");
+            accelerometers.push(a.with_range(16.0 * 9.806_65).expect("positive"));
         }
-        gyros.push(NominalGyro {
-            axes,
-            range: Some(2000f64.to_radians()),
-        });
+        let g = GyroTriad::new(axes).expect("a rotation");
+        gyros.push(g.with_range(2000f64.to_radians()).expect("positive"));
     }
-    NominalArray {
-        accelerometers,
-        gyros,
-    }
+    Layout::new(accelerometers)
+        .expect("distinct sensors")
+        .with_gyros(gyros)
 }
 
 /// Twenty orientations spread over the sphere of gravity directions.
@@ -76,7 +70,7 @@ fn session() -> CalibrationSession {
     s
 }
 
-fn log(nominal: &NominalArray) -> CalibrationLog {
+fn log(nominal: &Layout) -> CalibrationLog {
     let truth = ArrayTruth::perturbed(nominal, &ArrayErrors::default(), Trial::new(4444, 0))
         .expect("valid errors");
     session()

@@ -259,6 +259,26 @@ pub enum LayoutError {
         #[source]
         error: ParameterError,
     },
+    /// One gyro triad is invalid (its axes, gain, bias, range, noise or σ).
+    #[error("gyro g{}: {error}", index + 1)]
+    Gyro {
+        /// 0-based index of the triad at fault.
+        index: usize,
+        /// What is wrong with it.
+        #[source]
+        error: ParameterError,
+    },
+    /// A sensor (`a1` …) or gyro triad (`g1` …) gives some of the σ of a calibration but not
+    /// all: they come together.
+    #[error("{sensor}: {given} is given without {missing} (the σ of a calibration come together)")]
+    Incomplete {
+        /// The sensor or triad, by its column name.
+        sensor: String,
+        /// A field that is given.
+        given: &'static str,
+        /// The field that is missing.
+        missing: &'static str,
+    },
     /// Two accelerometers share a position and a sensing axis, so they measure the same thing.
     #[error(
         "sensors {} and {} have the same position and sensing axis",

@@ -9,18 +9,18 @@
 
 #![cfg(all(feature = "design", feature = "sim"))]
 
+use leverarm::array::{Accelerometer, GyroTriad, Layout};
 use leverarm::calibration::{
-    Calibration, CalibrationError, CalibrationLog, CalibrationOptions, NominalAccelerometer,
-    NominalArray, NominalGyro, RestIntervals, calibrate,
+    Calibration, CalibrationError, CalibrationLog, CalibrationOptions, RestIntervals, calibrate,
 };
 use leverarm::sim::Trial;
 use leverarm::sim::calibration::{ArrayErrors, ArrayTruth, CalibrationSession};
-use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use rayon::prelude::*;
 
 /// Four triads at generic points of a 4 cm box, each turned its own way, and two gyro
 /// triads: no two sensing axes parallel, so nothing but the gauges is hidden.
-fn board(gyros: bool) -> NominalArray {
+fn board(gyros: bool) -> Layout {
     let centres = [
         Vector3::new(0.02, 0.015, -0.01),
         Vector3::new(-0.018, 0.02, 0.012),
@@ -36,31 +36,18 @@ fn board(gyros: bool) -> NominalArray {
     let mut accelerometers = Vec::new();
     for (c, t) in centres.iter().zip(&turns) {
         for m in 0..3 {
-            accelerometers.push(NominalAccelerometer {
-                position: *c,
-                axis: Unit::new_normalize(t.matrix().row(m).transpose()),
-                range: None,
-            });
+            accelerometers.push(Accelerometer::new(*c, t.matrix().row(m).transpose()).unwrap());
         }
     }
     let gyros = if gyros {
         vec![
-            NominalGyro {
-                axes: *turns[0].matrix(),
-                range: None,
-            },
-            NominalGyro {
-                axes: *turns[2].matrix(),
-                range: None,
-            },
+            GyroTriad::new(*turns[0].matrix()).unwrap(),
+            GyroTriad::new(*turns[2].matrix()).unwrap(),
         ]
     } else {
         Vec::new()
     };
-    NominalArray {
-        accelerometers,
-        gyros,
-    }
+    Layout::new(accelerometers).unwrap().with_gyros(gyros)
 }
 
 /// The rotation that best turns the directions of `from` onto those of `to`.
@@ -74,11 +61,11 @@ fn procrustes(from: &[Vector3<f64>], to: &[Vector3<f64>]) -> Matrix3<f64> {
 }
 
 /// The truth in the calibration's gauge.
-fn in_gauge(nominal: &NominalArray, truth: &ArrayTruth) -> ArrayTruth {
+fn in_gauge(nominal: &Layout, truth: &ArrayTruth) -> ArrayTruth {
     let axes: Vec<Vector3<f64>> = nominal
-        .accelerometers
+        .sensors()
         .iter()
-        .map(|a| a.axis.into_inner())
+        .map(|a| a.axis().into_inner())
         .collect();
     let q = procrustes(&truth.gains, &axes);
     let mut t = truth.clone();
@@ -88,7 +75,7 @@ fn in_gauge(nominal: &NominalArray, truth: &ArrayTruth) -> ArrayTruth {
     let n = t.positions.len() as f64;
     let centroid = |v: &[Vector3<f64>]| v.iter().fold(Vector3::zeros(), |s, r| s + r) / n;
     let nominal_positions: Vec<Vector3<f64>> =
-        nominal.accelerometers.iter().map(|a| a.position).collect();
+        nominal.sensors().iter().map(|a| *a.position()).collect();
     let shift = centroid(&nominal_positions) - centroid(&t.positions);
     t.positions.iter_mut().for_each(|r| *r += shift);
     t
@@ -98,25 +85,27 @@ fn in_gauge(nominal: &NominalArray, truth: &ArrayTruth) -> ArrayTruth {
 /// axis angles (over the axis σ), gyro gain entries and biases.
 fn normalized_errors(cal: &Calibration, truth: &ArrayTruth) -> Vec<f64> {
     let mut z = Vec::new();
-    for (i, a) in cal.accelerometers.iter().enumerate() {
-        let d = a.position - truth.positions[i];
-        z.extend((0..3).map(|c| d[c] / a.position_std[c]));
-        z.push((a.scale - truth.gains[i].norm()) / a.scale_std);
-        z.push((a.bias - truth.biases[i]) / a.bias_std);
+    for (i, a) in cal.layout.sensors().iter().enumerate() {
+        let u = a.uncertainty().unwrap();
+        let d = a.position() - truth.positions[i];
+        z.extend((0..3).map(|c| d[c] / u.position_std[c]));
+        z.push((a.scale() - truth.gains[i].norm()) / u.scale_std);
+        z.push((a.bias() - truth.biases[i]) / u.bias_std);
         // the axis σ covers both directions across the axis, so the angle over it has a
         // mean square of one
-        let angle = a.axis.cross(&truth.gains[i].normalize()).norm();
-        z.push(angle / a.axis_std);
+        let angle = a.axis().cross(&truth.gains[i].normalize()).norm();
+        z.push(angle / u.axis_std);
     }
-    for (j, g) in cal.gyros.iter().enumerate() {
+    for (j, g) in cal.layout.gyros().iter().enumerate() {
+        let u = g.uncertainty().unwrap();
         z.extend(
-            (g.gain - truth.gyro_gains[j])
-                .component_div(&g.gain_std)
+            (g.gain() - truth.gyro_gains[j])
+                .component_div(&u.gain_std)
                 .iter(),
         );
         z.extend(
-            (g.bias - truth.gyro_biases[j])
-                .component_div(&g.bias_std)
+            (g.bias() - truth.gyro_biases[j])
+                .component_div(&u.bias_std)
                 .iter(),
         );
     }
@@ -124,7 +113,7 @@ fn normalized_errors(cal: &Calibration, truth: &ArrayTruth) -> Vec<f64> {
 }
 
 fn run(
-    nominal: &NominalArray,
+    nominal: &Layout,
     truth: &ArrayTruth,
     session: &CalibrationSession,
     trial: Trial,
@@ -163,11 +152,7 @@ fn recovers_a_perturbed_array_within_its_sigma() {
     assert!(r.held.is_empty(), "nothing else is hidden: {:?}", r.held);
     assert!(r.converged);
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
-    let noise = rms(&cal
-        .accelerometers
-        .iter()
-        .map(|a| a.noise_at_rest)
-        .collect::<Vec<_>>());
+    let noise = rms(&r.noise.accel_at_rest);
     assert!(
         rms(&r.residuals.rest_after) < 1.02 * noise,
         "at rest the model leaves only the noise"
@@ -213,7 +198,7 @@ fn variance_ratios(trials: usize, session: &CalibrationSession) -> [(&'static st
         .map(|t| run(&nominal, &truth, session, Trial::new(77, t as u64)))
         .collect();
     let n = runs.len() as f64;
-    let sensors = nominal.accelerometers.len();
+    let sensors = nominal.sensors().len();
     let ratio = |value: &dyn Fn(&Calibration, usize) -> Vec<f64>,
                  sigma2: &dyn Fn(&Calibration, usize) -> f64| {
         let mut sum = 0.0;
@@ -230,42 +215,43 @@ fn variance_ratios(trials: usize, session: &CalibrationSession) -> [(&'static st
         }
         sum / sensors as f64
     };
+    let a = |c: &Calibration, i: usize| c.layout.sensors()[i].clone();
+    let u = |c: &Calibration, i: usize| *c.layout.sensors()[i].uncertainty().unwrap();
     [
         (
             "positions x",
-            ratio(&|c, i| vec![c.accelerometers[i].position.x], &|c, i| {
-                c.accelerometers[i].position_std.x.powi(2)
+            ratio(&|c, i| vec![a(c, i).position().x], &|c, i| {
+                u(c, i).position_std.x.powi(2)
             }),
         ),
         (
             "positions y",
-            ratio(&|c, i| vec![c.accelerometers[i].position.y], &|c, i| {
-                c.accelerometers[i].position_std.y.powi(2)
+            ratio(&|c, i| vec![a(c, i).position().y], &|c, i| {
+                u(c, i).position_std.y.powi(2)
             }),
         ),
         (
             "positions z",
-            ratio(&|c, i| vec![c.accelerometers[i].position.z], &|c, i| {
-                c.accelerometers[i].position_std.z.powi(2)
+            ratio(&|c, i| vec![a(c, i).position().z], &|c, i| {
+                u(c, i).position_std.z.powi(2)
             }),
         ),
         (
             "axes",
-            ratio(
-                &|c, i| c.accelerometers[i].axis.iter().copied().collect(),
-                &|c, i| c.accelerometers[i].axis_std.powi(2),
-            ),
+            ratio(&|c, i| a(c, i).axis().iter().copied().collect(), &|c, i| {
+                u(c, i).axis_std.powi(2)
+            }),
         ),
         (
             "scales",
-            ratio(&|c, i| vec![c.accelerometers[i].scale], &|c, i| {
-                c.accelerometers[i].scale_std.powi(2)
+            ratio(&|c, i| vec![a(c, i).scale()], &|c, i| {
+                u(c, i).scale_std.powi(2)
             }),
         ),
         (
             "biases",
-            ratio(&|c, i| vec![c.accelerometers[i].bias], &|c, i| {
-                c.accelerometers[i].bias_std.powi(2)
+            ratio(&|c, i| vec![a(c, i).bias()], &|c, i| {
+                u(c, i).bias_std.powi(2)
             }),
         ),
     ]
@@ -297,7 +283,7 @@ fn monte_carlo_variance_within_15_percent_of_the_cramer_rao_bound() {
     }
 }
 
-fn small_log(nominal: &NominalArray, session: &CalibrationSession) -> CalibrationLog {
+fn small_log(nominal: &Layout, session: &CalibrationSession) -> CalibrationLog {
     let truth = ArrayTruth::perturbed(nominal, &ArrayErrors::default(), Trial::new(9, 0)).unwrap();
     session.simulate(nominal, &truth, Trial::new(9, 0)).unwrap()
 }
@@ -361,8 +347,9 @@ fn a_log_too_short_to_excite_the_positions_is_refused() {
 #[test]
 fn a_log_whose_gyros_do_not_match_the_array_is_refused() {
     let nominal = board(true);
-    let mut other = board(true);
-    other.gyros.pop();
+    let mut gyros = board(true).gyros().to_vec();
+    gyros.pop();
+    let other = board(true).with_gyros(gyros);
     let log = small_log(&other, &CalibrationSession::default());
     let e = calibrate(&nominal, &log, &CalibrationOptions::default(), &mut |_| {
         true

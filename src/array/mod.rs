@@ -14,11 +14,13 @@
 
 #[cfg(feature = "std")]
 mod duplicates;
+mod gyro;
 #[cfg(feature = "std")]
 mod presets;
 #[cfg(all(feature = "serde", feature = "std"))]
 mod serde_impl;
 
+pub use gyro::{GyroTriad, GyroUncertainty};
 #[cfg(feature = "std")]
 pub use presets::{Preset, UnknownPreset, config1, config2, tetrahedron, triad};
 
@@ -36,12 +38,43 @@ pub const SAME_POSITION_TOL: f64 = 1e-9;
 /// Two unit axes whose difference (up to sign) is shorter than this count as the same axis.
 pub const SAME_AXIS_TOL: f64 = 1e-9;
 
-/// One single-axis accelerometer: position, unit sensing axis, optional white-noise std.
+/// One single-axis accelerometer: position, unit sensing axis, optional white-noise std,
+/// and its calibration: it reads `scale · uᵀ f_P + bias` (`docs/calibration.md` §1; the
+/// nominal sensor has scale 1 and bias 0), clips at `range`, and may carry the Cramér–Rao
+/// σ of a calibration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Accelerometer {
     position: Vector3<f64>,
     axis: Unit<Vector3<f64>>,
     noise_std: Option<f64>,
+    scale: f64,
+    bias: f64,
+    range: Option<f64>,
+    uncertainty: Option<AccelUncertainty>,
+}
+
+/// The Cramér–Rao σ of a calibrated accelerometer's parameters (`docs/calibration.md` §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct AccelUncertainty {
+    /// σ of each coordinate of the position (m).
+    pub position_std: Vector3<f64>,
+    /// σ of the axis direction (rad, over both directions across the axis).
+    pub axis_std: f64,
+    /// σ of the scale.
+    pub scale_std: f64,
+    /// σ of the bias (m/s²).
+    pub bias_std: f64,
+}
+
+impl AccelUncertainty {
+    fn check(&self) -> Result<(), ParameterError> {
+        Requirement::NonNegative.check_all("position_std", self.position_std.iter().copied())?;
+        Requirement::NonNegative.check("axis_std", self.axis_std)?;
+        Requirement::NonNegative.check("scale_std", self.scale_std)?;
+        Requirement::NonNegative.check("bias_std", self.bias_std)?;
+        Ok(())
+    }
 }
 
 impl Accelerometer {
@@ -71,7 +104,78 @@ impl Accelerometer {
             position,
             axis: Unit::new_unchecked(axis),
             noise_std: None,
+            scale: 1.0,
+            bias: 0.0,
+            range: None,
+            uncertainty: None,
         })
+    }
+
+    /// The same sensor with a calibrated `scale` (finite, positive) and `bias` (m/s²): it
+    /// reads `scale · uᵀ f_P + bias`.
+    ///
+    /// # Errors
+    /// A [`ParameterError`] naming `scale` or `bias`.
+    pub fn with_calibration(mut self, scale: f64, bias: f64) -> Result<Self, ParameterError> {
+        Requirement::Positive.check("scale", scale)?;
+        Requirement::Finite.check("bias", bias)?;
+        self.scale = scale;
+        self.bias = bias;
+        Ok(self)
+    }
+
+    /// The same sensor clipping at `±range` (m/s², finite and positive).
+    ///
+    /// # Errors
+    /// A [`ParameterError`] naming `range`.
+    pub fn with_range(mut self, range: f64) -> Result<Self, ParameterError> {
+        Requirement::Positive.check("range", range)?;
+        self.range = Some(range);
+        Ok(self)
+    }
+
+    /// The same sensor with the σ of a calibration.
+    ///
+    /// # Errors
+    /// A [`ParameterError`] naming the negative or non-finite field.
+    pub fn with_uncertainty(
+        mut self,
+        uncertainty: AccelUncertainty,
+    ) -> Result<Self, ParameterError> {
+        uncertainty.check()?;
+        self.uncertainty = Some(uncertainty);
+        Ok(self)
+    }
+
+    /// Scale (1 for a nominal sensor).
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// Bias (m/s², 0 for a nominal sensor).
+    pub fn bias(&self) -> f64 {
+        self.bias
+    }
+
+    /// The magnitude its readings clip at (m/s²), if known.
+    pub fn range(&self) -> Option<f64> {
+        self.range
+    }
+
+    /// The σ of its calibration, if it has one.
+    pub fn uncertainty(&self) -> Option<&AccelUncertainty> {
+        self.uncertainty.as_ref()
+    }
+
+    /// Whether it has the nominal scale 1 and bias 0.
+    pub fn is_nominal(&self) -> bool {
+        self.scale == 1.0 && self.bias == 0.0
+    }
+
+    /// The reading of a unit-scale, zero-bias sensor that a raw `reading` of this one
+    /// stands for, `(reading − bias) / scale` (m/s²).
+    pub fn corrected(&self, reading: f64) -> f64 {
+        (reading - self.bias) / self.scale
     }
 
     /// The same sensor with its own white-noise standard deviation `std` (m/s²); it takes
@@ -111,7 +215,9 @@ impl Accelerometer {
         Self {
             position: rotation * self.position,
             axis: Unit::new_normalize(rotation * self.axis.into_inner()),
-            noise_std: self.noise_std,
+            // the position σ are per coordinate and do not turn with it
+            uncertainty: None,
+            ..self.clone()
         }
     }
 
@@ -242,6 +348,7 @@ fn first_duplicate_all_pairs(sensors: &[Accelerometer]) -> Option<(usize, usize)
 )]
 pub struct Layout {
     sensors: Vec<Accelerometer>,
+    gyros: Vec<GyroTriad>,
 }
 
 #[cfg(feature = "std")]
@@ -253,7 +360,28 @@ impl Layout {
     /// the same position with the same sensing axis (up to sign).
     pub fn new(sensors: Vec<Accelerometer>) -> Result<Self, LayoutError> {
         check_collection(&sensors)?;
-        Ok(Self { sensors })
+        Ok(Self {
+            sensors,
+            gyros: Vec::new(),
+        })
+    }
+
+    /// This layout with the gyro triads `gyros` (`g1`, `g2`, … in order), replacing any it
+    /// had.
+    pub fn with_gyros(mut self, gyros: Vec<GyroTriad>) -> Self {
+        self.gyros = gyros;
+        self
+    }
+
+    /// The gyro triads (empty for a layout of accelerometers only).
+    pub fn gyros(&self) -> &[GyroTriad] {
+        &self.gyros
+    }
+
+    /// Whether every accelerometer has the nominal scale and bias (its readings need no
+    /// correction).
+    pub fn is_nominal(&self) -> bool {
+        self.sensors.iter().all(Accelerometer::is_nominal)
     }
 
     /// A layout from positions (m) and sensing axes (any non-zero length), sensor `i` being
@@ -292,6 +420,7 @@ impl Layout {
     pub fn rotated(&self, rotation: &Rotation3<f64>) -> Self {
         Self {
             sensors: self.sensors.iter().map(|s| s.rotated(rotation)).collect(),
+            gyros: self.gyros.iter().map(|g| g.rotated(rotation)).collect(),
         }
     }
 
@@ -311,7 +440,10 @@ impl Layout {
                     .map_err(|error| LayoutError::Sensor { index, error })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { sensors })
+        Ok(Self {
+            sensors,
+            gyros: self.gyros.clone(),
+        })
     }
 
     /// Append the sensors of `other` after this layout's (e.g. to combine triads).
@@ -321,7 +453,9 @@ impl Layout {
     pub fn concat(&self, other: &Layout) -> Result<Self, LayoutError> {
         let mut sensors = self.sensors.clone();
         sensors.extend(other.sensors.iter().cloned());
-        Self::new(sensors)
+        let mut gyros = self.gyros.clone();
+        gyros.extend(other.gyros.iter().cloned());
+        Ok(Self::new(sensors)?.with_gyros(gyros))
     }
 
     /// The largest distance of a sensor from the reference point (m), the layout's size

@@ -5,22 +5,22 @@ use super::covariance::{covariance, gauge_conditions};
 use super::error::CalibrationError;
 use super::init::{check_orientations, gyro_biases, procrustes, relative_gyro_gains, rest_gains};
 use super::log::CalibrationLog;
-use super::nominal::NominalArray;
+use super::nominal;
 use super::normal::reduced_normal;
 use super::params::Params;
 use super::problem::{Nuisances, Problem, solve_all};
 use super::report::{
-    CalibratedAccelerometer, CalibratedGyro, Calibration, CalibrationReport, Closure, Gauge,
-    Residuals, SampleCounts,
+    Calibration, CalibrationReport, Closure, Gauge, Noise, Residuals, SampleCounts,
 };
 use super::residuals::{motion_sigma, moving_rms, rest_rms};
 use super::rest::{RestIntervals, noise_at_rest, rest_intervals, rest_windows};
 use super::solver::{Stage, iterate};
 use super::subspace::{Tolerances, gauge_check, split};
 use super::sufficiency::{describe_held, findings};
+use crate::array::{AccelUncertainty, Accelerometer, GyroTriad, GyroUncertainty, Layout};
 use crate::error::{ParameterError, Requirement};
 use faer::Mat;
-use nalgebra::{Matrix3, Unit, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// Standard gravity (m/s²), the default of [`CalibrationOptions::gravity`].
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
@@ -70,21 +70,21 @@ impl CalibrationOptions {
 
 /// Build the problem: rest windows, moving samples, noise at rest.
 fn problem<'a>(
-    nominal: &NominalArray,
+    layout: &Layout,
     log: &'a CalibrationLog,
     options: &CalibrationOptions,
 ) -> Result<(Problem<'a>, super::rest::RestSummary), CalibrationError> {
-    if log.accels() != nominal.accelerometers.len() {
+    if log.accels() != layout.sensors().len() {
         return Err(CalibrationError::Shape {
             what: "accelerometer columns (one per accelerometer of the layout)",
-            expected: nominal.accelerometers.len(),
+            expected: layout.sensors().len(),
             got: log.accels(),
         });
     }
-    if log.gyros() != nominal.gyros.len() {
+    if log.gyros() != layout.gyros().len() {
         return Err(CalibrationError::Shape {
             what: "gyro triads (three columns each, one triad per gyro of the layout)",
-            expected: nominal.gyros.len(),
+            expected: layout.gyros().len(),
             got: log.gyros(),
         });
     }
@@ -110,15 +110,15 @@ fn problem<'a>(
         log,
         windows,
         moving,
-        accel_range: nominal
-            .accelerometers
+        accel_range: layout
+            .sensors()
             .iter()
-            .map(|a| a.range.unwrap_or(f64::INFINITY))
+            .map(|a| a.range().unwrap_or(f64::INFINITY))
             .collect(),
-        gyro_range: nominal
-            .gyros
+        gyro_range: layout
+            .gyros()
             .iter()
-            .map(|g| g.range.unwrap_or(f64::INFINITY))
+            .map(|g| g.range().unwrap_or(f64::INFINITY))
             .collect(),
         gravity: options.gravity,
         sigma_motion: sigma_rest.clone(),
@@ -187,7 +187,10 @@ fn fix_gauges(
     (p, scale, scale_std)
 }
 
-/// Calibrate the array `nominal` from its own `log` (`docs/calibration.md`).
+/// Calibrate the array `layout` (its nominal geometry, or an earlier calibration to start
+/// from) from its own `log` (`docs/calibration.md`): the calibrated layout, whose
+/// accelerometers and gyro triads carry their scales, biases, gains and the σ of each, and
+/// the report.
 ///
 /// `progress` hears of every stage and step; returning `false` stops the calibration with
 /// [`CalibrationError::Stopped`].
@@ -197,15 +200,15 @@ fn fix_gauges(
 /// array, no interval at rest, too few orientations at rest, too little motion, a bad
 /// option, or an iteration that diverged.
 pub fn calibrate(
-    nominal: &NominalArray,
+    layout: &Layout,
     log: &CalibrationLog,
     options: &CalibrationOptions,
     progress: &mut dyn FnMut(Stage) -> bool,
 ) -> Result<Calibration, CalibrationError> {
     options.validate()?;
-    nominal.check()?;
-    let p0 = nominal.params();
-    let (mut pr, rest) = problem(nominal, log, options)?;
+    nominal::check(layout)?;
+    let p0 = nominal::params(layout);
+    let (mut pr, rest) = problem(layout, log, options)?;
     if !progress(Stage::Start) {
         return Err(CalibrationError::Stopped);
     }
@@ -265,6 +268,7 @@ pub fn calibrate(
         },
         rest,
         residuals,
+        noise: noise_report(&pr),
         closure,
         gauges,
         null_space,
@@ -273,7 +277,22 @@ pub fn calibrate(
         iterations,
         converged,
     };
-    Ok(assemble(&p, &pr, &cov, report))
+    assemble(layout, &p, &pr, &cov, report)
+}
+
+fn noise_report(pr: &Problem) -> Noise {
+    let n = pr.accels();
+    let triads = |v: &[f64]| {
+        (0..pr.gyro_range.len())
+            .map(|j| Vector3::from_fn(|m, _| v[n + 3 * j + m]))
+            .collect()
+    };
+    Noise {
+        accel_at_rest: pr.sigma_rest[..n].to_vec(),
+        accel_in_motion: pr.sigma_motion[..n].to_vec(),
+        gyro_at_rest: triads(&pr.sigma_rest),
+        gyro_in_motion: triads(&pr.sigma_motion),
+    }
 }
 
 fn count_clipped(pr: &Problem) -> usize {
@@ -328,49 +347,71 @@ fn block_std(cov: &Mat<f64>, o: usize, n: usize) -> Vec<f64> {
         .collect()
 }
 
-fn assemble(p: &Params, pr: &Problem, cov: &Mat<f64>, report: CalibrationReport) -> Calibration {
+/// The calibrated layout: each sensor with its parameters, its noise at rest and the σ of
+/// its calibration.
+fn assemble(
+    nominal: &Layout,
+    p: &Params,
+    pr: &Problem,
+    cov: &Mat<f64>,
+    report: CalibrationReport,
+) -> Result<Calibration, CalibrationError> {
     let n = p.accels();
-    let accelerometers = (0..n)
-        .map(|i| {
-            let o = Params::accel_base(i);
-            let s = p.k[i].norm();
-            let u = p.k[i] / s;
-            let ck = Matrix3::from_fn(|a, b| cov[(o + a, o + b)]);
-            let proj = Matrix3::identity() - u * u.transpose();
-            let axis_var = (proj * ck * proj).trace() / (s * s);
-            let r = block_std(cov, o + 4, 3);
-            CalibratedAccelerometer {
-                position: p.r[i],
-                position_std: Vector3::new(r[0], r[1], r[2]),
-                axis: Unit::new_unchecked(u),
-                axis_std: axis_var.max(0.0).sqrt(),
-                scale: s,
-                scale_std: (u.transpose() * ck * u)[(0, 0)].max(0.0).sqrt(),
-                bias: p.b[i],
-                bias_std: cov[(o + 3, o + 3)].max(0.0).sqrt(),
-                noise_at_rest: pr.sigma_rest[i],
-                noise_in_motion: pr.sigma_motion[i],
-            }
-        })
-        .collect();
-    let gyros = (0..p.gyros())
-        .map(|j| {
-            let o = Params::gyro_base(n, j);
-            let g = block_std(cov, o, 12);
-            let ch = |m: usize| n + 3 * j + m;
-            CalibratedGyro {
-                gain: p.g[j],
-                gain_std: Matrix3::from_row_slice(&g[..9]),
-                bias: p.c[j],
-                bias_std: Vector3::new(g[9], g[10], g[11]),
-                noise_at_rest: Vector3::from_fn(|m, _| pr.sigma_rest[ch(m)]),
-                noise_in_motion: Vector3::from_fn(|m, _| pr.sigma_motion[ch(m)]),
-            }
-        })
-        .collect();
-    Calibration {
-        accelerometers,
-        gyros,
-        report,
+    let invalid = |what: String| CalibrationError::Invalid(what);
+    let mut sensors = Vec::with_capacity(n);
+    for i in 0..n {
+        let o = Params::accel_base(i);
+        let s = p.k[i].norm();
+        let u = p.k[i] / s;
+        let ck = Matrix3::from_fn(|a, b| cov[(o + a, o + b)]);
+        let proj = Matrix3::identity() - u * u.transpose();
+        let axis_var = (proj * ck * proj).trace() / (s * s);
+        let r = block_std(cov, o + 4, 3);
+        let uncertainty = AccelUncertainty {
+            position_std: Vector3::new(r[0], r[1], r[2]),
+            axis_std: axis_var.max(0.0).sqrt(),
+            scale_std: (u.transpose() * ck * u)[(0, 0)].max(0.0).sqrt(),
+            bias_std: cov[(o + 3, o + 3)].max(0.0).sqrt(),
+        };
+        let mut a = Accelerometer::new(p.r[i], u)
+            .and_then(|a| a.with_noise_std(pr.sigma_rest[i]))
+            .and_then(|a| a.with_calibration(s, p.b[i]))
+            .and_then(|a| a.with_uncertainty(uncertainty))
+            .map_err(|e| invalid(format!("a{}: {e}", i + 1)))?;
+        if let Some(range) = nominal.sensors()[i].range() {
+            a = a
+                .with_range(range)
+                .map_err(|e| invalid(format!("a{}: {e}", i + 1)))?;
+        }
+        sensors.push(a);
     }
+    let mut gyros = Vec::with_capacity(p.gyros());
+    for (j, nominal_gyro) in nominal.gyros().iter().enumerate() {
+        let o = Params::gyro_base(n, j);
+        let g = block_std(cov, o, 12);
+        let noise = (0..3)
+            .map(|m| pr.sigma_rest[n + 3 * j + m].powi(2))
+            .sum::<f64>()
+            / 3.0;
+        let mut t = GyroTriad::new(*nominal_gyro.axes().matrix())
+            .and_then(|t| t.with_calibration(p.g[j], p.c[j]))
+            .and_then(|t| t.with_noise_std(noise.sqrt()))
+            .and_then(|t| {
+                t.with_uncertainty(GyroUncertainty {
+                    gain_std: Matrix3::from_row_slice(&g[..9]),
+                    bias_std: Vector3::new(g[9], g[10], g[11]),
+                })
+            })
+            .map_err(|e| invalid(format!("g{}: {e}", j + 1)))?;
+        if let Some(range) = nominal_gyro.range() {
+            t = t
+                .with_range(range)
+                .map_err(|e| invalid(format!("g{}: {e}", j + 1)))?;
+        }
+        gyros.push(t);
+    }
+    let layout = Layout::new(sensors)
+        .map_err(|e| invalid(format!("{e}")))?
+        .with_gyros(gyros);
+    Ok(Calibration { layout, report })
 }

@@ -126,6 +126,9 @@ pub enum CalibrationError {
     /// The iteration stopped on a non-finite value or a singular system, naming where.
     #[error("the calibration diverged: {0}")]
     Diverged(&'static str),
+    /// The fit ended on parameters that do not make a valid layout (a sensor's, named).
+    #[error("the calibration ended on an invalid layout: {0}")]
+    Invalid(String),
     /// The calibration was stopped by its caller (e.g. Ctrl-C).
     #[error("the calibration was stopped")]
     Stopped,

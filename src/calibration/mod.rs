@@ -19,12 +19,14 @@
 //! nominal values, in words), and which motion would determine the weak ones better.
 //!
 //! ```no_run
-//! use leverarm::calibration::{CalibrationLog, CalibrationOptions, NominalArray, calibrate};
-//! # fn get() -> (NominalArray, CalibrationLog) { unimplemented!() }
-//! let (nominal, log) = get();
+//! use leverarm::array::Layout;
+//! use leverarm::calibration::{CalibrationLog, CalibrationOptions, calibrate};
+//! # fn get() -> (Layout, CalibrationLog) { unimplemented!() }
+//! let (nominal, log) = get(); // a layout with its gyros, and a log of its readings
 //! let cal = calibrate(&nominal, &log, &CalibrationOptions::default(), &mut |_| true)?;
-//! for (i, a) in cal.accelerometers.iter().enumerate() {
-//!     println!("a{}: {:?} ± {:?} m", i + 1, a.position, a.position_std);
+//! for (i, a) in cal.layout.sensors().iter().enumerate() {
+//!     let sigma = a.uncertainty().map(|u| u.position_std);
+//!     println!("a{}: {:?} ± {:?} m", i + 1, a.position(), sigma);
 //! }
 //! # Ok::<(), leverarm::calibration::CalibrationError>(())
 //! ```
@@ -50,10 +52,9 @@ mod sufficiency;
 pub use calibrate::{CalibrationOptions, EXCITING_RATE, STANDARD_GRAVITY, calibrate};
 pub use error::CalibrationError;
 pub use log::CalibrationLog;
-pub use nominal::{NominalAccelerometer, NominalArray, NominalGyro};
 pub use report::{
-    CalibratedAccelerometer, CalibratedGyro, Calibration, CalibrationReport, Closure, Finding,
-    Gauge, HeldDirection, Residuals, SampleCounts,
+    Calibration, CalibrationReport, Closure, Finding, Gauge, HeldDirection, Noise, Residuals,
+    SampleCounts,
 };
 pub use rest::{RestDetection, RestIntervals, RestSummary};
 pub use solver::Stage;

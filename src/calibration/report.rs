@@ -2,54 +2,8 @@
 //! and after, the gauges and held directions, and what the data leave poorly determined.
 
 use super::rest::RestSummary;
-use nalgebra::{Matrix3, Unit, Vector3};
-
-/// One accelerometer as calibrated: it reads `scale · axisᵀ a(position) + bias`.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[non_exhaustive]
-pub struct CalibratedAccelerometer {
-    /// Position (m, body frame).
-    pub position: Vector3<f64>,
-    /// Cramér–Rao σ of each coordinate of the position (m).
-    pub position_std: Vector3<f64>,
-    /// Unit sensing axis.
-    pub axis: Unit<Vector3<f64>>,
-    /// Cramér–Rao σ of the axis direction (rad, the root of the variance summed over the
-    /// two directions across the axis).
-    pub axis_std: f64,
-    /// Scale (reading per m/s² along the axis).
-    pub scale: f64,
-    /// Cramér–Rao σ of the scale.
-    pub scale_std: f64,
-    /// Bias (m/s²).
-    pub bias: f64,
-    /// Cramér–Rao σ of the bias (m/s²).
-    pub bias_std: f64,
-    /// White-noise std of the reading at rest (m/s²).
-    pub noise_at_rest: f64,
-    /// Residual std of the reading in motion, what the model leaves (m/s²).
-    pub noise_in_motion: f64,
-}
-
-/// One gyro triad as calibrated: it reads `gain · ω + bias` in its chip's axes.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[non_exhaustive]
-pub struct CalibratedGyro {
-    /// Gain and misalignment (rows: the chip's channels).
-    pub gain: Matrix3<f64>,
-    /// Cramér–Rao σ of each entry of the gain.
-    pub gain_std: Matrix3<f64>,
-    /// Bias (rad/s).
-    pub bias: Vector3<f64>,
-    /// Cramér–Rao σ of the bias (rad/s).
-    pub bias_std: Vector3<f64>,
-    /// White-noise std of each channel at rest (rad/s).
-    pub noise_at_rest: Vector3<f64>,
-    /// Residual std of each channel in motion (rad/s).
-    pub noise_in_motion: Vector3<f64>,
-}
+use crate::array::Layout;
+use nalgebra::Vector3;
 
 /// Root-mean-square residual of each accelerometer (m/s²), with the nominal parameters and
 /// with the calibrated ones, at rest and in motion (`NaN` where a sensor had no reading).
@@ -147,6 +101,21 @@ pub struct SampleCounts {
     pub clipped: usize,
 }
 
+/// The noise of every channel, at rest (white) and in motion (what the model leaves).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[non_exhaustive]
+pub struct Noise {
+    /// Each accelerometer at rest (m/s²).
+    pub accel_at_rest: Vec<f64>,
+    /// Each accelerometer in motion (m/s²).
+    pub accel_in_motion: Vec<f64>,
+    /// Each gyro channel at rest (rad/s), three per triad.
+    pub gyro_at_rest: Vec<Vector3<f64>>,
+    /// Each gyro channel in motion (rad/s).
+    pub gyro_in_motion: Vec<Vector3<f64>>,
+}
+
 /// Everything a calibration reports besides the parameters.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
@@ -158,6 +127,8 @@ pub struct CalibrationReport {
     pub samples: SampleCounts,
     /// Residuals per accelerometer, before and after.
     pub residuals: Residuals,
+    /// Noise per channel.
+    pub noise: Noise,
     /// Tilt closure between poses.
     pub closure: Closure,
     /// How each gauge was fixed.
@@ -178,13 +149,12 @@ pub struct CalibrationReport {
 
 /// A calibrated array and its report.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[non_exhaustive]
 pub struct Calibration {
-    /// The accelerometers, in the order of the nominal array.
-    pub accelerometers: Vec<CalibratedAccelerometer>,
-    /// The gyro triads, in order.
-    pub gyros: Vec<CalibratedGyro>,
+    /// The calibrated layout, in the order of the nominal one: every accelerometer with its
+    /// position, axis, scale, bias, noise at rest and their σ; every gyro triad with its
+    /// gain, bias, noise at rest and their σ.
+    pub layout: Layout,
     /// What the calibration found.
     pub report: CalibrationReport,
 }

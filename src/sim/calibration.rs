@@ -7,7 +7,8 @@
 
 use super::error::{SimError, check};
 use super::montecarlo::{Substream, Trial};
-use crate::calibration::{CalibrationLog, NominalArray};
+use crate::array::Layout;
+use crate::calibration::CalibrationLog;
 use crate::error::Requirement;
 use crate::kinematics::transfer_to_point;
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
@@ -66,18 +67,20 @@ impl Default for ArrayErrors {
 }
 
 impl ArrayTruth {
-    /// The nominal array itself: unit gains, zero biases, the chips' axes as gyro gains.
-    pub fn nominal(nominal: &NominalArray) -> Self {
+    /// The array as `layout` states it: its scales times its axes as gains, its biases,
+    /// its gyro gains and biases (a nominal layout: unit gains, zero biases, the chips' axes
+    /// as gyro gains).
+    pub fn nominal(layout: &Layout) -> Self {
+        let s = layout.sensors();
         Self {
-            positions: nominal.accelerometers.iter().map(|a| a.position).collect(),
-            gains: nominal
-                .accelerometers
+            positions: s.iter().map(|a| *a.position()).collect(),
+            gains: s
                 .iter()
-                .map(|a| a.axis.into_inner())
+                .map(|a| a.axis().into_inner() * a.scale())
                 .collect(),
-            biases: vec![0.0; nominal.accelerometers.len()],
-            gyro_gains: nominal.gyros.iter().map(|g| g.axes).collect(),
-            gyro_biases: vec![Vector3::zeros(); nominal.gyros.len()],
+            biases: s.iter().map(|a| a.bias()).collect(),
+            gyro_gains: layout.gyros().iter().map(|g| *g.gain()).collect(),
+            gyro_biases: layout.gyros().iter().map(|g| *g.bias()).collect(),
         }
     }
 
@@ -86,7 +89,7 @@ impl ArrayTruth {
     /// # Errors
     /// [`SimError::Parameter`] for a negative or non-finite bound.
     pub fn perturbed(
-        nominal: &NominalArray,
+        nominal: &Layout,
         errors: &ArrayErrors,
         trial: Trial,
     ) -> Result<Self, SimError> {
@@ -276,14 +279,14 @@ impl CalibrationSession {
     }
 
     /// Simulate the session for the array `truth` (the readings of trial `trial`'s noise
-    /// stream), clipping readings at the nominal array's ranges.
+    /// stream), clipping readings at the ranges of `layout`'s sensors.
     ///
     /// # Errors
     /// [`SimError::Parameter`] for a bad session setting; [`SimError::Calibration`] should
     /// the log not validate.
     pub fn simulate(
         &self,
-        nominal: &NominalArray,
+        layout: &Layout,
         truth: &ArrayTruth,
         trial: Trial,
     ) -> Result<CalibrationLog, SimError> {
@@ -313,12 +316,12 @@ impl CalibrationSession {
             for i in 0..n {
                 let a = transfer_to_point(&f, &w, &wd, &truth.positions[i]);
                 let y = truth.gains[i].dot(&a) + truth.biases[i] + accel_noise.sample(&mut rng);
-                let range = nominal.accelerometers[i].range.unwrap_or(f64::INFINITY);
+                let range = layout.sensors()[i].range().unwrap_or(f64::INFINITY);
                 accel.push(y.clamp(-range, range));
             }
             for j in 0..m {
                 let g = truth.gyro_gains[j] * w + truth.gyro_biases[j];
-                let range = nominal.gyros[j].range.unwrap_or(f64::INFINITY);
+                let range = layout.gyros()[j].range().unwrap_or(f64::INFINITY);
                 for c in 0..3 {
                     gyro.push((g[c] + gyro_noise.sample(&mut rng)).clamp(-range, range));
                 }
