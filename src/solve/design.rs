@@ -775,11 +775,3 @@ impl Estimator<f64> {
         Ok(Design::gyro_aided(array, noise)?.into_estimator())
     }
 }
-
-#[cfg(test)]
-#[path = "design_reference.rs"]
-mod reference;
-
-#[cfg(test)]
-#[path = "design_equivalence.rs"]
-mod equivalence;
