@@ -16,10 +16,10 @@ mod common;
 
 use common::{EPS, dd, hcat, range_basis, singular_values};
 use leverarm::Mode;
+use leverarm::SolveError;
 use leverarm::array::{AccelArray, Accelerometer, Layout, config1, config2, tetrahedron};
 use leverarm::model::Regressor;
 use leverarm::solve::{AccelNoise, Design, DesignOptions, Observability};
-use leverarm::SolveError;
 use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -167,7 +167,11 @@ fn check_observability(what: &str, reg: &Regressor, obs: &Observability) {
     match mode {
         Mode::GyroFree => {
             assert_eq!(obs.design_rank, basis.ncols() + observable, "{what}");
-            assert_eq!((obs.force_rank, obs.force_identifiable), (0, false), "{what}");
+            assert_eq!(
+                (obs.force_rank, obs.force_identifiable),
+                (0, false),
+                "{what}"
+            );
             if obs.is_identifiable() {
                 let kappa = s[0] / s[2];
                 let rel = (obs.condition_number / kappa - 1.0).abs();
@@ -268,7 +272,10 @@ fn compare(what: &str, layout: &Layout, noise: &AccelNoise) {
         check_observability(&what, &reg, &obs);
         match Design::new(layout, noise, mode, &DesignOptions::default()) {
             Ok(d) => {
-                assert!(obs.is_identifiable(), "{what}: designed though not identifiable");
+                assert!(
+                    obs.is_identifiable(),
+                    "{what}: designed though not identifiable"
+                );
                 assert_eq!(d.observability(), &obs, "{what}");
                 check_blue(&what, &reg, &d);
             }
@@ -288,7 +295,11 @@ fn generic_layouts_of_6_to_1000_sensors() {
         for rep in 0..if n >= 100 { 2 } else { 6 } {
             let layout = generic(n, &mut rng);
             for (k, noise) in noises(n, &mut rng).iter().enumerate() {
-                compare(&format!("generic N = {n} #{rep}, noise {k}"), &layout, noise);
+                compare(
+                    &format!("generic N = {n} #{rep}, noise {k}"),
+                    &layout,
+                    noise,
+                );
             }
         }
     }
@@ -303,10 +314,19 @@ fn boards_triads_and_presets() {
             compare(&format!("board N = {n}, noise {k}"), &layout, noise);
         }
     }
-    for (l, l2) in [(0.05, None), (0.3, None), (0.05, Some(0.2)), (0.1, Some(0.12))] {
+    for (l, l2) in [
+        (0.05, None),
+        (0.3, None),
+        (0.05, Some(0.2)),
+        (0.1, Some(0.12)),
+    ] {
         let layout = config1_turned(l, l2, &mut rng);
         for (k, noise) in noises(layout.len(), &mut rng).iter().enumerate() {
-            compare(&format!("config1 ({l}, {l2:?}) turned, noise {k}"), &layout, noise);
+            compare(
+                &format!("config1 ({l}, {l2:?}) turned, noise {k}"),
+                &layout,
+                noise,
+            );
         }
     }
     for k in [2, 4, 5, 16] {

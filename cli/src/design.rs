@@ -58,7 +58,7 @@ impl GyroArgs {
     /// Refuse gyro options in a mode that does not use them (`mode` is not fused).
     ///
     /// # Errors
-    /// [`CliError::Option`] naming the first such option.
+    /// [`CliError::option`] naming the first such option.
     pub fn check_unused(&self, mode: ModeArg) -> Result<(), CliError> {
         if mode == ModeArg::Fused {
             return Ok(());
@@ -77,7 +77,7 @@ impl GyroArgs {
     /// none with `--without-gyro`.
     ///
     /// # Errors
-    /// [`CliError::Option`] when neither `--gyro-noise` nor `--without-gyro` is given.
+    /// [`CliError::option`] when neither `--gyro-noise` nor `--without-gyro` is given.
     pub fn triads(&self) -> Result<Vec<GyroTriad>, CliError> {
         if self.without_gyro {
             return Ok(Vec::new());

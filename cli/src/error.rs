@@ -1,6 +1,8 @@
 //! The one error type of the CLI, [`CliError`]: each variant's `Display` is one line that
 //! names the option, file, line, column or sensor at fault, and [`CliError::exit_code`] maps
-//! it to the process exit code (2 for input errors, 1 for the rest).
+//! it to the process exit code (2 for input errors, 1 for the rest). The part every program of
+//! the workspace shares (a bad command line, a result that cannot be produced) is
+//! [`leverarm_tools::Error`].
 
 use leverarm::{LayoutError, Mode, SolveError};
 use std::path::{Path, PathBuf};
@@ -9,18 +11,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum CliError {
-    /// The command line could not be parsed (clap's message, flattened to one line).
-    #[error("{0}")]
-    Usage(String),
-    /// An option value is out of its domain or options contradict each other; `option`
-    /// names the flag (e.g. `--dt`).
-    #[error("{option}: {message}")]
-    Option {
-        /// The option at fault, with its dashes.
-        option: &'static str,
-        /// What is wrong.
-        message: String,
-    },
+    /// The command line (unparsable, or an option out of its domain) or a result that cannot
+    /// be produced (not finite, not serialisable).
+    #[error(transparent)]
+    Common(#[from] leverarm_tools::Error),
     /// An input file cannot be opened or read.
     #[error("cannot read {what} `{}`: {source}", path.display())]
     Read {
@@ -89,9 +83,6 @@ pub enum CliError {
         #[source]
         source: std::io::Error,
     },
-    /// A result cannot be produced (e.g. it is not finite, or cannot be serialised).
-    #[error("{0}")]
-    Compute(String),
 }
 
 impl From<SolveError> for CliError {
@@ -101,26 +92,28 @@ impl From<SolveError> for CliError {
 }
 
 impl CliError {
-    /// A [`CliError::Option`].
+    /// An option value out of its domain, or options that contradict each other: `option`
+    /// names the flag (e.g. `--dt`).
     pub fn option(option: &'static str, message: impl Into<String>) -> Self {
-        CliError::Option {
-            option,
-            message: message.into(),
-        }
+        leverarm_tools::Error::option(option, message).into()
+    }
+
+    /// A result that cannot be produced (e.g. it is not finite).
+    pub fn compute(message: impl Into<String>) -> Self {
+        leverarm_tools::Error::Compute(message.into()).into()
     }
 
     /// The process exit code: 2 for usage and input errors, 1 for the rest.
     pub fn exit_code(&self) -> u8 {
         match self {
-            CliError::Usage(_)
-            | CliError::Option { .. }
-            | CliError::Read { .. }
+            CliError::Common(e) => e.exit_code(),
+            CliError::Read { .. }
             | CliError::LayoutFile { .. }
             | CliError::Layout(_)
             | CliError::Csv { .. } => 2,
             CliError::Solve(SolveError::Factorization { .. }) => 1,
             CliError::Solve(_) => 2,
-            CliError::Factorization { .. } | CliError::Write { .. } | CliError::Compute(_) => 1,
+            CliError::Factorization { .. } | CliError::Write { .. } => 1,
         }
     }
 }
@@ -164,7 +157,8 @@ mod tests {
 
     #[test]
     fn exit_codes() {
-        assert_eq!(CliError::Usage("x".into()).exit_code(), 2);
+        assert_eq!(CliError::option("--x", "bad").exit_code(), 2);
+        assert_eq!(CliError::compute("x").exit_code(), 1);
         assert_eq!(
             CliError::Solve(SolveError::Factorization { stage: "QR" }).exit_code(),
             1

@@ -1,7 +1,6 @@
-//! JSON output: [`to_json`] (the layout of [`crate::json_format`]) and the helpers that shape
-//! library values for it.
+//! JSON output: the helpers that shape library values for [`leverarm_tools::json::pretty`]
+//! (the workspace's JSON layout).
 
-use crate::error::CliError;
 use nalgebra::Vector3;
 
 /// `Some(x)` when `x` is finite, for JSON (which has no infinity or NaN: `None` → `null`).
@@ -17,14 +16,4 @@ pub fn rows(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
 /// A 3-vector as an array, for JSON.
 pub fn arr3(v: &Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
-}
-
-/// [`crate::json_format::pretty`] with its error as a [`CliError::Compute`]: pretty JSON,
-/// arrays of numbers on one line, shortest round-trip numbers. Non-finite numbers become
-/// `null` (JSON has none), so map them to `None` first ([`finite`]) when that matters.
-///
-/// # Errors
-/// [`CliError::Compute`] if `value` cannot be serialised.
-pub fn to_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<String, CliError> {
-    crate::json_format::pretty(value).map_err(CliError::Compute)
 }

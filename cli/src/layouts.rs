@@ -4,10 +4,10 @@
 //! inside their physical ranges ([`crate::options::POSITION`], [`crate::options::ACCEL_STD`]).
 
 use crate::error::CliError;
-use crate::num::Num;
 use crate::options::{ACCEL_STD, ARM, POSITION, parse_preset};
 use crate::text::cap;
 use leverarm::array::{Layout, Preset};
+use leverarm_tools::Num;
 use std::path::{Path, PathBuf};
 
 /// The most characters of a parser's message about a layout file (it may quote the file).
@@ -81,7 +81,7 @@ impl LayoutArgs {
     /// The source these options name.
     ///
     /// # Errors
-    /// [`CliError::Option`] when neither or both are given, or `--preset` lacks `--arm`
+    /// [`CliError::option`] when neither or both are given, or `--preset` lacks `--arm`
     /// (clap already rejects these; this guards hand-built values).
     pub fn source(&self) -> Result<LayoutSource, CliError> {
         match (&self.layout, self.preset, self.arm) {

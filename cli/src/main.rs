@@ -9,9 +9,11 @@
 //! * the shared pieces, one job each: [`options`] (value parsers and the physical range of
 //!   every quantity), [`layouts`] (`--layout FILE | --preset P --arm L`), [`design`]
 //!   (`--mode`, `--accel-noise`), [`csv_in`] (the strict by-name CSV reader), [`output`]
-//!   (outputs that never destroy data, and the CSV writer), [`cleanup`] (temporary files
-//!   removed on SIGINT/SIGTERM), [`json`] and [`json_format`], [`num`] (round-trip numbers), [`text`] (bounded
-//!   quoting of input in messages), [`picture`] (the SVG of a designed layout);
+//!   (outputs that never destroy data, and the CSV writer), [`json`] (JSON values), [`text`]
+//!   (bounded quoting of input in messages), [`picture`] (the SVG of a designed layout);
+//! * what the paper reproduction shares with this program comes from [`leverarm_tools`]: the
+//!   JSON layout, round-trip numbers, the removal of temporary files on SIGINT/SIGTERM, the
+//!   one-line report;
 //! * [`cmd`]: one module per subcommand, each an `Args` struct and a `run` function.
 //!
 //! To add a subcommand: write `cmd/<name>.rs` with `pub struct Args` (clap `Args`, flattening
@@ -32,15 +34,12 @@
 //! Every error is printed as a single line `error: <message>` on stderr (bounded: echoed input
 //! is cut), and no output file is left behind.
 
-mod cleanup;
 mod cmd;
 mod csv_in;
 mod design;
 mod error;
 mod json;
-mod json_format;
 mod layouts;
-mod num;
 mod options;
 mod output;
 mod picture;
@@ -49,7 +48,7 @@ mod text;
 pub use error::CliError;
 
 use clap::{Parser, Subcommand};
-use std::io::Write;
+use leverarm_tools::report;
 use std::process::ExitCode;
 
 /// The most characters of an error message (a last guard: messages cap what they quote).
@@ -101,19 +100,8 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
     }
 }
 
-/// Flatten a message to one line: every line trimmed, empty lines dropped, joined by spaces.
-fn one_line(message: &str) -> String {
-    message
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// clap's error as one line: its first paragraph (the usage and "For more information"
-/// paragraphs dropped), without the leading `error: `, and with a rejected value quoted
-/// within bounds ([`text::quote`]).
+/// clap's error as one line: its first paragraph ([`report::clap_paragraph`]), with a
+/// rejected value quoted within bounds ([`text::quote`]).
 fn clap_message(e: &clap::Error) -> String {
     use clap::error::{ContextKind, ContextValue};
     if let (Some(ContextValue::String(arg)), Some(ContextValue::String(value))) = (
@@ -124,20 +112,14 @@ fn clap_message(e: &clap::Error) -> String {
         return format!(
             "invalid value '{}' for '{arg}': {}",
             text::quote(value),
-            one_line(&why.to_string())
+            report::one_line(&why.to_string())
         );
     }
-    let rendered = e.render().to_string();
-    let first = rendered.split("\n\n").next().unwrap_or_default();
-    let msg = one_line(first);
-    msg.strip_prefix("error:")
-        .map(str::trim_start)
-        .unwrap_or(&msg)
-        .to_owned()
+    report::clap_paragraph(e)
 }
 
 fn main() -> ExitCode {
-    cleanup::install();
+    leverarm_tools::interrupt::install();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -150,22 +132,21 @@ fn main() -> ExitCode {
                     let _ = e.print();
                     ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2))
                 }
-                _ => report(&CliError::Usage(clap_message(&e))),
+                _ => fail(&leverarm_tools::Error::Usage(clap_message(&e)).into()),
             };
         }
     };
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => report(&e),
+        Err(e) => fail(&e),
     }
 }
 
 /// Print `e` as one bounded line on stderr and return its exit code. A stderr that cannot
 /// be written (closed, full) does not change the exit code.
-fn report(e: &CliError) -> ExitCode {
-    let line = text::cap(&one_line(&e.to_string()), MAX_MESSAGE_CHARS);
-    let _ = writeln!(std::io::stderr().lock(), "error: {line}");
-    ExitCode::from(e.exit_code())
+fn fail(e: &CliError) -> ExitCode {
+    let line = text::cap(&report::one_line(&e.to_string()), MAX_MESSAGE_CHARS);
+    report::print(&line, e.exit_code())
 }
 
 #[cfg(test)]

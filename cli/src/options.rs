@@ -6,9 +6,9 @@
 //! as `--omega=-1,2,3` and, with `allow_hyphen_values = true` (every number option of this
 //! CLI has it), as `--omega -1,2,3`.
 
-use crate::num::Num;
 use crate::text::quote;
 use leverarm::array::Preset;
+use leverarm_tools::Num;
 use nalgebra::Vector3;
 
 /// The closed range `[min, max]` of a physical quantity, with its unit for messages.

@@ -1,7 +1,7 @@
 //! Output that never destroys data: [`Output`] and the CSV writer on it, [`CsvOut`].
 //!
 //! * **A regular file** (or a link to one) is written to a temporary file in the target's
-//!   directory, registered for removal on an interruption ([`crate::cleanup`]), and renamed
+//!   directory, registered for removal on an interruption ([`leverarm_tools::interrupt`]), and renamed
 //!   onto the target only by [`Output::finish`], with the permissions (and, where allowed,
 //!   the owner) of the file it replaces; a link stays a link. Dropping an unfinished
 //!   `Output` removes the temporary file and leaves an existing file untouched.
@@ -15,9 +15,9 @@
 //! directory or a dangling link is refused. [`check_space`] refuses an output that would not
 //! fit on its file system.
 
-use crate::cleanup::Pending;
 use crate::error::CliError;
-use crate::num::Num;
+use leverarm_tools::Num;
+use leverarm_tools::interrupt::Pending;
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -92,7 +92,7 @@ impl Output {
     /// An output to `path`, given as `option`, that must not be any of `inputs`.
     ///
     /// # Errors
-    /// [`CliError::Option`] for an output that is one of the inputs, a directory or a
+    /// [`CliError::option`] for an output that is one of the inputs, a directory or a
     /// dangling link; [`CliError::Write`] when the temporary file cannot be created (e.g. the
     /// directory does not exist) or the non-regular file cannot be opened.
     pub fn create(
@@ -302,7 +302,7 @@ pub fn bytes(n: f64) -> String {
 /// store what it is given.
 ///
 /// # Errors
-/// [`CliError::Option`] with the size needed and the space free.
+/// [`CliError::option`] with the size needed and the space free.
 pub fn check_space(
     option: &'static str,
     path: &Path,
@@ -388,12 +388,12 @@ impl CsvOut {
     /// Write one row: `numbers` in the first columns, then `text` cells.
     ///
     /// # Errors
-    /// [`CliError::Compute`] for a non-finite number (nothing of the row is written),
+    /// [`CliError::compute`] for a non-finite number (nothing of the row is written),
     /// [`CliError::Write`].
     pub fn row(&mut self, numbers: &[f64], text: &[&str]) -> Result<(), CliError> {
         if let Some(k) = numbers.iter().position(|v| !v.is_finite()) {
             let column = self.header.get(k).map_or("?", String::as_str);
-            return Err(CliError::Compute(format!(
+            return Err(CliError::compute(format!(
                 "output row {}, column `{column}`: the value {} is not finite; nothing \
                  was written",
                 self.rows + 1,

@@ -86,11 +86,11 @@ fn problem(amplitude_deg: f64, settings: &Settings) -> Result<ThresholdProblem, 
         Vector3::new(x, y, z),
         Vector3::repeat(settings.gyro_constant_error_deg_s),
     )
-    .map_err(|e| PaperError::Compute(format!("fig. 6: {e}")))
+    .map_err(|e| PaperError::compute(format!("fig. 6: {e}")))
 }
 
 fn simulate(p: &ThresholdProblem, hz: f64) -> Result<Simulated, PaperError> {
-    let err = |e: &dyn std::fmt::Display| PaperError::Compute(format!("fig. 6 at {hz} Hz: {e}"));
+    let err = |e: &dyn std::fmt::Display| PaperError::compute(format!("fig. 6 at {hz} Hz: {e}"));
     let fs = (20.0 * hz).max(20.0);
     let filter = LowPassSpec::new(LPF_ORDER, LPF_CUTOFF_HZ).map_err(|e| err(&e))?;
     let r = *p.lever_arm();

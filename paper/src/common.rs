@@ -20,7 +20,7 @@ use nalgebra::Vector3;
 
 /// A library error in a reproduction stage (the settings are fixed, so this is a bug).
 pub fn internal(stage: &'static str) -> impl Fn(SimError) -> PaperError {
-    move |e| PaperError::Compute(format!("{stage}: {e}"))
+    move |e| PaperError::compute(format!("{stage}: {e}"))
 }
 
 /// The per-sample white-noise std (rad/s) of a gyro of noise density `density_deg`

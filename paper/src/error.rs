@@ -1,5 +1,7 @@
 //! The error type of the reproduction, [`PaperError`]: one line naming the option or file at
-//! fault; exit code 2 for a bad option, 1 for the rest.
+//! fault; exit code 2 for a bad option, 1 for the rest. The part every program of the
+//! workspace shares (a bad command line, a result that cannot be produced) is
+//! [`leverarm_tools::Error`].
 
 use leverarm::{LayoutError, ParameterError, SolveError};
 use std::path::PathBuf;
@@ -8,17 +10,10 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PaperError {
-    /// The command line could not be parsed (clap's message, flattened to one line).
-    #[error("{0}")]
-    Usage(String),
-    /// An option value is out of its domain; `option` names the flag.
-    #[error("{option}: {message}")]
-    Option {
-        /// The option at fault, with its dashes.
-        option: &'static str,
-        /// What is wrong.
-        message: String,
-    },
+    /// The command line (unparsable, or an option out of its domain) or a figure or number
+    /// that cannot be produced (with the fixed settings, a bug).
+    #[error(transparent)]
+    Common(#[from] leverarm_tools::Error),
     /// An output file or directory cannot be written.
     #[error("cannot write `{}`: {source}", path.display())]
     Write {
@@ -28,35 +23,37 @@ pub enum PaperError {
         #[source]
         source: std::io::Error,
     },
-    /// A figure or number cannot be produced (with the fixed settings, a bug).
-    #[error("{0}")]
-    Compute(String),
 }
 
 impl From<SolveError> for PaperError {
     fn from(e: SolveError) -> Self {
-        PaperError::Compute(format!("estimator design: {e}"))
+        PaperError::compute(format!("estimator design: {e}"))
     }
 }
 
 impl From<ParameterError> for PaperError {
     fn from(e: ParameterError) -> Self {
-        PaperError::Compute(format!("parameter: {e}"))
+        PaperError::compute(format!("parameter: {e}"))
     }
 }
 
 impl From<LayoutError> for PaperError {
     fn from(e: LayoutError) -> Self {
-        PaperError::Compute(format!("layout: {e}"))
+        PaperError::compute(format!("layout: {e}"))
     }
 }
 
 impl PaperError {
+    /// A figure or number that cannot be produced.
+    pub fn compute(message: impl Into<String>) -> Self {
+        leverarm_tools::Error::Compute(message.into()).into()
+    }
+
     /// The process exit code: 2 for usage and option errors, 1 for the rest.
     pub fn exit_code(&self) -> u8 {
         match self {
-            PaperError::Usage(_) | PaperError::Option { .. } => 2,
-            PaperError::Write { .. } | PaperError::Compute(_) => 1,
+            PaperError::Common(e) => e.exit_code(),
+            PaperError::Write { .. } => 1,
         }
     }
 }

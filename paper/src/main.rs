@@ -36,15 +36,8 @@
 
 mod attitude;
 mod centripetal;
-mod cleanup;
 mod common;
 mod error;
-mod json;
-// the command line's formatting rules, shared as source files (they depend on nothing of it)
-#[path = "../../cli/src/json_format.rs"]
-mod json_format;
-#[path = "../../cli/src/num.rs"]
-mod num;
 mod plot;
 mod ramps;
 mod ratio;
@@ -55,8 +48,9 @@ mod vibration;
 pub use error::PaperError;
 
 use clap::Parser;
-use cleanup::Pending;
 use common::Progress;
+use leverarm_tools::interrupt::Pending;
+use leverarm_tools::report;
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -203,20 +197,21 @@ impl Settings {
     /// The settings `args` ask for.
     ///
     /// # Errors
-    /// [`PaperError::Option`] for fewer than 200 trials without `--quick`.
+    /// an option error for fewer than 200 trials without `--quick`.
     pub fn from_args(args: &Args) -> Result<Self, PaperError> {
         if args.quick {
             return Ok(Self::quick(args.seed, args.trials.unwrap_or(QUICK_TRIALS)));
         }
         let trials = args.trials.unwrap_or(DEFAULT_TRIALS);
         if trials < DEFAULT_TRIALS {
-            return Err(PaperError::Option {
-                option: "--trials",
-                message: format!(
+            return Err(leverarm_tools::Error::option(
+                "--trials",
+                format!(
                     "a reproduction needs at least {DEFAULT_TRIALS} trials, got {trials} \
                      (use --quick for a smaller run)"
                 ),
-            });
+            )
+            .into());
         }
         Ok(Self::full(args.seed, trials))
     }
@@ -458,8 +453,8 @@ impl Staging {
 /// Run the reproduction.
 ///
 /// # Errors
-/// [`PaperError::Option`] for too few trials, [`PaperError::Write`] when `--out` cannot be
-/// written (checked before any computation), [`PaperError::Compute`] if a figure cannot be
+/// an option error for too few trials, [`PaperError::Write`] when `--out` cannot be
+/// written (checked before any computation), [`PaperError::compute`] if a figure cannot be
 /// drawn.
 pub fn run(args: &Args) -> Result<(), PaperError> {
     let settings = Settings::from_args(args)?;
@@ -501,18 +496,8 @@ pub fn run(args: &Args) -> Result<(), PaperError> {
         .map_err(write_error(PathBuf::from("stdout")))
 }
 
-/// Flatten a message to one line: every line trimmed, empty lines dropped, joined by spaces.
-fn one_line(message: &str) -> String {
-    message
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
 fn main() -> ExitCode {
-    cleanup::install();
+    leverarm_tools::interrupt::install();
     let args = match Args::try_parse() {
         Ok(a) => a,
         Err(e) => {
@@ -521,30 +506,19 @@ fn main() -> ExitCode {
                 let _ = e.print();
                 return ExitCode::SUCCESS;
             }
-            let rendered = e.render().to_string();
-            let first = rendered.split("\n\n").next().unwrap_or_default();
-            let msg = one_line(first);
-            let msg = msg
-                .strip_prefix("error:")
-                .map_or(msg.as_str(), str::trim_start);
-            return report(&PaperError::Usage(msg.to_owned()));
+            return fail(&leverarm_tools::Error::Usage(report::clap_paragraph(&e)).into());
         }
     };
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => report(&e),
+        Err(e) => fail(&e),
     }
 }
 
 /// Print `e` as one line on stderr (a stderr that cannot be written does not matter) and
 /// return its exit code.
-fn report(e: &PaperError) -> ExitCode {
-    let _ = writeln!(
-        std::io::stderr().lock(),
-        "error: {}",
-        one_line(&e.to_string())
-    );
-    ExitCode::from(e.exit_code())
+fn fail(e: &PaperError) -> ExitCode {
+    report::print(&report::one_line(&e.to_string()), e.exit_code())
 }
 
 #[cfg(test)]

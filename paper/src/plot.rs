@@ -187,14 +187,14 @@ pub const GREY: RGBColor = RGBColor(120, 120, 120);
 /// Draw `panels` on a `grid` (rows, columns) under `title` in an SVG of `size` pixels.
 ///
 /// # Errors
-/// [`PaperError::Compute`] if plotters fails (it does not for finite data).
+/// [`PaperError::compute`] if plotters fails (it does not for finite data).
 pub fn render(
     title: &str,
     size: (u32, u32),
     grid: (usize, usize),
     panels: &[Panel],
 ) -> Result<String, PaperError> {
-    let fail = |e: String| PaperError::Compute(format!("cannot draw `{title}`: {e}"));
+    let fail = |e: String| PaperError::compute(format!("cannot draw `{title}`: {e}"));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();

@@ -20,8 +20,8 @@ use super::ramps::{At650, Ramps, SingleRun};
 use super::ratio::Ratio;
 use super::vibration::Fig8;
 use crate::PaperError;
-use crate::json::to_json;
-use crate::num::Num;
+use leverarm_tools::Num;
+use leverarm_tools::json::pretty;
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
@@ -763,7 +763,7 @@ pub fn write(
         settings: s,
         files: FILES.to_vec(),
     };
-    let mut json = to_json(&summary)?;
+    let mut json = pretty(&summary)?;
     json.push('\n');
     let md = markdown(s, &rows, &assumptions, &summary.checks);
     staging.write("summary.json", &json)?;

@@ -2,7 +2,7 @@
 //! [`Num`]), text, or empty cells, written through `csv::Writer` (text is quoted when it
 //! needs it).
 
-use crate::num::Num;
+use leverarm_tools::Num;
 
 /// One cell of a [`Table`].
 #[derive(Debug, Clone, PartialEq)]

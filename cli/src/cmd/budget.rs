@@ -58,13 +58,14 @@
 
 use crate::CliError;
 use crate::design::{DesignArgs, GyroArgs, ModeArg, design_error, fused_design};
-use crate::json::{arr3, finite, rows, to_json};
+use crate::json::{arr3, finite, rows};
 use crate::layouts::{LayoutArgs, LayoutSource, load_layout};
 use crate::options::{DT, GYRO_ERROR, POSITION, RATE};
 use crate::output::Output;
 use leverarm::array::Layout;
 use leverarm::budget::{BudgetInputs, ErrorBudget, FusedBudget, differentiation_variance};
 use leverarm::{Mode, SolveError};
+use leverarm_tools::json::pretty;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -406,7 +407,7 @@ fn check_finite(r: &BudgetReport) -> Result<(), CliError> {
     ];
     for (key, values) in keys {
         if let Some(v) = values.iter().find(|v| !v.is_finite()) {
-            return Err(CliError::Compute(format!(
+            return Err(CliError::compute(format!(
                 "budget: `{key}` is not finite ({v}) for these options; no report was printed"
             )));
         }
@@ -420,7 +421,7 @@ fn check_finite(r: &BudgetReport) -> Result<(), CliError> {
 /// See [`report`]; a failed write.
 pub fn run(args: &Args) -> Result<(), CliError> {
     let r = report(args)?;
-    let json = to_json(&r)?;
+    let json = pretty(&r)?;
     let mut out = Output::stdout();
     out.emit(format_args!("{json}\n"))?;
     out.finish()

@@ -31,7 +31,6 @@ use crate::CliError;
 use crate::csv_in::CsvReader;
 use crate::design::{DesignArgs, ModeArg, reading_columns};
 use crate::layouts::{LayoutArgs, LayoutSource};
-use crate::num::Num;
 use crate::options::{ACCEL_STD, CUTOFF, GYRO_STD, POSITION, SAMPLE_RATE, TIME_CONSTANT};
 use crate::output::{CsvOut, Input, Output};
 use leverarm::array::Layout;
@@ -48,6 +47,7 @@ use leverarm::solve::Estimator;
 use leverarm::stream::{SampleBounds, Stream};
 use leverarm::tangential::{ArraySolved, BuildTangential, DifferentiatedConfig, LowPassOnlyConfig};
 use leverarm::{Mode, SolveError};
+use leverarm_tools::Num;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -222,17 +222,11 @@ pub fn parse_trust_periods(s: &str) -> Result<u32, String> {
 }
 
 fn only(option: &'static str, what: &str) -> CliError {
-    CliError::Option {
-        option,
-        message: format!("only applies to {what}"),
-    }
+    CliError::option(option, format!("only applies to {what}"))
 }
 
 fn option(option: &'static str, e: impl std::fmt::Display) -> CliError {
-    CliError::Option {
-        option,
-        message: e.to_string(),
-    }
+    CliError::option(option, e.to_string())
 }
 
 /// The source of ω̇, resolved from the options.
@@ -283,10 +277,10 @@ impl Args {
                 return Err(only("--accel-noise", "--tangential array"));
             }
         } else if !self.has_layout() {
-            return Err(CliError::Option {
-                option: "--tangential",
-                message: "array needs a layout: --layout FILE or --preset P --arm L".to_owned(),
-            });
+            return Err(CliError::option(
+                "--tangential",
+                "array needs a layout: --layout FILE or --preset P --arm L",
+            ));
         }
         if self.centripetal == CentripetalArg::Mechanical {
             let filtering = "a filtering --centripetal (low-pass, mechanical-low-pass, threshold)";

@@ -15,11 +15,9 @@
 //! input, never each other) before the search starts.
 
 use crate::CliError;
-use crate::cleanup::Interrupts;
 use crate::design::{GyroArgs, ModeArg};
-use crate::json::{arr3, rows, to_json};
+use crate::json::{arr3, rows};
 use crate::layouts::{LayoutSource, load_layout};
-use crate::num::Num;
 use crate::options::{ACCEL_STD, ARM, RATE, parse_finite};
 use crate::output::{Input, Output};
 use crate::picture::layout_svg;
@@ -29,6 +27,9 @@ use leverarm::designer::{
     Axes, Criterion, DesignerError, DesignerMode, DesignerProblem, DesignerResult, Envelope,
     Progress, RunOptions, SensorSpec, Start, Stop,
 };
+use leverarm_tools::Num;
+use leverarm_tools::interrupt::Interrupts;
+use leverarm_tools::json::pretty;
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::io::Write;
@@ -384,7 +385,7 @@ fn designer_error(e: DesignerError, fixed: Option<&Path>) -> CliError {
             None => CliError::Layout(l),
         },
         DesignerError::Solve(s) => CliError::Solve(s),
-        other => CliError::Compute(other.to_string()),
+        other => CliError::compute(other.to_string()),
     }
 }
 
@@ -550,7 +551,7 @@ fn progress_bar() -> indicatif::ProgressBar {
 /// # Errors
 /// Option errors naming the option (a problem that cannot have an identifiable layout, N too
 /// small for the mode), layout-file errors, an output that is an input or the other output,
-/// [`DesignerError::NoFeasibleLayout`] as [`CliError::Compute`] (exit 1), write errors.
+/// [`DesignerError::NoFeasibleLayout`] as [`CliError::compute`] (exit 1), write errors.
 pub fn run(args: &Args) -> Result<(), CliError> {
     let (problem, fixed) = args.problem()?;
     let inputs = args.inputs();
@@ -592,7 +593,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     Interrupts::hard();
     bar.finish_and_clear();
     let result = result.map_err(|e| match e {
-        DesignerError::NoFeasibleLayout { .. } => CliError::Compute(format!(
+        DesignerError::NoFeasibleLayout { .. } => CliError::compute(format!(
             "design: {e}; nothing was written (try more --starts, a larger --envelope, or \
              another --mode)"
         )),
@@ -600,13 +601,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     })?;
 
     let summary = Summary::of(args, fixed, &result);
-    let json = to_json(&summary)?;
+    let json = pretty(&summary)?;
     if !summary.ratio.is_finite() || !summary.criterion_value.is_finite() {
-        return Err(CliError::Compute(
+        return Err(CliError::compute(
             "design: the criterion of the result is not finite; nothing was written".to_owned(),
         ));
     }
-    let layout_json = to_json(&result.layout)?;
+    let layout_json = pretty(&result.layout)?;
     layout_out.emit(format_args!("{layout_json}\n"))?;
     if let Some(out) = &mut svg_out {
         let picture = layout_svg(&result.layout, &problem.envelope);

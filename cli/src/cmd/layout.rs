@@ -5,9 +5,9 @@
 //! JSON. The output reads back with `--layout` to the same layout, bit for bit.
 
 use crate::CliError;
-use crate::json::to_json;
 use crate::layouts::LayoutArgs;
 use crate::output::Output;
+use leverarm_tools::json::pretty;
 
 /// Options of `leverarm layout`.
 #[derive(Debug, Clone, clap::Args)]
@@ -23,7 +23,7 @@ pub struct Args {
 /// Layout errors ([`LayoutArgs::load`]) or a failed write.
 pub fn run(args: &Args) -> Result<(), CliError> {
     let layout = args.layout.load()?;
-    let json = to_json(&layout)?;
+    let json = pretty(&layout)?;
     let mut out = Output::stdout();
     out.emit(format_args!("{json}\n"))?;
     out.finish()

@@ -113,13 +113,11 @@ pub const BYTES_PER_CELL: f64 = 18.0;
 /// The scenario the options name.
 ///
 /// # Errors
-/// [`CliError::Option`] for `--freq` missing with `vibration` or given with a ramp, and for
+/// [`CliError::option`] for `--freq` missing with `vibration` or given with a ramp, and for
 /// `--amplitude` given with a ramp.
 pub fn scenario(args: &Args) -> Result<Scenario, CliError> {
-    let only_vibration = |option: &'static str| CliError::Option {
-        option,
-        message: "only applies to --scenario vibration".to_owned(),
-    };
+    let only_vibration =
+        |option: &'static str| CliError::option(option, "only applies to --scenario vibration");
     match args.scenario {
         ScenarioArg::LowDynamic | ScenarioArg::HighDynamic => {
             if args.freq.is_some() {
@@ -135,10 +133,9 @@ pub fn scenario(args: &Args) -> Result<Scenario, CliError> {
             })
         }
         ScenarioArg::Vibration => {
-            let freq_hz = args.freq.ok_or_else(|| CliError::Option {
-                option: "--freq",
-                message: "required with --scenario vibration".to_owned(),
-            })?;
+            let freq_hz = args
+                .freq
+                .ok_or_else(|| CliError::option("--freq", "required with --scenario vibration"))?;
             Ok(Scenario::Vibration {
                 freq_hz,
                 amplitude_deg: args
@@ -168,10 +165,7 @@ pub fn sim_error(e: SimError) -> CliError {
         SimError::Layout(_) => "--layout",
         _ => "--scenario",
     };
-    CliError::Option {
-        option,
-        message: e.to_string(),
-    }
+    CliError::option(option, e.to_string())
 }
 
 /// The output header for a layout of `n` sensors.
@@ -225,7 +219,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         &format!(
             "{rows} rows of {} numbers at --rate {}",
             header.len(),
-            crate::num::Num(args.rate)
+            leverarm_tools::Num(args.rate)
         ),
     )?;
     let inputs: Vec<Input<'_>> = args

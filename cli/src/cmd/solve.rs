@@ -18,7 +18,7 @@
 //! not observable (no gyro channel in range and the array unable to resolve it). `sign` says
 //! what fixed the sign of ω, which the array alone cannot: `gyro`, `saturated-gyro`,
 //! `previous` or `unresolved` (the estimate may be −ω). Numbers are written in shortest
-//! round-trip form ([`crate::num::Num`]) through [`CsvOut`].
+//! round-trip form ([`leverarm_tools::Num`]) through [`CsvOut`].
 //!
 //! The estimator is designed once; every row is then parsed into reused buffers and applied
 //! with [`leverarm::solve::Estimator::estimate`] or, fused, the

@@ -1,14 +1,16 @@
-//! Interrupted runs leave no temporary file: the paths of the temporary files in flight are
-//! kept in one registry, and on SIGINT, SIGTERM or SIGHUP a watcher thread removes them and
-//! then ends the process as the signal would have (so the shell sees the signal).
+//! Interrupted runs leave nothing behind: the temporary files and directories in flight are
+//! kept in one registry ([`Pending`]), and on SIGINT, SIGTERM or SIGHUP a watcher thread
+//! ([`install`]) removes them and then ends the process as the signal would have (so the
+//! shell sees the signal).
 //!
-//! A file is registered and renamed into place while the registry is locked
-//! ([`Pending::lock`]), so an interruption finds either the temporary file (and removes it)
+//! A path is registered, and renamed into place, while the registry is locked
+//! ([`Pending::lock`]), so an interruption finds either the temporary path (and removes it)
 //! or the finished output (and leaves it).
 //!
-//! A long computation that can stop early with a useful result (the layout designer) asks
-//! for the first SIGINT to be a request instead ([`Interrupts::soft`]): that SIGINT sets a flag
-//! the computation polls, and the next one (or SIGTERM, SIGHUP) ends the process as above.
+//! A long computation that can stop early with a useful result (the layout placement) asks
+//! for the first SIGINT to be a request instead ([`Interrupts::soft`]): that SIGINT sets a
+//! flag the computation polls, and the next one (or SIGTERM, SIGHUP) ends the process as
+//! above.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,13 +35,13 @@ impl Interrupts {
         &CANCEL
     }
 
-    /// SIGINT ends the process again (removing the temporary files).
+    /// SIGINT ends the process again (removing the temporary paths).
     pub fn hard() {
         SOFT.store(false, Ordering::SeqCst);
     }
 }
 
-/// The registry of temporary files to remove on an interruption.
+/// The registry of temporary files and directories to remove on an interruption.
 #[derive(Debug)]
 pub struct Pending(Vec<PathBuf>);
 
@@ -51,7 +53,7 @@ impl Pending {
         PENDING.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Remove `path` on an interruption.
+    /// Remove `path` (a file, or a directory with everything in it) on an interruption.
     pub fn add(&mut self, path: &Path) {
         self.0.push(path.to_path_buf());
     }
@@ -61,9 +63,18 @@ impl Pending {
         self.0.retain(|p| p != path);
     }
 
+    /// Whether `path` is registered.
+    pub fn contains(&self, path: &Path) -> bool {
+        self.0.iter().any(|p| p == path)
+    }
+
     fn remove_all(&mut self) {
         for p in self.0.drain(..) {
-            let _ = std::fs::remove_file(&p);
+            if p.is_dir() {
+                let _ = std::fs::remove_dir_all(&p);
+            } else {
+                let _ = std::fs::remove_file(&p);
+            }
         }
     }
 }
@@ -91,5 +102,20 @@ pub fn install() {
                 std::process::exit(128 + signal);
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_registry_forgets_what_it_is_told_to() {
+        let a = Path::new("/nonexistent/leverarm-tools-a");
+        let mut p = Pending::lock();
+        p.add(a);
+        assert!(p.contains(a));
+        p.remove(a);
+        assert!(!p.contains(a));
     }
 }

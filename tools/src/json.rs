@@ -1,9 +1,9 @@
-//! The layout of this project's JSON ([`pretty`]): objects one key per line with two-space
+//! The layout of the workspace's JSON ([`pretty`]): objects one key per line with two-space
 //! indents, arrays of numbers on one line (`"wdot_std": [0.1, 0.2, 0.3]`), numbers in
-//! serde_json's shortest round-trip form. Shared, as a source file, by the `leverarm` command
-//! line and the paper reproduction (`paper/`), so that their JSON reads alike; it depends on
-//! nothing of either.
+//! serde_json's shortest round-trip form, so that the JSON of the command line and of the
+//! paper reproduction reads alike.
 
+use crate::Error;
 use std::io::Write;
 
 /// Pretty JSON with arrays of numbers on one line (`"wdot_std": [0.1, 0.2, 0.3]`) and objects
@@ -11,17 +11,17 @@ use std::io::Write;
 /// numbers become `null` (JSON has none), so map them to `None` first when that matters.
 ///
 /// # Errors
-/// A message if `value` cannot be serialised.
-pub fn pretty<T: serde::Serialize + ?Sized>(value: &T) -> Result<String, String> {
+/// [`Error::Compute`] if `value` cannot be serialised.
+pub fn pretty<T: serde::Serialize + ?Sized>(value: &T) -> Result<String, Error> {
     let mut buf = Vec::new();
     let mut ser = serde_json::Serializer::with_formatter(&mut buf, InlineArrays::default());
     value
         .serialize(&mut ser)
-        .map_err(|e| format!("cannot serialise JSON: {e}"))?;
-    String::from_utf8(buf).map_err(|e| format!("JSON is not UTF-8: {e}"))
+        .map_err(|e| Error::Compute(format!("cannot serialise JSON: {e}")))?;
+    String::from_utf8(buf).map_err(|e| Error::Compute(format!("JSON is not UTF-8: {e}")))
 }
 
-/// serde_json formatter of [`to_json`]: arrays inline unless they hold objects, objects one
+/// serde_json formatter of [`pretty`]: arrays inline unless they hold objects, objects one
 /// key per line, two-space indents.
 #[derive(Debug, Default)]
 struct InlineArrays {

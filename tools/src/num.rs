@@ -1,6 +1,5 @@
-//! Numbers as text: [`Num`], the shortest form of an `f64` that parses back to the same bits.
-//! Shared, as a source file, with the paper reproduction (`paper/`), so that the CSV of both
-//! read alike; it depends on nothing of the command line.
+//! Numbers as text: [`Num`], the shortest form of an `f64` that parses back to the same bits,
+//! so that the CSV of the command line and of the paper reproduction read alike.
 
 use std::fmt;
 
