@@ -33,9 +33,10 @@
 
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
-use leverarm::Mode;
 use leverarm::array::{Accelerometer, Layout, config1};
-use leverarm::solve::{AccelNoise, Design, Estimate, Estimator, FixedEstimator};
+use leverarm::design::{AccelNoise, Design};
+use leverarm::solve::Mode;
+use leverarm::solve::{Estimate, Estimator, FixedEstimator};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -23,12 +23,13 @@ use leverarm::centripetal::{
     MechanicalConfig, MechanicalLowPassConfig,
 };
 use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
+use leverarm::design::AccelNoise;
 use leverarm::filter::LowPassSpec;
 use leverarm::kinematics::{BodyAxes, level, transfer_to_point};
 use leverarm::model::readings_into;
 use leverarm::motion::{AngularMotion, AngularVibration};
 use leverarm::process::Process;
-use leverarm::solve::{AccelNoise, Estimator};
+use leverarm::solve::Estimator;
 use leverarm::stream::Stream;
 use leverarm::tangential::{ArraySolved, DifferentiatedConfig, TangentialSource};
 use nalgebra::{RealField, Vector3};

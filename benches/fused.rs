@@ -15,10 +15,8 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::{Accelerometer, Layout, tetrahedron};
-use leverarm::solve::{
-    AccelNoise, FixedFusedEstimator, FusedDesign, FusedEstimator, FusedOptions, FusedSolver,
-    GyroTriad,
-};
+use leverarm::design::{AccelNoise, FusedDesign, FusedOptions, GyroTriad};
+use leverarm::solve::{FixedFusedEstimator, FusedEstimator, FusedSolver};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

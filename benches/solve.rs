@@ -15,9 +15,10 @@
 //! std 1e-3 m/s², readings ±50 m/s², rates ±10 rad/s.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use leverarm::Mode;
 use leverarm::array::{Accelerometer, Layout, config1};
-use leverarm::solve::{AccelNoise, Design, Estimator};
+use leverarm::design::{AccelNoise, Design};
+use leverarm::solve::Estimator;
+use leverarm::solve::Mode;
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

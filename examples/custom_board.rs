@@ -14,7 +14,8 @@
 
 use leverarm::array::{AccelArray, Accelerometer};
 use leverarm::budget::{BudgetInputs, ErrorBudget};
-use leverarm::solve::{AccelNoise, Design, DesignOptions, Mode};
+use leverarm::design::{AccelNoise, Design, DesignOptions};
+use leverarm::solve::Mode;
 use nalgebra::{Rotation3, Vector3};
 
 /// Which axes of a chip are populated.

@@ -3,10 +3,10 @@
 //!
 //! Run with `cargo run --example custom_layout`.
 
-use leverarm::Mode;
 use leverarm::array::{Layout, tetrahedron, triad};
 use leverarm::budget::{BudgetInputs, ErrorBudget};
-use leverarm::solve::{AccelNoise, Design, DesignOptions};
+use leverarm::design::{AccelNoise, Design, DesignOptions};
+use leverarm::solve::Mode;
 use nalgebra::{Rotation3, Vector3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -14,10 +14,10 @@
 //! the one of `Criterion::WeightedTheta` with the weights of a lever arm (a few seconds).
 
 use leverarm::array::{Accelerometer, Layout, Preset};
-use leverarm::designer::{
-    Criterion, DesignerMode, DesignerProblem, DesignerResult, Envelope, SensorSpec, Shape,
+use leverarm::design::GyroTriad;
+use leverarm::placement::{
+    Criterion, Envelope, PlacementMode, PlacementProblem, PlacementResult, SensorSpec, Shape,
 };
-use leverarm::solve::GyroTriad;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -62,7 +62,7 @@ fn random_position(shape: &Shape, rng: &mut ChaCha8Rng) -> Vector3<f64> {
 
 /// The best ratio of `RANDOM` random identifiable layouts (`None` if none of `20 RANDOM`
 /// draws was identifiable).
-fn best_random(p: &DesignerProblem, n: usize, seed: u64) -> Option<f64> {
+fn best_random(p: &PlacementProblem, n: usize, seed: u64) -> Option<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut best, mut found) = (f64::INFINITY, 0);
     for _ in 0..20 * RANDOM {
@@ -88,7 +88,7 @@ fn best_random(p: &DesignerProblem, n: usize, seed: u64) -> Option<f64> {
 
 /// The best preset of N sensors fitted to the envelope (configurations 1 and 2 with the
 /// largest inner arm that fits, the tetrahedron on the cube's corners or the ball's surface).
-fn best_preset(p: &DesignerProblem, n: usize) -> Option<f64> {
+fn best_preset(p: &PlacementProblem, n: usize) -> Option<f64> {
     let (arm, tetra) = match p.envelope.shape() {
         Shape::Box { half_extents } => (half_extents.min(), half_extents.min() * 3f64.sqrt()),
         Shape::Ball { radius } => (*radius, *radius),
@@ -119,12 +119,12 @@ fn fused_tables() -> Result<(), Box<dyn std::error::Error>> {
         ("cube", Envelope::cube(L)?, 8),
         ("cube", Envelope::cube(L)?, 12),
     ];
-    let problem = |env: &Envelope, n: usize, mode: DesignerMode| {
-        DesignerProblem::new(SensorSpec::Count(n), env.clone())
+    let problem = |env: &Envelope, n: usize, mode: PlacementMode| {
+        PlacementProblem::new(SensorSpec::Count(n), env.clone())
             .with_mode(mode)
             .with_noise_std(SIGMA)
     };
-    let omega = |r: &DesignerResult| {
+    let omega = |r: &PlacementResult| {
         r.evaluation
             .omega_covariance
             .map_or(f64::NAN, |c| c.trace())
@@ -142,12 +142,12 @@ fn fused_tables() -> Result<(), Box<dyn std::error::Error>> {
     let mut times = Vec::new();
     for (name, env, n) in &cases {
         let t = Instant::now();
-        let aided = problem(env, *n, DesignerMode::GyroAided).run()?;
+        let aided = problem(env, *n, PlacementMode::GyroAided).run()?;
         times.push(t.elapsed().as_secs_f64());
         first.push_str(&format!("| {name}, {n} | {:.4} |", aided.evaluation.ratio));
         for v in speeds {
             let rate = dir * v;
-            let p = problem(env, *n, DesignerMode::fused(rate, gyro));
+            let p = problem(env, *n, PlacementMode::fused(rate, gyro));
             let t = Instant::now();
             let r = p.run()?;
             times.push(t.elapsed().as_secs_f64());
@@ -202,36 +202,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         [a, b, s] => (a, b, Some(s)),
         _ => (6, 24, None),
     };
-    let columns: Vec<(&str, Envelope, DesignerMode)> = vec![
+    let columns: Vec<(&str, Envelope, PlacementMode)> = vec![
         (
             "cube, gyro-free",
             Envelope::cube(L)?,
-            DesignerMode::GyroFree,
+            PlacementMode::GyroFree,
         ),
         (
             "cube, gyro-aided",
             Envelope::cube(L)?,
-            DesignerMode::GyroAided,
+            PlacementMode::GyroAided,
         ),
         (
             "ball, gyro-free",
             Envelope::ball(L)?,
-            DesignerMode::GyroFree,
+            PlacementMode::GyroFree,
         ),
         (
             "ball, gyro-aided",
             Envelope::ball(L)?,
-            DesignerMode::GyroAided,
+            PlacementMode::GyroAided,
         ),
         (
             "board, gyro-aided",
             Envelope::board(L, L)?,
-            DesignerMode::GyroAided,
+            PlacementMode::GyroAided,
         ),
         (
             "two boards, gyro-free",
             Envelope::two_boards(L, L, L)?,
-            DesignerMode::GyroFree,
+            PlacementMode::GyroFree,
         ),
     ];
     let mut ratios = Vec::new();
@@ -241,7 +241,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for n in lo..=hi {
         let (mut row, mut cmp, mut time) = (Vec::new(), Vec::new(), Vec::new());
         for (name, env, mode) in &columns {
-            let mut p = DesignerProblem::new(SensorSpec::Count(n), env.clone())
+            let mut p = PlacementProblem::new(SensorSpec::Count(n), env.clone())
                 .with_mode(*mode)
                 .with_noise_std(SIGMA);
             if let Some(s) = starts {

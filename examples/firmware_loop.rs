@@ -12,10 +12,11 @@
 //! heap and no `std`.
 
 use leverarm::array::config1;
+use leverarm::design::{AccelNoise, Design};
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, Simulation, TriadModel, Trial,
 };
-use leverarm::solve::{AccelNoise, Design, FixedEstimator};
+use leverarm::solve::FixedEstimator;
 use nalgebra::Vector3;
 
 /// What runs on the microcontroller: `no_std`, f32, allocation-free.
@@ -48,9 +49,9 @@ mod device {
         /// The estimator image does not decode or does not validate.
         Image(postcard::Error),
         /// A configuration value is out of range.
-        Parameter(leverarm::ParameterError),
+        Parameter(leverarm::error::ParameterError),
         /// The estimator reads no sensors.
-        Shape(leverarm::ShapeError),
+        Shape(leverarm::error::ShapeError),
     }
 
     impl core::fmt::Display for BootError {
@@ -163,7 +164,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         level.roll.to_degrees(),
         level.pitch.to_degrees(),
         dc_error.norm(),
-        leverarm::centripetal::low_pass_dc_residual(
+        leverarm::rectification::low_pass_dc_residual(
             &leverarm::motion::AngularVibration::from_degrees_hz(10.0, 10.0, 2.0).rate_moments(),
             &r
         )

@@ -3,11 +3,12 @@
 //!
 //! Run with `cargo run --example paper_configurations`.
 
-use leverarm::Mode;
 use leverarm::array::{config1, config2};
 use leverarm::budget::{BudgetInputs, ErrorBudget};
+use leverarm::design::{AccelNoise, Design, DesignOptions};
 use leverarm::model::readings;
-use leverarm::solve::{AccelNoise, Config1ClosedForm, Config2ClosedForm, Design, DesignOptions};
+use leverarm::solve::Mode;
+use leverarm::solve::{Config1ClosedForm, Config2ClosedForm};
 use nalgebra::Vector3;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

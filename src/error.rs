@@ -299,14 +299,14 @@ pub enum SolveError {
     },
     /// The layout cannot give the estimate of this mode: some direction of ω̇ is not
     /// observable, or (gyro-aided) of f, or `[F T]` is short of rank 6 jointly. Carries the
-    /// [`Observability`](crate::solve::Observability) that [`Design::analyse`] reports for
+    /// [`Observability`](crate::design::Observability) that [`Design::analyse`] reports for
     /// the same inputs (boxed to keep the error small).
     ///
-    /// [`Design::analyse`]: crate::solve::Design::analyse
+    /// [`Design::analyse`]: crate::design::Design::analyse
     #[error("{}", not_identifiable_message(observability))]
     NotIdentifiable {
         /// Every rank decided, the observable directions and the mode.
-        observability: Box<crate::solve::Observability>,
+        observability: Box<crate::design::Observability>,
     },
     /// The body rate ω is not identifiable where fused estimation needs it from the
     /// accelerometer array alone: a fused design without a gyro whose array cannot determine
@@ -339,7 +339,7 @@ pub enum SolveError {
 /// The message of [`SolveError::NotIdentifiable`]: which part is not identifiable (ω̇, f, or
 /// the joint `[F T]`), with the observable ranks.
 #[cfg(feature = "design")]
-fn not_identifiable_message(o: &crate::solve::Observability) -> std::string::String {
+fn not_identifiable_message(o: &crate::design::Observability) -> std::string::String {
     use crate::solve::Mode;
     let mode = o.mode;
     if o.observable_rank < 3 {

@@ -24,7 +24,7 @@
 //!
 //! Stacked over N sensors this is linear: `A = F f + T ω̇ + C w(ω) + b + n`
 //! ([`model::Regressor`], [`model::centripetal_vector`]). Two ways to solve it
-//! ([`solve::Design`]):
+//! ([`design::Design`]):
 //!
 //! * **gyro-free**: `f` and the six centripetal products `w` are nuisance parameters,
 //!   projected out; ω̇ is identifiable iff `rank [F C T] = rank [F C] + 3`. Generic layouts need
@@ -54,7 +54,7 @@
 //! |---|---|---|
 //! | — | the `#![no_std]` run-time core: kinematics, the forward model, [`solve::FixedEstimator`], closed forms, filters, every strategy, the sources, the compensator (no allocator; `libm`) | |
 //! | `std` | [`array::Layout`] and presets, [`solve::Estimator`], [`model::Regressor`] | yes |
-//! | `design` | faer: [`solve::Design`], identifiability, [`budget`], the Cramér–Rao bound, the layout [`designer`] | yes |
+//! | `design` | faer: [`design::Design`], identifiability, [`budget`], the Cramér–Rao bound, the layout [`designer`] | yes |
 //! | `serde` | serialisation (the fixed-size estimator also in `no_std` formats such as postcard) | no |
 //! | `sim` | trajectories, sensor error models, a seeded parallel Monte Carlo | no |
 //!
@@ -69,7 +69,8 @@
 //! ```
 //! use leverarm::array::config1;
 //! use leverarm::budget;
-//! use leverarm::solve::{AccelNoise, Config1ClosedForm, Design};
+//! use leverarm::design::{AccelNoise, Design};
+//! use leverarm::solve::Config1ClosedForm;
 //! use nalgebra::Vector3;
 //!
 //! let l = 0.05; // inner lever arm, m
@@ -95,8 +96,8 @@
 //!
 //! ```
 //! use leverarm::array::{Accelerometer, Layout};
-//! use leverarm::solve::{AccelNoise, Design, DesignOptions};
-//! use leverarm::Mode;
+//! use leverarm::design::{AccelNoise, Design, DesignOptions};
+//! use leverarm::solve::Mode;
 //! use nalgebra::Vector3;
 //!
 //! // eight z-axis sensors on a ring cannot see ω̇z, whatever the gyro says
@@ -140,26 +141,22 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 
-pub mod array;
+// The layers, one folder each (ARCHITECTURE.md); their modules are public here, once.
 #[cfg(feature = "design")]
-pub mod budget;
-pub mod centripetal;
-pub mod compensate;
-#[cfg(feature = "design")]
-pub mod designer;
-pub mod error;
-pub mod filter;
-pub mod kinematics;
-mod math;
-pub mod model;
-pub mod motion;
-mod numeric;
-pub mod process;
+mod design_time;
+mod physics;
+mod run_time;
 #[cfg(feature = "sim")]
 pub mod sim;
-pub mod solve;
-pub mod stream;
-pub mod tangential;
+
+#[cfg(feature = "design")]
+pub use design_time::{budget, design, placement, rectification};
+pub use physics::{array, kinematics, model, motion};
+pub use run_time::{centripetal, compensate, filter, process, solve, stream, tangential};
+
+pub mod error;
+mod math;
+mod numeric;
 
 /// The traits a user of the run time needs in scope: `use leverarm::prelude::*;`.
 pub mod prelude {
@@ -169,16 +166,6 @@ pub mod prelude {
     pub use crate::solve::AngularAccelSolver;
     pub use crate::tangential::{BuildTangential, TangentialSource};
 }
-
-pub use centripetal::{CentripetalMode, CentripetalStrategy};
-pub use compensate::LeverArmCompensator;
-pub use error::{LayoutError, ParameterError, ShapeError};
-pub use filter::ButterworthLowPass;
-pub use process::Process;
-#[cfg(feature = "design")]
-pub use solve::SolveError;
-pub use solve::{AngularAccelSolver, Mode};
-pub use stream::Stream;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(all(doctest, feature = "design"))]

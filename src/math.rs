@@ -15,12 +15,6 @@ pub(crate) fn floor(x: f64) -> f64 {
     Float::floor(x)
 }
 
-/// `x.ceil()`.
-#[inline]
-pub(crate) fn ceil(x: f64) -> f64 {
-    Float::ceil(x)
-}
-
 /// `x.sin()`.
 #[inline]
 pub(crate) fn sin(x: f64) -> f64 {

@@ -24,11 +24,13 @@ use leverarm::budget::{
     self, BudgetInputs, ErrorBudget, bias_covariance, bias_effect, differentiation_variance,
     gyro_induced_error, gyro_sensitivity,
 };
+use leverarm::design::{AccelNoise, Design, DesignOptions};
+use leverarm::kinematics::STANDARD_GRAVITY;
 use leverarm::model::centripetal_vector;
 use leverarm::motion::{AngularMotion, ConstantAngularAcceleration};
 use leverarm::process::Process;
-use leverarm::solve::{AccelNoise, Design, DesignOptions, GyroDifferentiator};
-use leverarm::{Mode, kinematics::STANDARD_GRAVITY};
+use leverarm::solve::Mode;
+use leverarm::tangential::GyroDifferentiator;
 use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -9,15 +9,17 @@
 use leverarm::centripetal::{
     BuildCentripetal, CentripetalInput, CentripetalMode, CentripetalStrategy, FrequencyThreshold,
     FrequencyThresholdConfig, FrequencyThresholdState, LowPassConfig, MechanicalConfig,
-    MechanicalLowPass, MechanicalLowPassConfig, SimulationSettings, ThresholdProblem,
-    VibrationShape, low_pass_dc_residual, mechanical_dc_residual, simulate_dc_residual,
-    small_angle_moments, worst_sign_threshold,
+    MechanicalLowPass, MechanicalLowPassConfig, VibrationShape, worst_sign_threshold,
 };
 use leverarm::error::{ParameterError, Requirement};
 use leverarm::filter::{ButterworthLowPass, LowPassSpec};
 use leverarm::kinematics::centripetal;
 use leverarm::motion::{AngularMotion, AngularVibration};
 use leverarm::process::{Guarded, Process};
+use leverarm::rectification::{
+    SimulationSettings, ThresholdProblem, low_pass_dc_residual, mechanical_dc_residual,
+    simulate_dc_residual, small_angle_moments,
+};
 use leverarm::stream::Stream;
 use nalgebra::{RealField, Vector3};
 
@@ -263,7 +265,7 @@ fn last_six_of_16<T: RealField + Copy, C: BuildCentripetal<T>>(
     s: &C,
     v: &AngularVibration,
     fs: f64,
-) -> leverarm::centripetal::SimulatedResidual<<C::Strategy as CentripetalStrategy<T>>::Mode> {
+) -> leverarm::rectification::SimulatedResidual<<C::Strategy as CentripetalStrategy<T>>::Mode> {
     let set = SimulationSettings::new(fs, 10.0 * TAU / v.angular_frequency, 6);
     simulate_dc_residual::<T, C>(s, v, &Vector3::x(), &gyro_error(), &set).unwrap()
 }

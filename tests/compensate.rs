@@ -14,21 +14,23 @@
 use leverarm::array::{Accelerometer, Layout, config1, config2};
 use leverarm::centripetal::{
     BuildCentripetal, CentripetalMode, CentripetalStrategy, FrequencyThresholdConfig,
-    LowPassConfig, MechanicalConfig, MechanicalLowPassConfig, low_pass_dc_residual,
+    LowPassConfig, MechanicalConfig, MechanicalLowPassConfig,
 };
 use leverarm::compensate::{
     CompensatorOutput, CompensatorSample, LeverArmCompensator, SampleStatus, StateOf,
 };
+use leverarm::design::AccelNoise;
 use leverarm::error::ShapeError;
 use leverarm::filter::{ButterworthLowPass, LowPassSpec};
 use leverarm::kinematics::{BodyAxes, centripetal, level};
 use leverarm::motion::AngularVibration;
 use leverarm::process::Process;
+use leverarm::rectification::low_pass_dc_residual;
 use leverarm::sim::Sampling;
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Scenario, SensorModel, SimRun, Simulation, TriadModel, Trial,
 };
-use leverarm::solve::{AccelNoise, Config1ClosedForm, Config2ClosedForm, Estimator};
+use leverarm::solve::{Config1ClosedForm, Config2ClosedForm, Estimator};
 use leverarm::stream::Stream;
 use leverarm::tangential::{
     ArraySolved, BuildTangential, DifferentiatedConfig, LowPassOnlyConfig, TangentialSource,

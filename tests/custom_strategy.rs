@@ -11,13 +11,14 @@ use leverarm::centripetal::{
     MechanicalLowPassConfig,
 };
 use leverarm::compensate::{CompensatorSample, LeverArmCompensator, SampleStatus};
+use leverarm::design::AccelNoise;
 use leverarm::error::{ParameterError, Requirement};
 use leverarm::filter::{ButterworthLowPass, LowPassSpec, LowPassState};
 use leverarm::kinematics::{centripetal, transfer_to_point};
 use leverarm::model::readings;
 use leverarm::motion::{AngularMotion, AngularVibration};
 use leverarm::prelude::*;
-use leverarm::solve::{AccelNoise, Estimator};
+use leverarm::solve::Estimator;
 use leverarm::stream::Stream;
 use leverarm::tangential::ArraySolved;
 use nalgebra::{RealField, Vector3};

@@ -15,11 +15,11 @@
 mod common;
 
 use common::{EPS, dd, hcat, range_basis, singular_values};
-use leverarm::Mode;
-use leverarm::SolveError;
 use leverarm::array::{AccelArray, Accelerometer, Layout, config1, config2, tetrahedron};
+use leverarm::design::{AccelNoise, Design, DesignOptions, Observability};
+use leverarm::error::SolveError;
 use leverarm::model::Regressor;
-use leverarm::solve::{AccelNoise, Design, DesignOptions, Observability};
+use leverarm::solve::Mode;
 use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -146,9 +146,8 @@ fn check_observability(what: &str, reg: &Regressor, obs: &Observability) {
     assert_eq!(obs.nuisance_rank, basis.ncols(), "{what}: nuisance rank");
     assert_eq!(obs.observable_rank, observable, "{what}: observable rank");
     common::assert_orthonormal_split(obs);
-    for k in 0..3 {
+    for (k, &got) in obs.relative_singular_values.iter().enumerate() {
         let want = s[k] / s_t[0];
-        let got = obs.relative_singular_values[k];
         assert!(
             (got - want).abs() <= SINGULAR * 1f64.max(want),
             "{what}: relative singular value {k}: {got:e} against {want:e}"

@@ -15,11 +15,12 @@
 mod common;
 
 use common::{EPS, Genericity, dd, draw, generic_layout, hcat};
-use leverarm::Mode;
 use leverarm::array::{AccelArray, Accelerometer, Layout, config1, config2, tetrahedron};
 use leverarm::budget::{self, BudgetInputs, ErrorBudget};
+use leverarm::design::{AccelNoise, Design, DesignOptions};
 use leverarm::model::Regressor;
-use leverarm::solve::{AccelNoise, Config1ClosedForm, Design, DesignOptions};
+use leverarm::solve::Config1ClosedForm;
+use leverarm::solve::Mode;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -7,17 +7,17 @@
 //! The full sweep (N = 6–24 in a box, a ball and a board, both modes, against 100 random
 //! layouts each) is `examples/designer_sweep.rs`; here a cheap version keeps CI to seconds.
 
-use leverarm::Mode;
 use leverarm::array::{AccelArray, Accelerometer, Layout, Preset, config1, config2};
 use leverarm::budget;
 use leverarm::budget::FusedBudget;
-use leverarm::designer::{
-    Axes, Criterion, DesignerError, DesignerMode, DesignerProblem, Envelope, Outline, RunOptions,
-    SensorSpec, Shape, Start, Stop,
-};
+use leverarm::design::{AccelNoise, Design, DesignOptions, FusedDesign, GyroTriad};
 use leverarm::error::ParameterError;
 use leverarm::model::Regressor;
-use leverarm::solve::{AccelNoise, Design, DesignOptions, FusedDesign, GyroTriad};
+use leverarm::placement::{
+    Axes, Criterion, Envelope, Outline, PlacementError, PlacementMode, PlacementProblem,
+    RunOptions, SensorSpec, Shape, Start, Stop,
+};
+use leverarm::solve::Mode;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,8 +27,8 @@ use std::time::Duration;
 const SIGMA: f64 = 1e-3;
 const L: f64 = 0.05;
 
-fn problem(n: usize, envelope: Envelope, mode: DesignerMode) -> DesignerProblem {
-    DesignerProblem::new(SensorSpec::Count(n), envelope)
+fn problem(n: usize, envelope: Envelope, mode: PlacementMode) -> PlacementProblem {
+    PlacementProblem::new(SensorSpec::Count(n), envelope)
         .with_mode(mode)
         .with_noise_std(SIGMA)
 }
@@ -67,7 +67,7 @@ fn random_position(shape: &Shape, rng: &mut ChaCha8Rng) -> Vector3<f64> {
 /// The best ratio of `count` random identifiable layouts (positions uniform in the envelope,
 /// axes uniform on the sphere), and how many draws were identifiable; `None` when none of
 /// `10 count` draws was.
-fn best_random(p: &DesignerProblem, n: usize, count: usize, seed: u64) -> (Option<f64>, usize) {
+fn best_random(p: &PlacementProblem, n: usize, count: usize, seed: u64) -> (Option<f64>, usize) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut best, mut feasible) = (f64::INFINITY, 0);
     for _ in 0..10 * count {
@@ -110,7 +110,7 @@ fn fitted_presets(shape: &Shape) -> Vec<Layout> {
 
 #[test]
 fn a_ball_of_six_reaches_the_bound_in_both_modes_and_beats_the_paper() {
-    for mode in [DesignerMode::GyroFree, DesignerMode::GyroAided] {
+    for mode in [PlacementMode::GyroFree, PlacementMode::GyroAided] {
         for presets in [true, false] {
             let p = problem(6, Envelope::ball(L).unwrap(), mode)
                 .with_starts(4)
@@ -147,8 +147,8 @@ fn a_ball_of_six_reaches_the_bound_in_both_modes_and_beats_the_paper() {
                 match p.evaluate(&paper) {
                     Ok(q) => assert!(e.criterion <= q.criterion * (1.0 + 1e-12), "{name}"),
                     // configuration 2 is not gyro-free
-                    Err(DesignerError::Solve(_)) => {
-                        assert!(name == "config2" && mode == DesignerMode::GyroFree)
+                    Err(PlacementError::Solve(_)) => {
+                        assert!(name == "config2" && mode == PlacementMode::GyroFree)
                     }
                     Err(other) => panic!("{other}"),
                 }
@@ -171,8 +171,8 @@ fn never_worse_than_random_layouts_or_the_presets() {
         Envelope::board(L, L).unwrap(),
     ];
     for env in envelopes {
-        for mode in [DesignerMode::GyroFree, DesignerMode::GyroAided] {
-            if matches!(env.shape(), Shape::Board { .. }) && mode == DesignerMode::GyroFree {
+        for mode in [PlacementMode::GyroFree, PlacementMode::GyroAided] {
+            if matches!(env.shape(), Shape::Board { .. }) && mode == PlacementMode::GyroFree {
                 continue;
             }
             for n in [6, 12] {
@@ -189,7 +189,7 @@ fn never_worse_than_random_layouts_or_the_presets() {
                     );
                 } else {
                     // generic layouts of fewer than 12 sensors are never gyro-free
-                    assert!(n < 12 && mode == DesignerMode::GyroFree);
+                    assert!(n < 12 && mode == PlacementMode::GyroFree);
                 }
                 for preset in fitted_presets(env.shape()).iter().filter(|l| l.len() == n) {
                     if let Ok(q) = p.evaluate(preset) {
@@ -299,11 +299,11 @@ fn six_gyro_free_sensors_cannot_reach_the_bound_in_a_cube() {
             );
         }
     }
-    let free = problem(6, Envelope::cube(L).unwrap(), DesignerMode::GyroFree)
+    let free = problem(6, Envelope::cube(L).unwrap(), PlacementMode::GyroFree)
         .run()
         .unwrap();
     assert!(free.evaluation.ratio > 1.25, "{}", free.evaluation.ratio);
-    let aided = problem(6, Envelope::cube(L).unwrap(), DesignerMode::GyroAided)
+    let aided = problem(6, Envelope::cube(L).unwrap(), PlacementMode::GyroAided)
         .run()
         .unwrap();
     assert!(
@@ -345,7 +345,7 @@ fn an_orbit_of_the_cube_group_reaches_the_bound() {
         .iter()
         .map(|r| Accelerometer::new(r * corner, r * axis).unwrap())
         .collect();
-    for mode in [DesignerMode::GyroFree, DesignerMode::GyroAided] {
+    for mode in [PlacementMode::GyroFree, PlacementMode::GyroAided] {
         let e = problem(24, Envelope::cube(L).unwrap(), mode)
             .evaluate(&orbit)
             .unwrap();
@@ -364,7 +364,7 @@ fn the_exchange_algorithm_finds_the_exhaustive_optimum() {
         candidates.push(Accelerometer::new(p, unit(&mut rng)).unwrap());
     }
     let envelope = Envelope::candidates(candidates.clone()).unwrap();
-    for mode in [DesignerMode::GyroFree, DesignerMode::GyroAided] {
+    for mode in [PlacementMode::GyroFree, PlacementMode::GyroAided] {
         for criterion in [Criterion::A, Criterion::D] {
             let p = problem(6, envelope.clone(), mode)
                 .with_criterion(criterion)
@@ -407,7 +407,7 @@ fn the_exchange_algorithm_finds_the_exhaustive_optimum() {
     let p = problem(
         6,
         Envelope::candidates(positions.clone()).unwrap(),
-        DesignerMode::GyroAided,
+        PlacementMode::GyroAided,
     )
     .with_axes(Axes::board())
     .with_starts(6);
@@ -439,8 +439,8 @@ fn the_exchange_algorithm_finds_the_exhaustive_optimum() {
 #[test]
 fn tolerating_one_failure() {
     for (n, mode, starts) in [
-        (7, DesignerMode::GyroAided, 3),
-        (13, DesignerMode::GyroFree, 1),
+        (7, PlacementMode::GyroAided, 3),
+        (13, PlacementMode::GyroFree, 1),
     ] {
         let base = problem(n, Envelope::ball(L).unwrap(), mode).with_starts(starts);
         let robust = base.clone().with_tolerate_failures(1).run().unwrap();
@@ -490,8 +490,8 @@ fn rotating_the_envelope_rotates_the_design() {
     let centre = Vector3::new(0.01, -0.02, 0.03);
     let base = Envelope::cuboid(Vector3::new(0.03, 0.05, 0.04)).unwrap();
     for (mode, axes) in [
-        (DesignerMode::GyroFree, Axes::Any),
-        (DesignerMode::GyroAided, Axes::board()),
+        (PlacementMode::GyroFree, Axes::Any),
+        (PlacementMode::GyroAided, Axes::board()),
     ] {
         for criterion in [Criterion::A, Criterion::E] {
             let a = problem(8, base.clone(), mode)
@@ -525,14 +525,14 @@ fn fixed_sensors_stay_and_the_added_ones_respect_the_axes() {
             [Vector3::x(), Vector3::y(), Vector3::z()].map(|a| Accelerometer::new(*p, a).unwrap())
         })
         .collect();
-    let p = DesignerProblem::new(
+    let p = PlacementProblem::new(
         SensorSpec::Add {
             fixed: fixed.clone(),
             count: 6,
         },
         Envelope::board(L, 0.03).unwrap(),
     )
-    .with_mode(DesignerMode::GyroAided)
+    .with_mode(PlacementMode::GyroAided)
     .with_axes(Axes::board())
     .with_noise_std(SIGMA)
     .with_starts(3);
@@ -560,7 +560,7 @@ fn fixed_sensors_stay_and_the_added_ones_respect_the_axes() {
     let p = problem(
         12,
         Envelope::two_boards(L, L, L).unwrap(),
-        DesignerMode::GyroFree,
+        PlacementMode::GyroFree,
     )
     .with_axes(Axes::Triads)
     .with_starts(3);
@@ -576,14 +576,14 @@ fn fixed_sensors_stay_and_the_added_ones_respect_the_axes() {
 #[test]
 fn other_criteria_respect_their_bounds() {
     for (criterion, mode) in [
-        (Criterion::D, DesignerMode::GyroFree),
-        (Criterion::E, DesignerMode::GyroAided),
+        (Criterion::D, PlacementMode::GyroFree),
+        (Criterion::E, PlacementMode::GyroAided),
         (
             Criterion::Weighted {
                 wdot: Vector3::new(1.0, 2.0, 0.5),
                 force: 1e-4,
             },
-            DesignerMode::GyroAided,
+            PlacementMode::GyroAided,
         ),
     ] {
         let p = problem(8, Envelope::ball(L).unwrap(), mode)
@@ -621,12 +621,12 @@ fn other_criteria_respect_their_bounds() {
 #[test]
 fn bad_problems_get_field_named_errors() {
     let ball = Envelope::ball(L).unwrap();
-    let field = |e: DesignerError| match e {
-        DesignerError::Parameter(ParameterError { field, .. }) => field,
-        DesignerError::Unsatisfiable { field, .. } => field,
+    let field = |e: PlacementError| match e {
+        PlacementError::Parameter(ParameterError { field, .. }) => field,
+        PlacementError::Unsatisfiable { field, .. } => field,
         other => panic!("{other}"),
     };
-    let gf = DesignerMode::GyroFree;
+    let gf = PlacementMode::GyroFree;
     assert_eq!(
         field(problem(5, ball.clone(), gf).validate().unwrap_err()),
         "sensors"
@@ -728,7 +728,7 @@ fn bad_problems_get_field_named_errors() {
     let e = problem(
         6,
         Envelope::candidates(line.clone()).unwrap(),
-        DesignerMode::GyroAided,
+        PlacementMode::GyroAided,
     )
     .validate()
     .unwrap_err();
@@ -738,7 +738,7 @@ fn bad_problems_get_field_named_errors() {
             problem(
                 9,
                 Envelope::candidates(line).unwrap(),
-                DesignerMode::GyroAided
+                PlacementMode::GyroAided
             )
             .validate()
             .unwrap_err()
@@ -751,7 +751,7 @@ fn bad_problems_get_field_named_errors() {
             problem(
                 7,
                 Envelope::candidates(few).unwrap(),
-                DesignerMode::GyroAided
+                PlacementMode::GyroAided
             )
             .validate()
             .unwrap_err()
@@ -765,7 +765,7 @@ fn bad_problems_get_field_named_errors() {
     );
     assert!(matches!(
         Envelope::candidates(Vec::new()),
-        Err(DesignerError::Layout(_))
+        Err(PlacementError::Layout(_))
     ));
     // a problem that validates but has no identifiable layout: six board-axis sensors,
     // gyro-free, in a cube
@@ -777,7 +777,7 @@ fn bad_problems_get_field_named_errors() {
     assert!(
         matches!(
             e,
-            DesignerError::NoFeasibleLayout {
+            PlacementError::NoFeasibleLayout {
                 stop: Stop::Completed,
                 ..
             }
@@ -788,7 +788,7 @@ fn bad_problems_get_field_named_errors() {
 
 #[test]
 fn runs_are_deterministic_and_stop_when_asked() {
-    let p = problem(9, Envelope::cube(L).unwrap(), DesignerMode::GyroFree)
+    let p = problem(9, Envelope::cube(L).unwrap(), PlacementMode::GyroFree)
         .with_starts(3)
         .with_seed(42);
     let a = p.run().unwrap();
@@ -803,7 +803,7 @@ fn runs_are_deterministic_and_stop_when_asked() {
     // cancelled after the first start: the best so far comes back
     let flag = AtomicBool::new(false);
     let mut seen = Vec::new();
-    let mut cb = |pr: &leverarm::designer::Progress| {
+    let mut cb = |pr: &leverarm::placement::Progress| {
         seen.push(pr.starts_done);
         flag.store(true, Ordering::Relaxed);
     };
@@ -831,7 +831,7 @@ fn runs_are_deterministic_and_stop_when_asked() {
     assert!(
         matches!(
             e,
-            DesignerError::NoFeasibleLayout {
+            PlacementError::NoFeasibleLayout {
                 starts: 0,
                 stop: Stop::TimeLimit
             }
@@ -880,8 +880,8 @@ fn gyro() -> GyroTriad {
     GyroTriad::new(0.01).unwrap()
 }
 
-fn fused(n: usize, envelope: Envelope, rate: Vector3<f64>, gyro: GyroTriad) -> DesignerProblem {
-    problem(n, envelope, DesignerMode::fused(rate, gyro))
+fn fused(n: usize, envelope: Envelope, rate: Vector3<f64>, gyro: GyroTriad) -> PlacementProblem {
+    problem(n, envelope, PlacementMode::fused(rate, gyro))
 }
 
 /// The gyro adds no information about ω̇: the fused bound on ω̇ is never below the gyro-aided
@@ -947,7 +947,7 @@ fn the_fused_bound_holds_the_gyro_adds_nothing_about_wdot() {
 fn fused_at_rest_is_the_gyro_aided_design() {
     let env = Envelope::cuboid(Vector3::new(0.05, 0.04, 0.03)).unwrap();
     for (n, criterion) in [(7, Criterion::A), (9, Criterion::D)] {
-        let aided = problem(n, env.clone(), DesignerMode::GyroAided)
+        let aided = problem(n, env.clone(), PlacementMode::GyroAided)
             .with_criterion(criterion)
             .with_starts(3);
         let rest = fused(n, env.clone(), Vector3::zeros(), gyro())
@@ -993,7 +993,7 @@ fn fused_at_rest_is_the_gyro_aided_design() {
 fn fused_at_high_rate_beats_the_gyro_aided_optimum() {
     let rate = rate_along(20.0);
     let env = Envelope::cube(L).unwrap();
-    let aided = problem(6, env.clone(), DesignerMode::GyroAided)
+    let aided = problem(6, env.clone(), PlacementMode::GyroAided)
         .with_starts(4)
         .run()
         .unwrap();
@@ -1053,7 +1053,7 @@ fn weighting_omega_trades_wdot_for_the_rate() {
     };
     let theta = plain.clone().with_criterion(weights);
     let (a, t) = (plain.run().unwrap(), theta.run().unwrap());
-    let omega = |r: &leverarm::designer::DesignerResult| r.evaluation.omega_covariance.unwrap();
+    let omega = |r: &leverarm::placement::PlacementResult| r.evaluation.omega_covariance.unwrap();
     // the value is the weighted sum of the bound's diagonal
     let cov_w = omega(&t);
     let value = 4.0 * speed * speed * cov_w.trace() + t.evaluation.wdot_covariance.trace();
@@ -1134,7 +1134,7 @@ fn a_saturated_gyro_leaves_the_rate_to_the_array() {
         .validate()
         .unwrap_err();
     assert!(
-        matches!(e, DesignerError::Parameter(ParameterError { field: "sensors", value, .. }) if value == 8.0),
+        matches!(e, PlacementError::Parameter(ParameterError { field: "sensors", value, .. }) if value == 8.0),
         "{e}"
     );
 }
@@ -1142,8 +1142,8 @@ fn a_saturated_gyro_leaves_the_rate_to_the_array() {
 #[test]
 fn bad_fused_problems_get_field_named_errors() {
     let ball = Envelope::ball(L).unwrap();
-    let param = |p: DesignerProblem| match p.validate().unwrap_err() {
-        DesignerError::Parameter(e) => (e.field, e.component),
+    let param = |p: PlacementProblem| match p.validate().unwrap_err() {
+        PlacementError::Parameter(e) => (e.field, e.component),
         other => panic!("{other}"),
     };
     for (rate, component) in [
@@ -1174,7 +1174,7 @@ fn bad_fused_problems_get_field_named_errors() {
         force: 0.0,
     };
     assert_eq!(
-        param(problem(6, ball.clone(), DesignerMode::GyroAided).with_criterion(theta(1.0))),
+        param(problem(6, ball.clone(), PlacementMode::GyroAided).with_criterion(theta(1.0))),
         ("omega", Some(1))
     );
     assert_eq!(
@@ -1182,7 +1182,7 @@ fn bad_fused_problems_get_field_named_errors() {
         ("omega", Some(1))
     );
     // with no ω weight it is the weighted criterion in any mode
-    problem(6, ball.clone(), DesignerMode::GyroAided)
+    problem(6, ball.clone(), PlacementMode::GyroAided)
         .with_criterion(theta(0.0))
         .validate()
         .unwrap();

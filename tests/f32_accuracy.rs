@@ -33,6 +33,7 @@ use leverarm::centripetal::{
     BuildCentripetal, FrequencyThresholdConfig, MechanicalConfig, MechanicalLowPassConfig,
 };
 use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
+use leverarm::design::AccelNoise;
 use leverarm::filter::LowPassSpec;
 use leverarm::model::centripetal_vector;
 use leverarm::prelude::*;
@@ -40,7 +41,7 @@ use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, SimRun, Simulation,
     TriadModel, Trial,
 };
-use leverarm::solve::{AccelNoise, Estimator, Mode};
+use leverarm::solve::{Estimator, Mode};
 use leverarm::stream::Stream;
 use leverarm::tangential::{ArraySolved, DifferentiatedConfig};
 use nalgebra::Vector3;
@@ -181,7 +182,7 @@ fn f32_stays_within_its_rounding_bound_over_the_paper_scenarios() {
     ] {
         let n = layout.len();
         let c = (n + 16) as f64;
-        let est = leverarm::solve::Design::new(
+        let est = leverarm::design::Design::new(
             &layout,
             &AccelNoise::default(),
             mode,

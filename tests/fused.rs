@@ -18,12 +18,10 @@
 
 use leverarm::array::{Accelerometer, Layout, tetrahedron, triad};
 use leverarm::budget::FusedBudget;
+use leverarm::design::{AccelNoise, FusedDesign, FusedOptions, GyroTriad};
 use leverarm::model::readings;
 use leverarm::prelude::*;
-use leverarm::solve::{
-    AccelNoise, FixedFusedEstimator, FusedDesign, FusedInput, FusedOptions, FusedSolver, GyroTriad,
-    SignSource,
-};
+use leverarm::solve::{FixedFusedEstimator, FusedInput, FusedSolver, SignSource};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -724,7 +722,7 @@ fn coplanar_layout_at_low_rate_is_not_observable() {
 
 #[test]
 fn design_errors_name_what_is_wrong() {
-    use leverarm::SolveError;
+    use leverarm::error::SolveError;
     // without a gyro a generic layout of fewer than 12 sensors cannot determine ω
     let mut rng = ChaCha8Rng::seed_from_u64(10);
     let layout = random_layout(&mut rng, 8, 0.1);
@@ -773,7 +771,7 @@ fn design_errors_name_what_is_wrong() {
     ));
 }
 
-fn budget_at(d: &FusedDesign, omega: &V3) -> Result<FusedBudget, leverarm::SolveError> {
+fn budget_at(d: &FusedDesign, omega: &V3) -> Result<FusedBudget, leverarm::error::SolveError> {
     FusedBudget::new(d, omega)
 }
 

@@ -25,12 +25,11 @@ mod common;
 use common::*;
 use leverarm::array::{AccelArray, Accelerometer, Layout, config1, config2, tetrahedron};
 use leverarm::budget;
+use leverarm::design::{AccelNoise, Design, DesignOptions, Observability};
+use leverarm::error::SolveError;
 use leverarm::model::{Regressor, centripetal_vector};
-use leverarm::solve::{
-    AccelNoise, AngularAccelSolver, Config1ClosedForm, Config2ClosedForm, Design, DesignOptions,
-    Estimator, Observability,
-};
-use leverarm::{Mode, SolveError};
+use leverarm::solve::Mode;
+use leverarm::solve::{AngularAccelSolver, Config1ClosedForm, Config2ClosedForm, Estimator};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
 

@@ -6,10 +6,11 @@ use crate::error::CliError;
 use crate::layouts::LayoutSource;
 use crate::options::{ACCEL_STD, GYRO_RANGE, GYRO_STD};
 use leverarm::array::Layout;
-use leverarm::solve::{
+use leverarm::design::{
     AccelNoise, Design, DesignOptions, FusedDesign, FusedOptions, GyroTriad, Observability,
 };
-use leverarm::{Mode, SolveError};
+use leverarm::error::SolveError;
+use leverarm::solve::Mode;
 
 /// The estimator mode as a command-line value (`gyro-free`, `gyro-aided`, `fused`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]

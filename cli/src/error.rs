@@ -4,7 +4,8 @@
 //! the workspace shares (a bad command line, a result that cannot be produced) is
 //! [`leverarm_tools::Error`].
 
-use leverarm::{LayoutError, Mode, SolveError};
+use leverarm::error::{LayoutError, SolveError};
+use leverarm::solve::Mode;
 use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong in the CLI.

@@ -4,7 +4,7 @@
 //! the viewer) or ⊗ (away). Every view has the same scale, so lengths compare across them.
 
 use leverarm::array::{AccelArray, Layout};
-use leverarm::designer::{Envelope, Outline};
+use leverarm::placement::{Envelope, Outline};
 use nalgebra::Vector3;
 use svg::Document;
 use svg::node::element::path::Data;

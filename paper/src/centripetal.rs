@@ -2,13 +2,13 @@
 //! eq. 5 (paper §4.1: r = 1 m, Δω = 0.2 °/s per axis, θ_m = γ_m = 1, 2, 5, 10°), over
 //! 0.01–20 Hz, with the angular-frequency threshold Ω\* of the improved method.
 //!
-//! The curves are the analytic residuals of [`leverarm::centripetal::ThresholdProblem`]
+//! The curves are the analytic residuals of [`leverarm::rectification::ThresholdProblem`]
 //! with the exact rate moments of eq. 6: low-pass filtering leaves `⟨W(ω)⟩ r` (eq. 8
 //! generalised), mechanical compensation (with or without low-pass) `⟨W(ω) − W(ω_g)⟩ r`, and
 //! the improved method the first below Ω\* and the second above. Ω\* is the numeric root of
 //! [`ThresholdProblem::numeric`] (the closed form is reported beside it). The markers are the
 //! library's strategies run over the simulated vibration
-//! ([`leverarm::centripetal::simulate_dc_residual`]): `LowPass`, `MechanicalLowPass` and the
+//! ([`leverarm::rectification::simulate_dc_residual`]): `LowPass`, `MechanicalLowPass` and the
 //! `FrequencyThreshold` strategy, which estimates the vibration online from the gyro and
 //! switches by itself (its gyro-error bound is the paper's 0.2 °/s per axis).
 
@@ -19,9 +19,9 @@ use super::table::{Cell, Table};
 use crate::PaperError;
 use leverarm::centripetal::{
     CentripetalMode, FrequencyThresholdConfig, LowPassConfig, MechanicalLowPassConfig,
-    SimulationSettings, ThresholdProblem, simulate_dc_residual,
 };
 use leverarm::filter::LowPassSpec;
+use leverarm::rectification::{SimulationSettings, ThresholdProblem, simulate_dc_residual};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::f64::consts::TAU;

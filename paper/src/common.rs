@@ -7,15 +7,15 @@ use crate::PaperError;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use leverarm::array::{Layout, config1, config2};
 use leverarm::budget::{bias_covariance, gyro_mean_square_error};
+use leverarm::design::{AccelNoise, Design};
 use leverarm::motion::AngularMotion;
 use leverarm::process::Process;
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, MeanSquare, Sampling, Scenario, SensorModel, SimError,
     Simulation, Trial, Truth,
 };
-use leverarm::solve::{
-    AccelNoise, Config1ClosedForm, Config2ClosedForm, Design, GyroDifferentiator,
-};
+use leverarm::solve::{Config1ClosedForm, Config2ClosedForm};
+use leverarm::tangential::GyroDifferentiator;
 use nalgebra::Vector3;
 
 /// A library error in a reproduction stage (the settings are fixed, so this is a bug).

@@ -3,7 +3,7 @@
 //! workspace shares (a bad command line, a result that cannot be produced) is
 //! [`leverarm_tools::Error`].
 
-use leverarm::{LayoutError, ParameterError, SolveError};
+use leverarm::error::{LayoutError, ParameterError, SolveError};
 use std::path::PathBuf;
 
 /// Everything that can go wrong in a reproduction.

@@ -6,10 +6,10 @@
 //! published; the published tool is the `leverarm` command line.
 //!
 //! Every estimate comes from the library's estimators applied to simulated sensor data
-//! ([`leverarm::sim`]): the general least-squares designs ([`leverarm::solve::Design`];
+//! ([`leverarm::sim`]): the general least-squares designs ([`leverarm::design::Design`];
 //! gyro-free for configuration 1, gyro-aided for configuration 2), cross-checked sample by
 //! sample against the closed forms (eq. 24, 26), and the differentiated gyro
-//! ([`leverarm::solve::GyroDifferentiator`], eq. 9). The analytic prediction of
+//! ([`leverarm::tangential::GyroDifferentiator`], eq. 9). The analytic prediction of
 //! [`leverarm::budget`] is shown beside each Monte Carlo result.
 //!
 //! **Randomness.** Every random draw comes from the base seed `--seed` (default 2020): trial

@@ -19,7 +19,7 @@ use leverarm::process::Process;
 use leverarm::sim::{
     AccelErrorModel, MeanSquare, MonteCarlo, Sampling, Scenario, SensorModel, Simulation,
 };
-use leverarm::solve::GyroDifferentiator;
+use leverarm::tangential::GyroDifferentiator;
 
 /// One (density, rate) point.
 #[derive(Debug, Clone, Copy, PartialEq)]

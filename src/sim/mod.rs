@@ -59,10 +59,10 @@
 //! ```
 
 mod error;
-pub mod montecarlo;
+mod montecarlo;
 mod sampler;
-pub mod sensors;
-pub mod trajectory;
+mod sensors;
+mod trajectory;
 
 pub use error::SimError;
 pub use montecarlo::{MeanSquare, MonteCarlo, Trial};

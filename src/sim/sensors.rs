@@ -369,7 +369,7 @@ impl SensorModel {
 
     /// The constant errors of `trial`: biases and scale factors of every sensor and the
     /// gyro's total constant error. Each group comes from its own random sub-stream (see
-    /// [`crate::sim::montecarlo`]) and always draws the same count of standard normals
+    /// [`crate::sim::MonteCarlo`]) and always draws the same count of standard normals
     /// whatever the stds, so e.g. array sensor `i` gets the same standard-normal draw for its
     /// bias under any layout of at least `i + 1` sensors (common random numbers).
     pub fn draw_errors(&self, trial: &Trial) -> SensorErrors {

@@ -10,8 +10,9 @@
 pub mod dd;
 
 use leverarm::array::{AccelArray, Accelerometer, Layout, triad};
+use leverarm::design::Observability;
 use leverarm::model::Regressor;
-use leverarm::solve::{Estimator, Observability};
+use leverarm::solve::Estimator;
 use nalgebra::{DMatrix, DVector, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
@@ -395,7 +396,7 @@ pub fn rounding_scale(
     omega: &Vector3<f64>,
 ) -> (Vector3<f64>, Option<Vector3<f64>>) {
     let w = leverarm::model::centripetal_vector(omega);
-    let gyro = est.mode() == leverarm::Mode::GyroAided;
+    let gyro = est.mode() == leverarm::solve::Mode::GyroAided;
     let scale = |k: &DMatrix<f64>, kc: &nalgebra::SMatrix<f64, 3, 6>| {
         Vector3::from_fn(|r, _| {
             let a: f64 = (0..readings.len())

@@ -40,13 +40,14 @@ use leverarm::centripetal::{
 };
 use leverarm::compensate::{CompensatorSample, LeverArmCompensator, SampleStatus};
 use leverarm::error::ParameterError;
+use leverarm::error::SolveError;
 use leverarm::filter::LowPassSpec;
 use leverarm::kinematics::BodyAxes;
 use leverarm::prelude::*;
 use leverarm::solve::Estimator;
+use leverarm::solve::Mode;
 use leverarm::stream::{SampleBounds, Stream};
 use leverarm::tangential::{ArraySolved, BuildTangential, DifferentiatedConfig, LowPassOnlyConfig};
-use leverarm::{Mode, SolveError};
 use leverarm_tools::Num;
 use nalgebra::Vector3;
 use std::path::PathBuf;

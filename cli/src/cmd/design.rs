@@ -1,5 +1,5 @@
 //! `leverarm design`: choose where the accelerometers go and which way they point
-//! ([`leverarm::designer`], `docs/designer.md`).
+//! ([`leverarm::placement`], `docs/designer.md`).
 //!
 //! Writes the layout found to `--output` (a layout file every other command reads; the added
 //! sensors have no `noise_std`, so `--accel-noise` of those commands applies), optionally its
@@ -23,8 +23,8 @@ use crate::output::{Input, Output};
 use crate::picture::layout_svg;
 use crate::text::quote;
 use leverarm::array::{AccelArray, Layout};
-use leverarm::designer::{
-    Axes, Criterion, DesignerError, DesignerMode, DesignerProblem, DesignerResult, Envelope,
+use leverarm::placement::{
+    Axes, Criterion, Envelope, PlacementError, PlacementMode, PlacementProblem, PlacementResult,
     Progress, RunOptions, SensorSpec, Start, Stop,
 };
 use leverarm_tools::Num;
@@ -309,7 +309,7 @@ fn start_words(start: &Start) -> String {
 }
 
 impl Summary {
-    fn of(args: &Args, fixed: usize, r: &DesignerResult) -> Self {
+    fn of(args: &Args, fixed: usize, r: &PlacementResult) -> Self {
         let e = &r.evaluation;
         let c = &e.wdot_covariance;
         Summary {
@@ -368,13 +368,13 @@ fn option_of(field: &str) -> &'static str {
 }
 
 /// The [`CliError`] of a designer error, naming the option at fault.
-fn designer_error(e: DesignerError, fixed: Option<&Path>) -> CliError {
+fn designer_error(e: PlacementError, fixed: Option<&Path>) -> CliError {
     match e {
-        DesignerError::Parameter(p) => CliError::option(option_of(p.field), p.to_string()),
-        DesignerError::Unsatisfiable { field, reason } => {
+        PlacementError::Parameter(p) => CliError::option(option_of(p.field), p.to_string()),
+        PlacementError::Unsatisfiable { field, reason } => {
             CliError::option(option_of(field), reason)
         }
-        DesignerError::Layout(l) => match fixed {
+        PlacementError::Layout(l) => match fixed {
             Some(path) => CliError::LayoutFile {
                 path: path.to_path_buf(),
                 read_as: None,
@@ -384,17 +384,17 @@ fn designer_error(e: DesignerError, fixed: Option<&Path>) -> CliError {
             },
             None => CliError::Layout(l),
         },
-        DesignerError::Solve(s) => CliError::Solve(s),
+        PlacementError::Solve(s) => CliError::Solve(s),
         other => CliError::compute(other.to_string()),
     }
 }
 
 impl Args {
     /// The designer's mode.
-    fn designer_mode(&self) -> Result<DesignerMode, CliError> {
+    fn designer_mode(&self) -> Result<PlacementMode, CliError> {
         match self.mode {
-            ModeArg::GyroFree => Ok(DesignerMode::GyroFree),
-            ModeArg::GyroAided => Ok(DesignerMode::GyroAided),
+            ModeArg::GyroFree => Ok(PlacementMode::GyroFree),
+            ModeArg::GyroAided => Ok(PlacementMode::GyroAided),
             ModeArg::Fused => {
                 if self.gyro.without_gyro {
                     return Err(CliError::option(
@@ -416,7 +416,7 @@ impl Args {
                     ));
                 }
                 let gyro = self.gyro.triads()?.remove(0);
-                Ok(DesignerMode::fused(rate, gyro))
+                Ok(PlacementMode::fused(rate, gyro))
             }
         }
     }
@@ -454,7 +454,7 @@ impl Args {
     }
 
     /// The problem the options describe.
-    fn problem(&self) -> Result<(DesignerProblem, usize), CliError> {
+    fn problem(&self) -> Result<(PlacementProblem, usize), CliError> {
         self.check_fused_options()?;
         let (sensors, fixed) = match &self.fixed {
             Some(path) => {
@@ -480,7 +480,7 @@ impl Args {
             CriterionArg::D => Criterion::D,
             CriterionArg::E => Criterion::E,
         };
-        let mut problem = DesignerProblem::new(sensors, self.envelope()?)
+        let mut problem = PlacementProblem::new(sensors, self.envelope()?)
             .with_axes(axes)
             .with_mode(self.designer_mode()?)
             .with_criterion(criterion)
@@ -551,7 +551,7 @@ fn progress_bar() -> indicatif::ProgressBar {
 /// # Errors
 /// Option errors naming the option (a problem that cannot have an identifiable layout, N too
 /// small for the mode), layout-file errors, an output that is an input or the other output,
-/// [`DesignerError::NoFeasibleLayout`] as [`CliError::compute`] (exit 1), write errors.
+/// [`PlacementError::NoFeasibleLayout`] as [`CliError::compute`] (exit 1), write errors.
 pub fn run(args: &Args) -> Result<(), CliError> {
     let (problem, fixed) = args.problem()?;
     let inputs = args.inputs();
@@ -593,7 +593,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     Interrupts::hard();
     bar.finish_and_clear();
     let result = result.map_err(|e| match e {
-        DesignerError::NoFeasibleLayout { .. } => CliError::compute(format!(
+        PlacementError::NoFeasibleLayout { .. } => CliError::compute(format!(
             "design: {e}; nothing was written (try more --starts, a larger --envelope, or \
              another --mode)"
         )),

@@ -16,7 +16,7 @@
 //!   gyro-aided block first, then the 3 × 3 Schur complement of ω;
 //! * gyro-free: `Σ = S⁻¹`, `S = Tᵀ P T`, where `P = I − U H Uᵀ` removes the nuisance
 //!   `N = w [u; c̃]` (thin SVD `N = U diag(s) Vᵀ`): exactly (`H = 1` on the singular values
-//!   above a relative tolerance, the rank decision of [`crate::solve::Design`]) or
+//!   above a relative tolerance, the rank decision of [`crate::design::Design`]) or
 //!   regularised, `h = τ²s²/(1 + τ²s²)`: the nuisance known a priori to within τ (in units of
 //!   the signal), which is finite for every layout, tends to the exact criterion as τ → ∞, and
 //!   lets the optimiser walk to the rank-deficient layouts that gyro-free designs with fewer
@@ -187,7 +187,7 @@ pub(crate) struct Stage {
 
 /// The relative rank tolerance of [`Nuisance::Exact`]: a singular value of the nuisance
 /// counts as zero below `1e-12` of the largest. This is stricter than the design's `1e-9`
-/// ([`crate::solve::DesignOptions`]) on purpose: a layout whose nuisance (or that of a failure
+/// ([`crate::design::DesignOptions`]) on purpose: a layout whose nuisance (or that of a failure
 /// case) has a singular value between the two is nearly, but not exactly, rank-deficient, and
 /// its ω̇ variance then depends on the tolerance; the designer counts such a direction as
 /// nuisance (the pessimistic reading), so that it never relies on a near-degeneracy, and the

@@ -368,7 +368,8 @@ const BLOCK: usize = 4;
 #[cfg(all(test, feature = "design"))]
 mod tests {
     use crate::array::{Accelerometer, Layout, config1, config2, tetrahedron};
-    use crate::solve::{AccelNoise, Design, DesignOptions, Estimator, FixedEstimator, Mode};
+    use crate::design::{AccelNoise, Design, DesignOptions};
+    use crate::solve::{Estimator, FixedEstimator, Mode};
     use nalgebra::{RealField, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;

@@ -1,6 +1,6 @@
 //! The multi-start search: the starts, the stages of one continuous start, the exchange of
 //! discrete choices, Fedorov's exchange for candidate lists, and the final check of the best
-//! layouts against [`crate::solve::Design`].
+//! layouts against [`crate::design::Design`].
 
 use super::manifold;
 use super::objective::{Gradient, Kind, Nuisance, RANK_TOLERANCE, Row, Spec, Stage, evaluate};
@@ -8,7 +8,7 @@ use super::optimize::{Control, Lbfgs, lbfgs};
 use super::rng::SplitMix64;
 use super::space::{AxisFreedom, Point, Space, same_sensor};
 use super::{
-    DesignerError, DesignerProblem, DesignerResult, Prepared, Progress, RunOptions, RunStats,
+    PlacementError, PlacementProblem, PlacementResult, Prepared, Progress, RunOptions, RunStats,
     Search, Start, Stop, reported,
 };
 use crate::array::{Accelerometer, Layout, Preset};
@@ -61,11 +61,11 @@ impl Pool {
         set: Option<&[Vector3<f64>]>,
         triads: bool,
         fixed_rows: &[Row],
-    ) -> Result<Self, DesignerError> {
+    ) -> Result<Self, PlacementError> {
         let env = &prep.envelope;
         let std_of = |c: &Accelerometer| c.noise_std().unwrap_or(prep.noise);
         let sensor =
-            |c: &Accelerometer, axis: Vector3<f64>| -> Result<Accelerometer, DesignerError> {
+            |c: &Accelerometer, axis: Vector3<f64>| -> Result<Accelerometer, PlacementError> {
                 let s = Accelerometer::new(env.to_body(c.position()), env.rotation() * axis)?;
                 Ok(match c.noise_std() {
                     Some(n) => s.with_noise_std(n)?,
@@ -95,7 +95,7 @@ impl Pool {
                     let g = triad
                         .iter()
                         .map(|a| Ok((sensor(c, *a)?, std_of(c))))
-                        .collect::<Result<Vec<_>, DesignerError>>()?;
+                        .collect::<Result<Vec<_>, PlacementError>>()?;
                     groups.push(g);
                 } else {
                     for a in set.expect("a set of axes") {
@@ -118,7 +118,7 @@ impl Pool {
             sensors.push(g.into_iter().map(|(s, _)| s).collect());
         }
         if units.is_empty() {
-            return Err(DesignerError::Unsatisfiable {
+            return Err(PlacementError::Unsatisfiable {
                 field: "envelope",
                 reason: "every candidate repeats a fixed sensor",
             });
@@ -761,7 +761,7 @@ fn fedorov(
 }
 
 fn fixed_rows(prep: &Prepared) -> Vec<Row> {
-    let noise = crate::solve::AccelNoise::Default(prep.noise);
+    let noise = crate::design::AccelNoise::Default(prep.noise);
     let stds = noise.stds(&prep.fixed[..]).unwrap_or_default();
     prep.fixed
         .iter()
@@ -774,7 +774,7 @@ fn fixed_rows(prep: &Prepared) -> Vec<Row> {
 /// that coincide with another sensor (which a layout rejects; it happens when two of them
 /// reach the same corner with the same axis) are moved towards the centre by a few parts
 /// per million of R, which changes the criterion by as little.
-fn sensors_of(prep: &Prepared, found: &Found) -> Result<Vec<Accelerometer>, DesignerError> {
+fn sensors_of(prep: &Prepared, found: &Found) -> Result<Vec<Accelerometer>, PlacementError> {
     let mut out = prep.fixed.clone();
     match (&found.solution, &prep.search) {
         (Solution::Point(pt), Search::Continuous(space)) => {
@@ -823,12 +823,12 @@ fn seeds(prep: &Prepared, random: usize, presets_on: bool) -> Vec<Seed> {
     out
 }
 
-/// The search of [`DesignerProblem::run_with`].
+/// The search of [`PlacementProblem::run_with`].
 pub(crate) fn run(
     prep: &Prepared,
-    problem: &DesignerProblem,
+    problem: &PlacementProblem,
     mut options: RunOptions<'_>,
-) -> Result<DesignerResult, DesignerError> {
+) -> Result<PlacementResult, PlacementError> {
     let t0 = Instant::now();
     let control = Control::new(options.max_time.map(|d| t0 + d), options.cancel);
     let seeds = seeds(prep, problem.starts, problem.preset_starts);
@@ -920,7 +920,7 @@ pub(crate) fn run(
         };
         let budget = ErrorBudget::new(&truth.design, &prep.budget)?;
         let (fused_design, fused) = truth.fused.unzip();
-        return Ok(DesignerResult {
+        return Ok(PlacementResult {
             layout,
             design: truth.design,
             budget,
@@ -937,7 +937,7 @@ pub(crate) fn run(
             },
         });
     }
-    Err(DesignerError::NoFeasibleLayout {
+    Err(PlacementError::NoFeasibleLayout {
         starts: starts_run,
         stop,
     })

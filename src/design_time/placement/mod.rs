@@ -1,20 +1,20 @@
 //! The layout designer (feature `design`): where the accelerometers go and which way they
 //! point, chosen to minimise the error of ω̇ (`docs/designer.md`).
 //!
-//! A [`DesignerProblem`] says how many sensors to place (or which are already fixed and how
+//! A [`PlacementProblem`] says how many sensors to place (or which are already fixed and how
 //! many to add), where they may go ([`Envelope`]: a box, a ball, one or two boards, or a list
-//! of candidate footprints), how they may point ([`Axes`]), in which [`DesignerMode`] the
+//! of candidate footprints), how they may point ([`Axes`]), in which [`PlacementMode`] the
 //! estimator runs, what to minimise ([`Criterion`]), and optionally how many sensor failures
-//! the layout must survive. [`DesignerProblem::run`] returns the best layout found with its
+//! the layout must survive. [`PlacementProblem::run`] returns the best layout found with its
 //! criterion, the information bound of the envelope, the ratio between them and the
 //! [`ErrorBudget`] of its design.
 //!
 //! ```
-//! use leverarm::designer::{Criterion, DesignerMode, DesignerProblem, Envelope, SensorSpec};
+//! use leverarm::placement::{Criterion, PlacementMode, PlacementProblem, Envelope, SensorSpec};
 //!
 //! // six sensors in a ball of radius 5 cm, gyro-free, minimising tr Cov(ω̇)
-//! let problem = DesignerProblem::new(SensorSpec::Count(6), Envelope::ball(0.05)?)
-//!     .with_mode(DesignerMode::GyroFree)
+//! let problem = PlacementProblem::new(SensorSpec::Count(6), Envelope::ball(0.05)?)
+//!     .with_mode(PlacementMode::GyroFree)
 //!     .with_criterion(Criterion::A)
 //!     .with_noise_std(1e-3)
 //!     .with_starts(2);
@@ -22,7 +22,7 @@
 //! // the bound 9σ²/(N R²) is reached: the layout is as good as any six sensors can be
 //! assert!(result.evaluation.ratio < 1.0 + 1e-6);
 //! assert_eq!(result.layout.sensors().len(), 6);
-//! # Ok::<(), leverarm::designer::DesignerError>(())
+//! # Ok::<(), leverarm::placement::PlacementError>(())
 //! ```
 //!
 //! # Method
@@ -39,14 +39,14 @@
 //!
 //! The designer's own criterion is checked against [`Design::new`] and
 //! [`budget::wdot_covariance`] on its result: the reported figures come from those. In the
-//! fused mode ([`DesignerMode::Fused`]: ω, ω̇ and f estimated jointly with a gyro, designed at
+//! fused mode ([`PlacementMode::Fused`]: ω, ω̇ and f estimated jointly with a gyro, designed at
 //! a given rate) the criterion is that of the ω̇ block of the fused Cramér–Rao bound, and the
 //! figures come from [`FusedDesign::new`] and [`budget::fused_cramer_rao_bound`];
 //! [`Criterion::WeightedTheta`] also weighs the bound on ω (`docs/designer.md`, §7).
 //!
 //! # Progress, time limit and cancellation
 //!
-//! [`DesignerProblem::run_with`] takes [`RunOptions`]: a progress callback called after every
+//! [`PlacementProblem::run_with`] takes [`RunOptions`]: a progress callback called after every
 //! start, a time limit, and a cancellation flag (e.g. set by a Ctrl-C handler). Either stop
 //! ends the search at the next optimiser iteration and returns the best layout found so far
 //! ([`RunStats::stop`] says why it stopped).
@@ -63,11 +63,11 @@ pub use envelope::{Envelope, Outline, Shape};
 
 use crate::array::{AccelArray, Accelerometer, Layout, MIN_AXIS_NORM, Preset};
 use crate::budget::{self, BudgetInputs, ErrorBudget, FusedBudget};
-use crate::error::{LayoutError, ParameterError, Requirement, ShapeError, SolveError};
-use crate::solve::{
-    AccelNoise, Design, DesignOptions, FusedDesign, FusedOptions, GyroTriad, Mode,
-    subset_information,
+use crate::design::{
+    AccelNoise, Design, DesignOptions, FusedDesign, FusedOptions, GyroTriad, subset_information,
 };
+use crate::error::{LayoutError, ParameterError, Requirement, ShapeError, SolveError};
+use crate::solve::Mode;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use objective::{FusedSpec, Kind, Row, Spec};
 use space::{AxisFreedom, Space};
@@ -137,19 +137,19 @@ impl Axes {
 /// The estimator the layout is designed for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
-pub enum DesignerMode {
+pub enum PlacementMode {
     /// [`Mode::GyroFree`]: f and the centripetal products are nuisance parameters.
     GyroFree,
     /// [`Mode::GyroAided`]: the gyro gives the centripetal terms; f is estimated with ω̇.
     GyroAided,
     /// Fused maximum-likelihood estimation of (ω, ω̇, f) with a gyro triad
-    /// ([`crate::solve::FusedDesign`], `docs/fused.md`) at a given rate: the criterion is that
+    /// ([`crate::design::FusedDesign`], `docs/fused.md`) at a given rate: the criterion is that
     /// of the ω̇ block of the Cramér–Rao bound [`budget::fused_cramer_rao_bound`] there
     /// (`docs/designer.md`, §7). Its linear part is the gyro-aided design.
     Fused(FusedMode),
 }
 
-/// The operating point of [`DesignerMode::Fused`]: the rate the layout is designed for and the
+/// The operating point of [`PlacementMode::Fused`]: the rate the layout is designed for and the
 /// gyro triad that is fused with the array.
 ///
 /// At the rate ω₀ the fused estimator's information is that of the linear model with
@@ -173,7 +173,7 @@ impl FusedMode {
     pub const MAX_RATE: f64 = crate::stream::SampleBounds::DEFAULT_MAX_RATE;
 
     /// The fused mode at `rate` (rad/s, body frame) with `gyro` (checked by
-    /// [`DesignerProblem::validate`]).
+    /// [`PlacementProblem::validate`]).
     pub fn new(rate: Vector3<f64>, gyro: GyroTriad) -> Self {
         Self { rate, gyro }
     }
@@ -183,7 +183,7 @@ impl FusedMode {
         self.gyro.in_range(&self.rate)
     }
 
-    /// The checks of [`DesignerProblem::validate`] on the mode: the rate finite and within
+    /// The checks of [`PlacementProblem::validate`] on the mode: the rate finite and within
     /// ±[`FusedMode::MAX_RATE`] per component (`mode.rate`), the gyro's covariance
     /// (`mode.gyro.covariance`) and range (`mode.gyro.range`) as its constructors require.
     fn validate(&self) -> Result<(), ParameterError> {
@@ -201,35 +201,35 @@ impl FusedMode {
     }
 }
 
-impl DesignerMode {
-    /// [`DesignerMode::Fused`] at `rate` (rad/s, body frame) with `gyro`.
+impl PlacementMode {
+    /// [`PlacementMode::Fused`] at `rate` (rad/s, body frame) with `gyro`.
     pub fn fused(rate: Vector3<f64>, gyro: GyroTriad) -> Self {
-        DesignerMode::Fused(FusedMode::new(rate, gyro))
+        PlacementMode::Fused(FusedMode::new(rate, gyro))
     }
 
-    /// The estimator's mode: for [`DesignerMode::Fused`] that of its linear part,
+    /// The estimator's mode: for [`PlacementMode::Fused`] that of its linear part,
     /// [`Mode::GyroAided`] (the fused design contains the gyro-aided one).
     pub fn estimator_mode(self) -> Mode {
         match self {
-            DesignerMode::GyroFree => Mode::GyroFree,
-            DesignerMode::GyroAided | DesignerMode::Fused(_) => Mode::GyroAided,
+            PlacementMode::GyroFree => Mode::GyroFree,
+            PlacementMode::GyroAided | PlacementMode::Fused(_) => Mode::GyroAided,
         }
     }
 
     /// The fused operating point, if this is the fused mode.
     pub fn fused_mode(&self) -> Option<&FusedMode> {
         match self {
-            DesignerMode::Fused(f) => Some(f),
+            PlacementMode::Fused(f) => Some(f),
             _ => None,
         }
     }
 }
 
-impl From<Mode> for DesignerMode {
+impl From<Mode> for PlacementMode {
     fn from(m: Mode) -> Self {
         match m {
-            Mode::GyroFree => DesignerMode::GyroFree,
-            Mode::GyroAided => DesignerMode::GyroAided,
+            Mode::GyroFree => PlacementMode::GyroFree,
+            Mode::GyroAided => PlacementMode::GyroAided,
         }
     }
 }
@@ -299,19 +299,19 @@ pub enum Start {
     },
 }
 
-/// A layout design problem; build it with [`DesignerProblem::new`] and the `with_*` methods,
-/// then [`DesignerProblem::run`] it.
+/// A layout design problem; build it with [`PlacementProblem::new`] and the `with_*` methods,
+/// then [`PlacementProblem::run`] it.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
-pub struct DesignerProblem {
+pub struct PlacementProblem {
     /// How many sensors, and which are fixed.
     pub sensors: SensorSpec,
     /// Where they may go.
     pub envelope: Envelope,
     /// How they may point (default [`Axes::Any`]).
     pub axes: Axes,
-    /// The estimator (default [`DesignerMode::GyroFree`]).
-    pub mode: DesignerMode,
+    /// The estimator (default [`PlacementMode::GyroFree`]).
+    pub mode: PlacementMode,
     /// What to minimise (default [`Criterion::A`]).
     pub criterion: Criterion,
     /// Minimise the worst criterion over every failure of this many sensors (default 0);
@@ -333,7 +333,7 @@ pub struct DesignerProblem {
     pub budget: BudgetInputs,
 }
 
-/// The options of [`DesignerProblem::run_with`].
+/// The options of [`PlacementProblem::run_with`].
 #[derive(Default)]
 #[non_exhaustive]
 pub struct RunOptions<'a> {
@@ -457,14 +457,14 @@ pub struct RunStats {
 /// The designed layout with its figures.
 #[derive(Debug, Clone)]
 #[non_exhaustive]
-pub struct DesignerResult {
+pub struct PlacementResult {
     /// The layout: fixed sensors first (as given), then the added ones (without a noise std
     /// of their own, so that the noise model of whoever uses the layout applies).
     pub layout: Layout,
     /// Its estimator design with every sensor (fused: the gyro-aided linear part,
     /// [`FusedDesign::linear`]).
     pub design: Design,
-    /// Its error budget ([`DesignerProblem::budget`]) of [`DesignerResult::design`].
+    /// Its error budget ([`PlacementProblem::budget`]) of [`PlacementResult::design`].
     pub budget: ErrorBudget,
     /// Fused mode: the fused design of the layout with the mode's gyro (default
     /// [`FusedOptions`]); `None` in the other modes.
@@ -484,7 +484,7 @@ pub struct DesignerResult {
 /// A design problem cannot be set up or solved.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
-pub enum DesignerError {
+pub enum PlacementError {
     /// A parameter is out of its domain (the field is named).
     #[error(transparent)]
     Parameter(#[from] ParameterError),
@@ -522,14 +522,14 @@ pub enum DesignerError {
 /// Largest number of failure cases (k-subsets of N) the designer evaluates per criterion.
 pub const MAX_FAILURE_CASES: usize = 5000;
 
-impl DesignerProblem {
+impl PlacementProblem {
     /// A problem with the defaults of the fields' docs.
     pub fn new(sensors: SensorSpec, envelope: Envelope) -> Self {
         Self {
             sensors,
             envelope,
             axes: Axes::Any,
-            mode: DesignerMode::GyroFree,
+            mode: PlacementMode::GyroFree,
             criterion: Criterion::A,
             tolerate_failures: 0,
             seed: 0,
@@ -539,56 +539,56 @@ impl DesignerProblem {
             budget: BudgetInputs::default(),
         }
     }
-    /// Set [`DesignerProblem::axes`].
+    /// Set [`PlacementProblem::axes`].
     pub fn with_axes(mut self, axes: Axes) -> Self {
         self.axes = axes;
         self
     }
-    /// Set [`DesignerProblem::mode`].
-    pub fn with_mode(mut self, mode: DesignerMode) -> Self {
+    /// Set [`PlacementProblem::mode`].
+    pub fn with_mode(mut self, mode: PlacementMode) -> Self {
         self.mode = mode;
         self
     }
-    /// Set [`DesignerProblem::criterion`].
+    /// Set [`PlacementProblem::criterion`].
     pub fn with_criterion(mut self, criterion: Criterion) -> Self {
         self.criterion = criterion;
         self
     }
-    /// Set [`DesignerProblem::tolerate_failures`].
+    /// Set [`PlacementProblem::tolerate_failures`].
     pub fn with_tolerate_failures(mut self, k: usize) -> Self {
         self.tolerate_failures = k;
         self
     }
-    /// Set [`DesignerProblem::seed`].
+    /// Set [`PlacementProblem::seed`].
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
         self
     }
-    /// Set [`DesignerProblem::noise_std`] (m/s²).
+    /// Set [`PlacementProblem::noise_std`] (m/s²).
     pub fn with_noise_std(mut self, std: f64) -> Self {
         self.noise_std = std;
         self
     }
-    /// Set [`DesignerProblem::starts`].
+    /// Set [`PlacementProblem::starts`].
     pub fn with_starts(mut self, starts: usize) -> Self {
         self.starts = starts;
         self
     }
-    /// Set [`DesignerProblem::preset_starts`].
+    /// Set [`PlacementProblem::preset_starts`].
     pub fn with_preset_starts(mut self, on: bool) -> Self {
         self.preset_starts = on;
         self
     }
-    /// Set [`DesignerProblem::budget`].
+    /// Set [`PlacementProblem::budget`].
     pub fn with_budget_inputs(mut self, inputs: BudgetInputs) -> Self {
         self.budget = inputs;
         self
     }
 
-    /// Check the problem without searching (what [`DesignerProblem::run`] checks first).
+    /// Check the problem without searching (what [`PlacementProblem::run`] checks first).
     ///
     /// # Errors
-    /// [`DesignerError::Parameter`] naming the field: `noise_std` (finite, positive),
+    /// [`PlacementError::Parameter`] naming the field: `noise_std` (finite, positive),
     /// `starts` (at least 1), `count` (at least 1 sensor to add), `sensors` (at least 6, and
     /// with failures tolerated at least 6 + k; at most the number of candidates),
     /// `tolerate_failures` (at most N − 6, and at most [`MAX_FAILURE_CASES`] cases), `axes`
@@ -598,12 +598,12 @@ impl DesignerProblem {
     /// [`GyroTriad`]'s constructors require), and each gyro channel saturated at the rate
     /// (`|ω₀_j| ≥ range`) adds one to the least N (`sensors`) and to N − k
     /// (`tolerate_failures`), since the array must then resolve that direction of ω;
-    /// [`DesignerError::Layout`] for invalid fixed sensors; [`DesignerError::Solve`] for a
-    /// fixed sensor's unusable noise std; [`DesignerError::Unsatisfiable`] when no layout can
+    /// [`PlacementError::Layout`] for invalid fixed sensors; [`PlacementError::Solve`] for a
+    /// fixed sensor's unusable noise std; [`PlacementError::Unsatisfiable`] when no layout can
     /// be identifiable: a single board gyro-free (every sensor in one plane), collinear
     /// candidates, axes spanning fewer than three directions, triads with N not a multiple
     /// of 3, all criterion weights zero.
-    pub fn validate(&self) -> Result<(), DesignerError> {
+    pub fn validate(&self) -> Result<(), PlacementError> {
         self.prepare().map(|_| ())
     }
 
@@ -614,14 +614,14 @@ impl DesignerProblem {
     /// failure case designed on its own).
     ///
     /// # Errors
-    /// The errors of [`DesignerProblem::validate`]; [`DesignerError::Shape`] when the layout
-    /// does not have N sensors; [`DesignerError::Solve`] when it (or a failure case) is not
+    /// The errors of [`PlacementProblem::validate`]; [`PlacementError::Shape`] when the layout
+    /// does not have N sensors; [`PlacementError::Solve`] when it (or a failure case) is not
     /// identifiable (fused: [`SolveError::RateNotIdentifiable`] when a saturated gyro channel
     /// leaves a direction of ω that the array does not see).
     pub fn evaluate<A: AccelArray + ?Sized>(
         &self,
         layout: &A,
-    ) -> Result<Evaluation, DesignerError> {
+    ) -> Result<Evaluation, PlacementError> {
         let prep = self.prepare()?;
         ShapeError::check("layout (sensors)", prep.n_total, layout.len())?;
         Ok(prep.truth(layout.accelerometers())?.evaluation)
@@ -630,19 +630,19 @@ impl DesignerProblem {
     /// Search with the default [`RunOptions`] (no time limit, no cancellation, no progress).
     ///
     /// # Errors
-    /// See [`DesignerProblem::run_with`].
-    pub fn run(&self) -> Result<DesignerResult, DesignerError> {
+    /// See [`PlacementProblem::run_with`].
+    pub fn run(&self) -> Result<PlacementResult, PlacementError> {
         self.run_with(RunOptions::default())
     }
 
-    /// Search: every start (presets that fit, then [`DesignerProblem::starts`] random ones)
+    /// Search: every start (presets that fit, then [`PlacementProblem::starts`] random ones)
     /// in turn, keeping the best; stopped early by the options' time limit or cancellation
     /// flag, it returns the best layout found so far.
     ///
     /// # Errors
-    /// The errors of [`DesignerProblem::validate`]; [`DesignerError::NoFeasibleLayout`] when
+    /// The errors of [`PlacementProblem::validate`]; [`PlacementError::NoFeasibleLayout`] when
     /// no start ended on an identifiable layout.
-    pub fn run_with(&self, options: RunOptions<'_>) -> Result<DesignerResult, DesignerError> {
+    pub fn run_with(&self, options: RunOptions<'_>) -> Result<PlacementResult, PlacementError> {
         let prep = self.prepare()?;
         search::run(&prep, self, options)
     }
@@ -795,7 +795,7 @@ impl Prepared {
         &self,
         sensors: &[Accelerometer],
         whole: bool,
-    ) -> Result<(TruthCovariances, Option<Designs>), DesignerError> {
+    ) -> Result<(TruthCovariances, Option<Designs>), PlacementError> {
         let noise = AccelNoise::Default(self.noise);
         match &self.fused {
             None => {
@@ -834,7 +834,7 @@ impl Prepared {
 
     /// The truth: criterion, bound and ratio of a whole layout from the library's designs
     /// ([`Prepared::covariances`]), with the nominal designs.
-    fn truth(&self, sensors: &[Accelerometer]) -> Result<Truth, DesignerError> {
+    fn truth(&self, sensors: &[Accelerometer]) -> Result<Truth, PlacementError> {
         let (cov, designs) = self.covariances(sensors, true)?;
         let (design, fused) = designs.expect("the whole layout's designs");
         let nominal = criterion_value(&self.criterion, &cov);
@@ -917,7 +917,7 @@ fn check_weights(
     wdot: &Vector3<f64>,
     force: f64,
     omega: &Vector3<f64>,
-) -> Result<(), DesignerError> {
+) -> Result<(), PlacementError> {
     Requirement::NonNegative.check_all("wdot", wdot.iter().copied())?;
     Requirement::NonNegative.check("force", force)?;
     Requirement::NonNegative.check_all("omega", omega.iter().copied())?;
@@ -930,7 +930,7 @@ fn check_weights(
             .into());
     }
     if wdot.iter().chain(omega.iter()).all(|&w| w == 0.0) && force == 0.0 {
-        return Err(DesignerError::Unsatisfiable {
+        return Err(PlacementError::Unsatisfiable {
             field: "criterion",
             reason: "every weight is zero",
         });
@@ -969,8 +969,8 @@ fn affine_dimension(points: &[Vector3<f64>]) -> usize {
     span(&centred)
 }
 
-impl DesignerProblem {
-    pub(crate) fn prepare(&self) -> Result<Prepared, DesignerError> {
+impl PlacementProblem {
+    pub(crate) fn prepare(&self) -> Result<Prepared, PlacementError> {
         let noise = Requirement::Positive.check("noise_std", self.noise_std)?;
         Requirement::AtLeast(1.0).check("starts", self.starts as f64)?;
         let fixed = self.sensors.fixed().to_vec();
@@ -1000,7 +1000,7 @@ impl DesignerProblem {
         }
         .check("tolerate_failures", k as f64)?;
         if binomial(n_total, k) > MAX_FAILURE_CASES {
-            return Err(DesignerError::Unsatisfiable {
+            return Err(PlacementError::Unsatisfiable {
                 field: "tolerate_failures",
                 reason: "too many failure cases to evaluate (more than MAX_FAILURE_CASES)",
             });
@@ -1023,7 +1023,7 @@ impl DesignerProblem {
         let set: Option<Vec<Vector3<f64>>> = match &self.axes {
             Axes::Set(axes) => {
                 if axes.is_empty() {
-                    return Err(DesignerError::Unsatisfiable {
+                    return Err(PlacementError::Unsatisfiable {
                         field: "axes",
                         reason: "the set of axes is empty",
                     });
@@ -1051,7 +1051,7 @@ impl DesignerProblem {
         };
         let triads = self.axes == Axes::Triads;
         if triads && !added.is_multiple_of(3) {
-            return Err(DesignerError::Unsatisfiable {
+            return Err(PlacementError::Unsatisfiable {
                 field: "sensors",
                 reason: "triads need a multiple of 3 sensors to add",
             });
@@ -1078,7 +1078,7 @@ impl DesignerProblem {
             _ => axes_avail.extend([Vector3::x(), Vector3::y(), Vector3::z()]),
         }
         if span(&axes_avail) < 3 {
-            return Err(DesignerError::Unsatisfiable {
+            return Err(PlacementError::Unsatisfiable {
                 field: "axes",
                 reason: "the axes allowed (with the fixed sensors') span fewer than three \
                          directions: f and ω̇ cannot be told apart",
@@ -1096,13 +1096,13 @@ impl DesignerProblem {
         }
         let dim = affine_dimension(&points);
         if dim < 2 {
-            return Err(DesignerError::Unsatisfiable {
+            return Err(PlacementError::Unsatisfiable {
                 field: "envelope",
                 reason: "every position lies on one line: ω̇ about it is not observable",
             });
         }
         if dim < 3 && mode == Mode::GyroFree {
-            return Err(DesignerError::Unsatisfiable {
+            return Err(PlacementError::Unsatisfiable {
                 field: "envelope",
                 reason: "every position lies in one plane (a single board): gyro-free, only ω̇ \
                          about its normal is observable; use two boards, a box, or the \

@@ -6,7 +6,7 @@
 //! parameters to such positions, smoothly and onto the whole region (boundary included), so
 //! that an optimum on the boundary is an ordinary stationary point.
 
-use super::DesignerError;
+use super::PlacementError;
 use crate::array::{AccelArray, Accelerometer, Layout};
 #[cfg(test)]
 use crate::error::ParameterError;
@@ -80,7 +80,7 @@ pub struct Envelope {
     centre: Vector3<f64>,
 }
 
-fn positive(field: &'static str, v: f64) -> Result<f64, DesignerError> {
+fn positive(field: &'static str, v: f64) -> Result<f64, PlacementError> {
     Ok(Requirement::Positive.check(field, v)?)
 }
 
@@ -96,9 +96,9 @@ impl Envelope {
     /// The box of half-extents `half_extents` (m) about the reference point.
     ///
     /// # Errors
-    /// [`DesignerError::Parameter`] (`half_extents`, with the component) unless every
+    /// [`PlacementError::Parameter`] (`half_extents`, with the component) unless every
     /// half-extent is finite and positive (a flat box is a [`Envelope::board`]).
-    pub fn cuboid(half_extents: Vector3<f64>) -> Result<Self, DesignerError> {
+    pub fn cuboid(half_extents: Vector3<f64>) -> Result<Self, PlacementError> {
         Requirement::Positive.check_all("half_extents", half_extents.iter().copied())?;
         Ok(Self::of(Shape::Box { half_extents }))
     }
@@ -106,8 +106,8 @@ impl Envelope {
     /// The cube of half-side `half_side` (m) about the reference point.
     ///
     /// # Errors
-    /// [`DesignerError::Parameter`] (`half_side`) unless it is finite and positive.
-    pub fn cube(half_side: f64) -> Result<Self, DesignerError> {
+    /// [`PlacementError::Parameter`] (`half_side`) unless it is finite and positive.
+    pub fn cube(half_side: f64) -> Result<Self, PlacementError> {
         let h = positive("half_side", half_side)?;
         Self::cuboid(Vector3::repeat(h))
     }
@@ -115,8 +115,8 @@ impl Envelope {
     /// The ball of radius `radius` (m) about the reference point.
     ///
     /// # Errors
-    /// [`DesignerError::Parameter`] (`radius`) unless it is finite and positive.
-    pub fn ball(radius: f64) -> Result<Self, DesignerError> {
+    /// [`PlacementError::Parameter`] (`radius`) unless it is finite and positive.
+    pub fn ball(radius: f64) -> Result<Self, PlacementError> {
         Ok(Self::of(Shape::Ball {
             radius: positive("radius", radius)?,
         }))
@@ -125,8 +125,8 @@ impl Envelope {
     /// A board: the rectangle `|x| ≤ half_x, |y| ≤ half_y` at `z = 0` (m).
     ///
     /// # Errors
-    /// [`DesignerError::Parameter`] (`half_x`, `half_y`) unless finite and positive.
-    pub fn board(half_x: f64, half_y: f64) -> Result<Self, DesignerError> {
+    /// [`PlacementError::Parameter`] (`half_x`, `half_y`) unless finite and positive.
+    pub fn board(half_x: f64, half_y: f64) -> Result<Self, PlacementError> {
         Ok(Self::of(Shape::Board {
             half_x: positive("half_x", half_x)?,
             half_y: positive("half_y", half_y)?,
@@ -136,9 +136,9 @@ impl Envelope {
     /// Two boards: the rectangle `|x| ≤ half_x, |y| ≤ half_y` at `z = ±separation/2` (m).
     ///
     /// # Errors
-    /// [`DesignerError::Parameter`] (`half_x`, `half_y`, `separation`) unless finite and
+    /// [`PlacementError::Parameter`] (`half_x`, `half_y`, `separation`) unless finite and
     /// positive.
-    pub fn two_boards(half_x: f64, half_y: f64, separation: f64) -> Result<Self, DesignerError> {
+    pub fn two_boards(half_x: f64, half_y: f64, separation: f64) -> Result<Self, PlacementError> {
         Ok(Self::of(Shape::TwoBoards {
             half_x: positive("half_x", half_x)?,
             half_y: positive("half_y", half_y)?,
@@ -150,9 +150,9 @@ impl Envelope {
     /// the sensors of a layout file; their own noise stds, if any, are kept.
     ///
     /// # Errors
-    /// [`DesignerError::Layout`] for an empty list or two candidates with the same position
+    /// [`PlacementError::Layout`] for an empty list or two candidates with the same position
     /// and axis.
-    pub fn candidates(candidates: Vec<Accelerometer>) -> Result<Self, DesignerError> {
+    pub fn candidates(candidates: Vec<Accelerometer>) -> Result<Self, PlacementError> {
         candidates.validate()?;
         Ok(Self::of(Shape::Candidates(candidates)))
     }
@@ -173,9 +173,9 @@ impl Envelope {
     /// The same envelope with its centre at `centre` (m, body frame).
     ///
     /// # Errors
-    /// [`DesignerError::Parameter`] (`centre`, with the component) for a non-finite
+    /// [`PlacementError::Parameter`] (`centre`, with the component) for a non-finite
     /// component.
-    pub fn with_centre(mut self, centre: Vector3<f64>) -> Result<Self, DesignerError> {
+    pub fn with_centre(mut self, centre: Vector3<f64>) -> Result<Self, PlacementError> {
         Requirement::Finite.check_all("centre", centre.iter().copied())?;
         self.centre = centre;
         Ok(self)
@@ -578,7 +578,7 @@ impl PositionMap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::designer::rng::SplitMix64;
+    use crate::placement::rng::SplitMix64;
 
     #[test]
     fn maps_cover_the_region_and_have_the_right_jacobian() {
@@ -649,14 +649,14 @@ mod tests {
         );
         assert!(matches!(
             Envelope::ball(-1.0),
-            Err(DesignerError::Parameter(ParameterError {
+            Err(PlacementError::Parameter(ParameterError {
                 field: "radius",
                 ..
             }))
         ));
         assert!(matches!(
             Envelope::cuboid(Vector3::new(0.1, 0.0, 0.1)),
-            Err(DesignerError::Parameter(ParameterError {
+            Err(PlacementError::Parameter(ParameterError {
                 field: "half_extents",
                 component: Some(1),
                 ..

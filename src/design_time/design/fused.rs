@@ -2,11 +2,11 @@
 //! `docs/fused.md`): the gyro triads' noise and range, the options of the solver, and
 //! [`FusedDesign`], which precomputes every matrix of the run time that does not depend on ω.
 
-use super::fused::{FusedCore, FusedEstimator, GyroModel, PROJECTOR_ROWS};
-use super::{AccelNoise, Design, DesignOptions, Mode, Observability};
+use super::{AccelNoise, Design, DesignOptions, Observability};
 use crate::array::{AccelArray, Accelerometer};
 use crate::error::{ParameterError, Requirement, SolveError};
 use crate::model::{Regressor, centripetal_vector_jacobian};
+use crate::solve::{FusedCore, FusedEstimator, GyroModel, Mode, PROJECTOR_ROWS};
 use faer::{Mat, MatRef};
 use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 
@@ -295,7 +295,8 @@ impl FusedObservability {
 ///
 /// ```
 /// use leverarm::array::tetrahedron;
-/// use leverarm::solve::{AccelNoise, FusedDesign, FusedOptions, FusedSolver, GyroTriad};
+/// use leverarm::design::{AccelNoise, FusedDesign, FusedOptions, GyroTriad};
+/// use leverarm::solve::FusedSolver;
 /// use nalgebra::Vector3;
 ///
 /// let layout = tetrahedron(0.1)?;

@@ -16,12 +16,13 @@
 
 use crate::error::{ParameterError, ShapeError};
 use crate::process::{Finite, Process};
-use crate::solve::{
-    AngularAccelSolver, DifferentiatorState, FusedEstimate, FusedSolver, FusedState,
-    GyroDifferentiator,
-};
+use crate::solve::{AngularAccelSolver, FusedEstimate, FusedSolver, FusedState};
 use crate::stream::Stream;
 use core::marker::PhantomData;
+
+mod differentiate;
+
+pub use differentiate::{DifferentiatorState, GyroDifferentiator};
 use nalgebra::{RealField, Vector3};
 
 /// One sample for a [`TangentialSource`]: the gyro rate (rad/s) and the accelerometer-array
@@ -355,8 +356,9 @@ impl<S: FusedSolver> TangentialSource<S::Scalar> for FusedSource<S> {
 mod tests {
     use super::*;
     use crate::array::{config1, config2};
+    use crate::design::AccelNoise;
     use crate::model::readings;
-    use crate::solve::{AccelNoise, Config1ClosedForm, Config2ClosedForm, Estimator};
+    use crate::solve::{Config1ClosedForm, Config2ClosedForm, Estimator};
 
     fn stream() -> Stream<f64> {
         Stream::new(Vector3::x(), 100.0).unwrap()

@@ -765,7 +765,7 @@ mod heap {
     use std::vec::Vec;
 
     /// The fused estimator of any sensor and triad count, on the heap (feature `std`): the
-    /// run-time product of a [`FusedDesign`](crate::solve::FusedDesign). Applying it
+    /// run-time product of a [`FusedDesign`](crate::design::FusedDesign). Applying it
     /// ([`FusedSolver::estimate`], or [`Process::step`] with a [`FusedState`]) is
     /// allocation-free and infallible on finite input; [`Self::cast`] gives the `f32` form,
     /// [`Self::to_fixed`] the heap-free one, with the same bits.

@@ -18,7 +18,7 @@ use nalgebra::{RealField, Vector3};
 ///
 /// ```
 /// use leverarm::process::Process;
-/// use leverarm::solve::GyroDifferentiator;
+/// use leverarm::tangential::GyroDifferentiator;
 /// use nalgebra::Vector3;
 ///
 /// let d = GyroDifferentiator::<f64>::new(0.01)?;

@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::array::{Accelerometer, Layout, config1, config2, tetrahedron, triad};
+use crate::design::{AccelNoise, Design, DesignOptions, Observability};
 use crate::error::SolveError;
 use crate::model::readings;
 use approx::assert_relative_eq;

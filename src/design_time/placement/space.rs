@@ -260,7 +260,7 @@ pub(crate) fn same_sensor(a: &Row, b: &Row) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::designer::objective::{FusedSpec, Kind, Nuisance, Spec, Stage, evaluate};
+    use crate::placement::objective::{FusedSpec, Kind, Nuisance, Spec, Stage, evaluate};
     use crate::solve::Mode;
 
     fn spaces() -> Vec<Space> {

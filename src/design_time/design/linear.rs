@@ -52,13 +52,12 @@
 //! buffers viewed by faer). About 0.3 ms gyro-free and 0.2 ms gyro-aided for N = 1000, 2.6 ms
 //! and 3.1 ms for N = 10 000 (`benches/solve.rs`, `docs/performance.md`).
 
-use super::Mode;
-use super::estimator::Estimator;
 use super::noise::AccelNoise;
 use crate::array::{AccelArray, Accelerometer};
 use crate::error::{Requirement, SolveError};
 use crate::model::Regressor;
 use crate::numeric;
+use crate::solve::{Estimator, Mode};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::householder;
 use faer::{Conj, Mat, MatRef, Par};

@@ -13,14 +13,44 @@
 //! The low-pass filter has unit DC gain, so filtering never changes these DCs; it only
 //! removes the AC around them.
 
-use super::{BuildCentripetal, CentripetalInput, CentripetalMode, CentripetalStrategy};
-use super::{check_finite_vec, check_non_negative, check_positive};
+use crate::centripetal::{
+    BuildCentripetal, CentripetalInput, CentripetalMode, CentripetalStrategy,
+};
 use crate::error::{ParameterError, Requirement};
 use crate::kinematics::centripetal;
 use crate::motion::{AngularMotion, AngularVibration, RateMoments};
 use crate::process::Process;
 use crate::stream::Stream;
+use crate::stream::to_f64;
 use nalgebra::{Matrix3, RealField, Vector3};
+
+mod threshold;
+
+pub use threshold::{ResidualNorms, ThresholdProblem};
+
+/// Every component finite.
+pub(crate) fn check_finite_vec<T: RealField + Copy>(
+    v: &Vector3<T>,
+    field: &'static str,
+) -> Result<(), ParameterError> {
+    Requirement::Finite.check_all(field, v.iter().map(|c| to_f64(*c)))
+}
+
+/// Finite and ≥ 0.
+pub(crate) fn check_non_negative<T: RealField + Copy>(
+    x: T,
+    field: &'static str,
+) -> Result<(), ParameterError> {
+    Requirement::NonNegative.check(field, to_f64(x)).map(|_| ())
+}
+
+/// Finite and > 0.
+pub(crate) fn check_positive<T: RealField + Copy>(
+    x: T,
+    field: &'static str,
+) -> Result<(), ParameterError> {
+    Requirement::Positive.check(field, to_f64(x)).map(|_| ())
+}
 
 /// The small-angle moments of the vibration of eq. 5 (rate of eq. 7): the mean
 /// `m = (0, 0, θ_m γ_m Ω / 2)` and `Σ = diag(θ_m² Ω²/2, γ_m² Ω²/2, 3 γ_m² θ_m² Ω²/8)`, whose
@@ -157,7 +187,7 @@ where
     let fs = settings.sample_rate;
     let dt = 1.0 / fs;
     let period = core::f64::consts::TAU / vibration.angular_frequency;
-    let start = crate::math::ceil(settings.settle_time * fs) as usize;
+    let start = (settings.settle_time * fs).ceil() as usize;
     let window = f64::from(settings.periods) * period * fs; // samples, fractional
     let full = crate::math::floor(window) as usize;
     let frac = window - full as f64;
@@ -207,6 +237,31 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn checks_name_the_field() {
+        let bad = Vector3::new(1.0, f64::NAN, 0.0);
+        let e = check_finite_vec(&bad, "lever_arm").unwrap_err();
+        assert_eq!((e.field, e.requirement), ("lever_arm", Requirement::Finite));
+        let e = Requirement::NonNegative
+            .check_all("gyro_error_bound", [0.0, -1.0, 0.0])
+            .unwrap_err();
+        assert_eq!(
+            e,
+            ParameterError::new("gyro_error_bound", Requirement::NonNegative, -1.0)
+                .with_component(1)
+        );
+        let e = check_positive(0.0f32, "time_constant").unwrap_err();
+        assert_eq!(
+            e,
+            ParameterError::new("time_constant", Requirement::Positive, 0.0)
+        );
+        let msg = check_positive(-2.0, "time_constant")
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("time_constant") && msg.contains("-2"), "{msg}");
+    }
+
     use crate::centripetal::{LowPassConfig, MechanicalConfig, MechanicalLowPassConfig};
     use crate::filter::LowPassSpec;
     use approx::assert_relative_eq;

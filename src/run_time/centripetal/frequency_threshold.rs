@@ -101,7 +101,7 @@
 //! explicit settle. Running one path instead of two halves the filtering cost, the bulk of a
 //! step.
 
-use super::threshold::{VibrationShape, largest_root, sign_vertices};
+use super::vibration_shape::{VibrationShape, largest_root, sign_vertices};
 use super::{BuildCentripetal, CentripetalInput, CentripetalMode, CentripetalStrategy, to_f64};
 use crate::error::{ParameterError, Requirement};
 use crate::filter::{ButterworthLowPass, LowPassSpec, LowPassState};
@@ -1130,8 +1130,8 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for FrequencyThreshold<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::centripetal::rectification::{low_pass_dc_residual, mechanical_dc_residual};
     use crate::motion::{AngularMotion, AngularVibration, RateMoments};
+    use crate::rectification::{low_pass_dc_residual, mechanical_dc_residual};
     use approx::assert_relative_eq;
 
     fn config() -> FrequencyThresholdConfig {
@@ -1245,7 +1245,7 @@ mod tests {
             s.step(&mut st, input(centripetal(&w, &Vector3::x()), w + dw));
         }
         let got = s.threshold(&st).unwrap();
-        let want = crate::centripetal::ThresholdProblem::new(
+        let want = crate::rectification::ThresholdProblem::new(
             v.pitch_amplitude,
             v.roll_amplitude,
             Vector3::x(),

@@ -36,32 +36,26 @@
 //! bounds): the compensator drops a bad sample before it reaches the strategy and calls
 //! [`Process::skip`] instead, which the frequency-threshold strategy uses to keep its clock.
 
-use crate::error::{ParameterError, Requirement};
+use crate::error::ParameterError;
 use crate::process::{Finite, Process};
 use crate::stream::Stream;
 use core::fmt;
 use nalgebra::{RealField, Vector3};
 
-pub mod online;
-pub mod rectification;
-pub mod strategies;
-pub mod threshold;
+mod frequency_threshold;
+mod strategies;
+mod vibration_shape;
 
-pub use online::{
+pub use frequency_threshold::{
     FrequencyThreshold, FrequencyThresholdConfig, FrequencyThresholdState, MAX_TRUST_PERIODS,
     VibrationEstimate,
-};
-pub use rectification::{
-    SimulatedResidual, SimulationSettings, dc_residual, low_pass_dc_residual,
-    mechanical_dc_residual, simulate_dc_residual, small_angle_moments,
 };
 pub use strategies::{
     LowPass, LowPassConfig, Mechanical, MechanicalConfig, MechanicalLowPass,
     MechanicalLowPassConfig,
 };
-pub use threshold::{
-    ResidualCoefficients, ResidualNorms, ThresholdProblem, VibrationShape, closed_form_threshold,
-    worst_sign_threshold,
+pub use vibration_shape::{
+    ResidualCoefficients, VibrationShape, closed_form_threshold, worst_sign_threshold,
 };
 
 /// How a built-in strategy removes the centripetal term (paper sections 2.1, 2.2 and 3).
@@ -175,30 +169,6 @@ pub(crate) fn to_f64<T: RealField + Copy>(x: T) -> f64 {
     crate::stream::to_f64(x)
 }
 
-/// Every component finite.
-pub(crate) fn check_finite_vec<T: RealField + Copy>(
-    v: &Vector3<T>,
-    field: &'static str,
-) -> Result<(), ParameterError> {
-    Requirement::Finite.check_all(field, v.iter().map(|c| to_f64(*c)))
-}
-
-/// Finite and ≥ 0.
-pub(crate) fn check_non_negative<T: RealField + Copy>(
-    x: T,
-    field: &'static str,
-) -> Result<(), ParameterError> {
-    Requirement::NonNegative.check(field, to_f64(x)).map(|_| ())
-}
-
-/// Finite and > 0.
-pub(crate) fn check_positive<T: RealField + Copy>(
-    x: T,
-    field: &'static str,
-) -> Result<(), ParameterError> {
-    Requirement::Positive.check(field, to_f64(x)).map(|_| ())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,29 +182,5 @@ mod tests {
             "mechanical-low-pass"
         );
         assert_eq!(format!("{:>10}", CentripetalMode::LowPass), "  low-pass");
-    }
-
-    #[test]
-    fn checks_name_the_field() {
-        let bad = Vector3::new(1.0, f64::NAN, 0.0);
-        let e = check_finite_vec(&bad, "lever_arm").unwrap_err();
-        assert_eq!((e.field, e.requirement), ("lever_arm", Requirement::Finite));
-        let e = Requirement::NonNegative
-            .check_all("gyro_error_bound", [0.0, -1.0, 0.0])
-            .unwrap_err();
-        assert_eq!(
-            e,
-            ParameterError::new("gyro_error_bound", Requirement::NonNegative, -1.0)
-                .with_component(1)
-        );
-        let e = check_positive(0.0f32, "time_constant").unwrap_err();
-        assert_eq!(
-            e,
-            ParameterError::new("time_constant", Requirement::Positive, 0.0)
-        );
-        let msg = check_positive(-2.0, "time_constant")
-            .unwrap_err()
-            .to_string();
-        assert!(msg.contains("time_constant") && msg.contains("-2"), "{msg}");
     }
 }

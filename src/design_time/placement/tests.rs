@@ -9,13 +9,13 @@ use objective::{Gradient, Nuisance, Stage};
 #[test]
 fn fast_criterion_equals_the_design_on_presets() {
     for (layout, mode) in [
-        (config1(0.05).unwrap(), DesignerMode::GyroFree),
-        (config1(0.05).unwrap(), DesignerMode::GyroAided),
-        (config2(0.05).unwrap(), DesignerMode::GyroAided),
-        (tetrahedron(0.05).unwrap(), DesignerMode::GyroFree),
+        (config1(0.05).unwrap(), PlacementMode::GyroFree),
+        (config1(0.05).unwrap(), PlacementMode::GyroAided),
+        (config2(0.05).unwrap(), PlacementMode::GyroAided),
+        (tetrahedron(0.05).unwrap(), PlacementMode::GyroFree),
     ] {
         for crit in [Criterion::A, Criterion::D, Criterion::E] {
-            let p = DesignerProblem::new(
+            let p = PlacementProblem::new(
                 SensorSpec::Count(layout.len()),
                 Envelope::ball(0.05).unwrap(),
             )
@@ -42,7 +42,7 @@ fn fast_criterion_equals_the_design_on_presets() {
 }
 
 /// The truth (from `Design::new` + `budget`) of a body-frame layout.
-fn truth(p: &DesignerProblem, sensors: &[Accelerometer]) -> f64 {
+fn truth(p: &PlacementProblem, sensors: &[Accelerometer]) -> f64 {
     p.evaluate(sensors).unwrap().criterion
 }
 
@@ -57,42 +57,42 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
         (
             8,
             Envelope::cuboid(Vector3::new(0.03, 0.04, 0.05)).unwrap(),
-            DesignerMode::GyroAided,
+            PlacementMode::GyroAided,
             Criterion::A,
             true,
         ),
         (
             8,
             Envelope::ball(0.05).unwrap().rotated(&rot),
-            DesignerMode::GyroAided,
+            PlacementMode::GyroAided,
             Criterion::D,
             true,
         ),
         (
             14,
             Envelope::cube(0.05).unwrap().rotated(&rot),
-            DesignerMode::GyroFree,
+            PlacementMode::GyroFree,
             Criterion::A,
             false,
         ),
         (
             13,
             Envelope::ball(0.05).unwrap(),
-            DesignerMode::GyroFree,
+            PlacementMode::GyroFree,
             Criterion::E,
             false,
         ),
         (
             6,
             Envelope::ball(0.05).unwrap(),
-            DesignerMode::GyroFree,
+            PlacementMode::GyroFree,
             Criterion::A,
             false,
         ),
         (
             7,
             Envelope::two_boards(0.04, 0.05, 0.03).unwrap(),
-            DesignerMode::GyroAided,
+            PlacementMode::GyroAided,
             Criterion::Weighted {
                 wdot: Vector3::new(1.0, 0.5, 2.0),
                 force: 1e-3,
@@ -104,7 +104,7 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
     // `smooth`: the result must be smooth there (gyro-aided); gyro-free results may be
     // rank-deficient, whose gradients are then not compared
     for (n, env, mode, crit, smooth) in cases {
-        let p = DesignerProblem::new(SensorSpec::Count(n), env)
+        let p = PlacementProblem::new(SensorSpec::Count(n), env)
             .with_mode(mode)
             .with_criterion(crit)
             .with_noise_std(1e-3)
@@ -122,7 +122,7 @@ fn fast_criterion_and_gradient_agree_with_the_design_on_results() {
             "{n} {mode:?} {crit:?}"
         );
         // a rank-deficient gyro-free optimum is only smooth along its rank-deficient set
-        let degenerate = mode == DesignerMode::GyroFree && sv[sv.len() - 1] < 1e-9 * sv[0];
+        let degenerate = mode == PlacementMode::GyroFree && sv[sv.len() - 1] < 1e-9 * sv[0];
         assert!(!(smooth && degenerate), "{n} {mode:?}: nuisance {sv:?}");
         if degenerate {
             continue;
@@ -251,13 +251,13 @@ fn fused_problem(
     rate: Vector3<f64>,
     range: Option<f64>,
     criterion: Criterion,
-) -> DesignerProblem {
+) -> PlacementProblem {
     let mut gyro = GyroTriad::new(0.01).unwrap();
     if let Some(r) = range {
         gyro = gyro.with_range(r).unwrap();
     }
-    DesignerProblem::new(SensorSpec::Count(n), envelope)
-        .with_mode(DesignerMode::fused(rate, gyro))
+    PlacementProblem::new(SensorSpec::Count(n), envelope)
+        .with_mode(PlacementMode::fused(rate, gyro))
         .with_criterion(criterion)
         .with_noise_std(1e-3)
         .with_starts(2)

@@ -23,9 +23,9 @@ mod fused;
 
 pub use fused::{FusedBudget, ThetaCovariance, ThetaStd, fused_cramer_rao_bound, theta_block};
 
+use crate::design::Design;
 use crate::error::{ParameterError, Requirement, ShapeError, SolveError};
 use crate::model::{gyro_jacobian_row, reading};
-use crate::solve::Design;
 use crate::solve::Mode;
 use faer::Mat;
 use nalgebra::{DMatrix, Matrix3, Vector3};
@@ -452,8 +452,9 @@ impl ErrorBudget {
 mod tests {
     use super::*;
     use crate::array::{config1, config2, tetrahedron};
+    use crate::design::AccelNoise;
     use crate::motion::AngularVibration;
-    use crate::solve::{AccelNoise, Config1ClosedForm};
+    use crate::solve::Config1ClosedForm;
     use approx::assert_relative_eq;
 
     #[test]

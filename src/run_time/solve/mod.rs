@@ -19,7 +19,8 @@
 //! ```
 //! # #[cfg(feature = "design")] {
 //! use leverarm::array::config1;
-//! use leverarm::solve::{AccelNoise, AngularAccelSolver, Design, FixedEstimator};
+//! use leverarm::design::{AccelNoise, Design};
+//! use leverarm::solve::{AngularAccelSolver, FixedEstimator};
 //! use nalgebra::Vector3;
 //!
 //! let layout = config1(0.05)?;
@@ -43,23 +44,13 @@
 
 mod batch;
 mod closed_form;
-#[cfg(feature = "design")]
-mod design;
-mod differentiate;
 #[cfg(feature = "std")]
 mod estimator;
 mod fixed;
 mod fused;
-#[cfg(feature = "design")]
-mod fused_design;
 mod kernel;
-#[cfg(feature = "design")]
-mod noise;
 
 pub use closed_form::{Config1ClosedForm, Config2ClosedForm};
-#[cfg(feature = "design")]
-pub use design::{Design, DesignOptions, Observability};
-pub use differentiate::{DifferentiatorState, GyroDifferentiator};
 #[cfg(feature = "std")]
 pub use estimator::Estimator;
 pub use fixed::{EstimatorError, FixedEstimator};
@@ -70,14 +61,7 @@ pub use fused::{
     GyroModel, SignSource,
 };
 #[cfg(feature = "design")]
-pub(crate) use fused_design::subset_information;
-#[cfg(feature = "design")]
-pub use fused_design::{FusedDesign, FusedObservability, FusedOptions, GyroTriad};
-#[cfg(feature = "design")]
-pub use noise::AccelNoise;
-
-#[cfg(feature = "design")]
-pub use crate::error::SolveError;
+pub(crate) use fused::{FusedCore, PROJECTOR_ROWS};
 
 use core::fmt;
 use nalgebra::{RealField, Vector3};

@@ -3,9 +3,9 @@
 //! channels in range `y_k = ω + n_k` (`Cov n_k = Q_k`), at a given ω, beside the gyro-aided
 //! design, which takes ω from the gyro and solves `(f, ω̇)` linearly.
 
+use crate::design::{FusedDesign, subset_information};
 use crate::error::SolveError;
 use crate::model::centripetal_vector_jacobian;
-use crate::solve::{FusedDesign, subset_information};
 use faer::Mat;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 

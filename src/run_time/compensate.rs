@@ -56,7 +56,8 @@
 //! use leverarm::kinematics::{BodyAxes, transfer_to_point};
 //! use leverarm::model::readings;
 //! use leverarm::prelude::*;
-//! use leverarm::solve::{AccelNoise, Estimator};
+//! use leverarm::design::AccelNoise;
+//! use leverarm::solve::Estimator;
 //! use leverarm::stream::Stream;
 //! use leverarm::tangential::ArraySolved;
 //! use nalgebra::Vector3;
