@@ -35,8 +35,8 @@ use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::{Accelerometer, Layout, config1};
 use leverarm::design::{AccelNoise, Design};
-use leverarm::solve::Mode;
-use leverarm::solve::{Estimate, Estimator, FixedEstimator};
+use leverarm::solve::{DynEstimator, Mode};
+use leverarm::solve::{Estimate, FixedEstimator};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -73,7 +73,7 @@ fn layout(n: usize, mode: Mode) -> Layout {
     Layout::new(sensors).expect("continuous draws never coincide")
 }
 
-fn estimator(n: usize, mode: Mode) -> Estimator<f64> {
+fn estimator(n: usize, mode: Mode) -> DynEstimator<f64> {
     Design::new(&layout(n, mode), &NOISE, mode, &Default::default())
         .expect("identifiable")
         .into_estimator()
@@ -248,7 +248,7 @@ fn fixed_per_sample<T: RealField + Copy, const N: usize>(
 /// The pre-issue-11 `Estimator::estimate_batch`: one `Estimate` per sample.
 #[inline(never)]
 fn per_sample_structs<T: RealField + Copy>(
-    est: &Estimator<T>,
+    est: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
     out: &mut [Estimate<T>],
@@ -269,7 +269,7 @@ fn type_name<T: 'static>() -> &'static str {
 
 fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
     g: &mut BenchmarkGroup<'_, WallTime>,
-    heap: &Estimator<T>,
+    heap: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
 ) {
@@ -357,7 +357,7 @@ fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
 
 fn bench_columns<T: RealField + Copy + 'static, const N: usize>(
     g: &mut BenchmarkGroup<'_, WallTime>,
-    heap: &Estimator<T>,
+    heap: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
 ) {

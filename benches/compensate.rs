@@ -29,7 +29,7 @@ use leverarm::kinematics::{BodyAxes, level, transfer_to_point};
 use leverarm::model::readings_into;
 use leverarm::motion::{AngularMotion, AngularVibration};
 use leverarm::process::Process;
-use leverarm::solve::Estimator;
+use leverarm::solve::DynEstimator;
 use leverarm::stream::Stream;
 use leverarm::tangential::{ArraySolved, DifferentiatedConfig, TangentialSource};
 use nalgebra::{RealField, Vector3};
@@ -141,7 +141,7 @@ fn pair<T, C>(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     name: &str,
     strategy: C,
-    array: &ArraySolved<Estimator<T>>,
+    array: &ArraySolved<DynEstimator<T>>,
     bufs: (&Buffer<T>, &Buffer<T>),
 ) where
     T: RealField + Copy + SupersetOf<f64>,
@@ -175,7 +175,7 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
     };
     let lpf = LowPassSpec::new(4, 0.5).expect("valid filter");
     let layout = config1(0.05).expect("valid arm");
-    let est = Estimator::<f64>::gyro_free(&layout, &AccelNoise::default()).expect("gyro-free");
+    let est = DynEstimator::<f64>::gyro_free(&layout, &AccelNoise::default()).expect("gyro-free");
     let array = ArraySolved::new(est.cast::<T>()).expect("sensors");
 
     let mut g = c.benchmark_group(format!("compensate_step_{name}"));

@@ -81,7 +81,7 @@ fn type_name<T: 'static>() -> &'static str {
 struct Estimators<T: RealField + Copy> {
     fused: FusedEstimator<T>,
     free: FusedEstimator<T>,
-    aided: leverarm::solve::Estimator<T>,
+    aided: leverarm::solve::DynEstimator<T>,
 }
 
 /// One layout's samples in one scalar type: readings (row-major), gyro readings, true rates.

@@ -17,7 +17,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::{Accelerometer, Layout, config1};
 use leverarm::design::{AccelNoise, Design};
-use leverarm::solve::Estimator;
+use leverarm::solve::DynEstimator;
 use leverarm::solve::Mode;
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
@@ -58,7 +58,7 @@ fn layout_for(n: usize, mode: Mode) -> Layout {
     }
 }
 
-fn estimator(n: usize, mode: Mode) -> Estimator<f64> {
+fn estimator(n: usize, mode: Mode) -> DynEstimator<f64> {
     Design::new(&layout_for(n, mode), &NOISE, mode, &Default::default())
         .expect("identifiable")
         .into_estimator()
@@ -86,7 +86,7 @@ fn type_name<T: 'static>() -> &'static str {
 
 fn bench_per_sample_for<T: RealField + Copy + 'static>(
     c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    est: &Estimator<T>,
+    est: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
 ) {

@@ -30,7 +30,7 @@ use leverarm::sim::Sampling;
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Scenario, SensorModel, SimRun, Simulation, TriadModel, Trial,
 };
-use leverarm::solve::{Config1ClosedForm, Config2ClosedForm, Estimator};
+use leverarm::solve::{Config1ClosedForm, Config2ClosedForm, DynEstimator, Estimator};
 use leverarm::stream::Stream;
 use leverarm::tangential::{
     ArraySolved, BuildTangential, DifferentiatedConfig, LowPassOnlyConfig, TangentialSource,
@@ -127,7 +127,7 @@ where
     out
 }
 
-fn array_source(layout: &Layout, gyro_aided: bool) -> ArraySolved<Estimator<f64>> {
+fn array_source(layout: &Layout, gyro_aided: bool) -> ArraySolved<DynEstimator<f64>> {
     let noise = AccelNoise::default();
     ArraySolved::new(if gyro_aided {
         Estimator::gyro_aided(layout, &noise).unwrap()

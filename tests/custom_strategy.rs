@@ -18,7 +18,7 @@ use leverarm::kinematics::{centripetal, transfer_to_point};
 use leverarm::model::readings;
 use leverarm::motion::{AngularMotion, AngularVibration};
 use leverarm::prelude::*;
-use leverarm::solve::Estimator;
+use leverarm::solve::{DynEstimator, Estimator};
 use leverarm::stream::Stream;
 use leverarm::tangential::ArraySolved;
 use nalgebra::{RealField, Vector3};
@@ -119,7 +119,7 @@ fn samples(r: &Vector3<f64>) -> Vec<(Vector3<f64>, Vector3<f64>, Vec<f64>)> {
         .collect()
 }
 
-fn array() -> ArraySolved<Estimator<f64>> {
+fn array() -> ArraySolved<DynEstimator<f64>> {
     let layout = config1(0.05).unwrap();
     ArraySolved::new(Estimator::gyro_free(&layout, &AccelNoise::default()).unwrap()).unwrap()
 }

@@ -14,7 +14,7 @@
 
 mod common;
 
-use common::{EPS, dd, hcat, range_basis, singular_values};
+use common::{EPS, dd, dmatrix, hcat, range_basis, singular_values};
 use leverarm::array::{AccelArray, Accelerometer, Layout, config1, config2, tetrahedron};
 use leverarm::design::{AccelNoise, Design, DesignOptions, Observability};
 use leverarm::error::SolveError;
@@ -222,7 +222,7 @@ fn check_blue(what: &str, reg: &Regressor, d: &Design) {
     // gains in the whitened norm (where gain errors become estimate errors on noise)
     assert_rel(
         &format!("{what}: whitened ω̇ gain"),
-        &(e.wdot_gain() * &sigma),
+        &(dmatrix(&e.wdot_gain()) * &sigma),
         &(&k_wdot * &sigma),
         tol,
     );
@@ -234,7 +234,7 @@ fn check_blue(what: &str, reg: &Regressor, d: &Design) {
         let kf = e.force_gain().expect("gyro-aided");
         assert_rel(
             &format!("{what}: whitened force gain"),
-            &(&kf * &sigma),
+            &(dmatrix(&kf) * &sigma),
             &(&k_force * &sigma),
             tol,
         );

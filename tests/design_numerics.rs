@@ -14,7 +14,7 @@
 
 mod common;
 
-use common::{EPS, Genericity, dd, draw, generic_layout, hcat};
+use common::{EPS, Genericity, dd, dmatrix, draw, generic_layout, hcat};
 use leverarm::array::{AccelArray, Accelerometer, Layout, config1, config2, tetrahedron};
 use leverarm::budget::{self, BudgetInputs, ErrorBudget};
 use leverarm::design::{AccelNoise, Design, DesignOptions};
@@ -93,7 +93,7 @@ fn a_common_scale_of_every_sigma_changes_neither_gains_nor_estimate() {
         for layout in layouts(mode) {
             let stds = unequal_stds(layout.len());
             let base = design(&layout, &stds, mode);
-            let k = base.estimator().wdot_gain();
+            let k = dmatrix(&base.estimator().wdot_gain());
             let a = leverarm::model::readings(&layout, &f, &w, &wd);
             let e = base.estimator().estimate(&a, &w);
             let tol = tolerance(&base);
@@ -101,7 +101,7 @@ fn a_common_scale_of_every_sigma_changes_neither_gains_nor_estimate() {
                 let scaled: Vec<f64> = stds.iter().map(|x| x * s).collect();
                 let d = design(&layout, &scaled, mode);
                 let what = format!("{mode}, N = {}, σ × {s:e}", layout.len());
-                let gain = rel(&d.estimator().wdot_gain(), &k);
+                let gain = rel(&dmatrix(&d.estimator().wdot_gain()), &k);
                 assert!(gain <= tol, "{what}: gains differ by {gain:e} > {tol:e}");
                 let es = d.estimator().estimate(&a, &w);
                 let err = (es.angular_acceleration - e.angular_acceleration).norm() / wd.norm();
@@ -146,7 +146,7 @@ fn positions_of_any_size_design_the_same_estimator() {
         for layout in layouts(mode) {
             let stds = unequal_stds(layout.len());
             let base = design(&layout, &stds, mode);
-            let k = base.estimator().wdot_gain();
+            let k = dmatrix(&base.estimator().wdot_gain());
             let tol = tolerance(&base);
             for s in [1e200, 1e-200, 1e150, 1e-150] {
                 // at 1e-200 m every pair of same-axis sensors is within SAME_POSITION_TOL
@@ -156,7 +156,7 @@ fn positions_of_any_size_design_the_same_estimator() {
                 };
                 let d = design(&sl, &stds, mode);
                 let what = format!("{mode}, N = {}, l × {s:e}", layout.len());
-                let gain = rel(&(d.estimator().wdot_gain() * s), &k);
+                let gain = rel(&(dmatrix(&d.estimator().wdot_gain()) * s), &k);
                 assert!(gain <= tol, "{what}: K·s differs by {gain:e}");
                 let kappa = d.observability().condition_number;
                 assert!((kappa / base.observability().condition_number - 1.0).abs() <= tol);
@@ -192,7 +192,10 @@ fn check_blue(d: &Design, k_ref: &DMatrix<f64>, cov_ref: &Matrix3<f64>, what: &s
     let stds = d.noise_std();
     let tol = tolerance(d);
     let sig = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(stds));
-    let g = rel(&(d.estimator().wdot_gain() * &sig), &(k_ref * &sig));
+    let g = rel(
+        &(dmatrix(&d.estimator().wdot_gain()) * &sig),
+        &(k_ref * &sig),
+    );
     assert!(
         g <= tol,
         "{what}: whitened gain off the BLUE by {g:e} (tol {tol:e})"
@@ -242,7 +245,7 @@ fn far_noisier_sensors_in_the_paper_configurations_keep_the_blue() {
     ];
     for (layout, mode) in cases {
         let equal = design(&layout, &[1e-3; 6], mode);
-        let k_ref = equal.estimator().wdot_gain();
+        let k_ref = dmatrix(&equal.estimator().wdot_gain());
         for noisy in [vec![0], vec![0, 3], vec![2, 5]] {
             for factor in [1e3, 1e6, 1e9] {
                 let mut stds = vec![1e-3; 6];
@@ -258,7 +261,10 @@ fn far_noisier_sensors_in_the_paper_configurations_keep_the_blue() {
                 };
                 check_blue(&d, &k_ref, &cov_ref, &what);
                 let tol = tolerance(&d);
-                assert!(rel(&d.estimator().wdot_gain(), &k_ref) <= tol, "{what}: K");
+                assert!(
+                    rel(&dmatrix(&d.estimator().wdot_gain()), &k_ref) <= tol,
+                    "{what}: K"
+                );
                 let (f, w, wd) = motion();
                 let a = leverarm::model::readings(&layout, &f, &w, &wd);
                 let e = d.estimator().angular_acceleration(&a, &w);
@@ -273,7 +279,7 @@ fn far_noisier_sensors_in_the_paper_configurations_keep_the_blue() {
                         let mut a = [0.0; 6];
                         a[j] = 1.0;
                         let c = closed.angular_acceleration(&a);
-                        let k = d.estimator().wdot_gain();
+                        let k = dmatrix(&d.estimator().wdot_gain());
                         let g = Vector3::new(k[(0, j)], k[(1, j)], k[(2, j)]);
                         assert!((g - c).norm() <= tol * c.norm().max(1.0));
                     }

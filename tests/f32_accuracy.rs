@@ -41,7 +41,7 @@ use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, SimRun, Simulation,
     TriadModel, Trial,
 };
-use leverarm::solve::{Estimator, Mode};
+use leverarm::solve::{DynEstimator, Mode};
 use leverarm::stream::Stream;
 use leverarm::tangential::{ArraySolved, DifferentiatedConfig};
 use nalgebra::Vector3;
@@ -127,7 +127,7 @@ where
 }
 
 /// `M_k` of the array source (module docs).
-fn array_magnitude<'a>(run: &'a SimRun, est: &'a Estimator<f64>) -> impl Fn(usize) -> f64 + 'a {
+fn array_magnitude<'a>(run: &'a SimRun, est: &'a DynEstimator<f64>) -> impl Fn(usize) -> f64 + 'a {
     let k = est.wdot_gain();
     let norms: Vec<f64> = (0..k.ncols()).map(|i| k.column(i).norm()).collect();
     let kc = est.wdot_centripetal_gain().norm();

@@ -28,8 +28,8 @@ use leverarm::budget;
 use leverarm::design::{AccelNoise, Design, DesignOptions, Observability};
 use leverarm::error::SolveError;
 use leverarm::model::{Regressor, centripetal_vector};
-use leverarm::solve::Mode;
 use leverarm::solve::{AngularAccelSolver, Config1ClosedForm, Config2ClosedForm, Estimator};
+use leverarm::solve::{DynEstimator, Mode};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
 
@@ -1087,7 +1087,11 @@ proptest! {
 /// The f32 estimate of the cast estimator against the f64 one, within the worst-case
 /// first-order rounding bound of an f32 dot product: `(N + 10) ε₃₂ · scale` (N − 1
 /// additions, one product, the casts of K and A, and the f32 centripetal vector).
-fn check_f32(est: &Estimator<f64>, a: &[f64], omega: &Vector3<f64>) -> Result<(), TestCaseError> {
+fn check_f32(
+    est: &DynEstimator<f64>,
+    a: &[f64],
+    omega: &Vector3<f64>,
+) -> Result<(), TestCaseError> {
     let e32 = est.cast::<f32>();
     let a32: Vec<f32> = a.iter().map(|&x| x as f32).collect();
     let w32: Vector3<f32> = omega.cast();
@@ -1289,7 +1293,7 @@ proptest! {
             prop_assert_eq!(ds.observability(), d.observability());
             let tol = ROUNDING * EPS * (condition(&d) + layout.len() as f64);
             let k = d.estimator().wdot_gain();
-            let dk = (ds.estimator().wdot_gain() - &k).norm() / k.norm();
+            let dk = (ds.estimator().wdot_gain() - k).norm() / k.norm();
             prop_assert!(dk <= tol, "{}: gains differ by {:e}", mode, dk);
             let (tw, _) = tolerance(&d, &model_magnitudes(&layout, &m), &m.omega);
             close(
@@ -1325,7 +1329,7 @@ proptest! {
             let (k_ref, cov_ref) = dd_reference(&layout, &stds, mode);
             let tol = ROUNDING * EPS * (d.observability().condition_number + n as f64);
             let k = d.estimator().wdot_gain();
-            let g = (&k * &sig - &k_ref * &sig).norm() / (&k_ref * &sig).norm();
+            let g = (k * &sig - &k_ref * &sig).norm() / (&k_ref * &sig).norm();
             prop_assert!(g <= tol, "{}: whitened gain off by {:e} > {:e}", mode, g, tol);
             prop_assert!(rel(d.wdot_covariance(), &cov_ref) <= 2.0 * tol);
             prop_assert!(rel(&budget::wdot_covariance(&d), &cov_ref) <= 2.0 * tol);

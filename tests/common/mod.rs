@@ -12,7 +12,7 @@ pub mod dd;
 use leverarm::array::{AccelArray, Accelerometer, Layout, triad};
 use leverarm::design::Observability;
 use leverarm::model::Regressor;
-use leverarm::solve::Estimator;
+use leverarm::solve::DynEstimator;
 use nalgebra::{DMatrix, DVector, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
@@ -391,7 +391,7 @@ pub fn assert_orthonormal_split(obs: &Observability) {
 /// for the ω̇ rows and (gyro-aided) the f rows. A forward rounding error of an evaluation of
 /// the estimator is a small multiple of ε times this.
 pub fn rounding_scale(
-    est: &Estimator<f64>,
+    est: &DynEstimator<f64>,
     readings: &[f64],
     omega: &Vector3<f64>,
 ) -> (Vector3<f64>, Option<Vector3<f64>>) {
@@ -411,10 +411,17 @@ pub fn rounding_scale(
         })
     };
     (
-        scale(&est.wdot_gain(), est.wdot_centripetal_gain()),
+        scale(&dmatrix(&est.wdot_gain()), est.wdot_centripetal_gain()),
         est.force_gain()
-            .map(|k| scale(&k, est.force_centripetal_gain())),
+            .map(|k| scale(&dmatrix(&k), est.force_centripetal_gain())),
     )
+}
+
+/// Any matrix as a `DMatrix` (e.g. an estimator's 3×N gain view).
+pub fn dmatrix<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> DMatrix<f64> {
+    DMatrix::from_iterator(m.nrows(), m.ncols(), m.iter().copied())
 }
 
 /// Largest absolute entry of a slice.

@@ -44,7 +44,7 @@ use leverarm::error::SolveError;
 use leverarm::filter::LowPassSpec;
 use leverarm::kinematics::BodyAxes;
 use leverarm::prelude::*;
-use leverarm::solve::Estimator;
+use leverarm::solve::DynEstimator;
 use leverarm::solve::Mode;
 use leverarm::stream::{SampleBounds, Stream};
 use leverarm::tangential::{ArraySolved, BuildTangential, DifferentiatedConfig, LowPassOnlyConfig};
@@ -234,7 +234,7 @@ fn option(option: &'static str, e: impl std::fmt::Display) -> CliError {
 enum Source {
     None,
     Differentiate,
-    Array(Box<Estimator<f64>>),
+    Array(Box<DynEstimator<f64>>),
 }
 
 impl Args {
@@ -366,7 +366,7 @@ impl Args {
         &self,
         layout: &Layout,
         source: &LayoutSource,
-    ) -> Result<Estimator<f64>, CliError> {
+    ) -> Result<DynEstimator<f64>, CliError> {
         let design = |mode: ModeArg| {
             DesignArgs {
                 mode,

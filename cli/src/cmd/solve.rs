@@ -34,8 +34,8 @@ use crate::design::{DesignArgs, GyroArgs, ModeArg, fused_design, reading_columns
 use crate::layouts::LayoutArgs;
 use crate::output::{CsvOut, Input, Output};
 use leverarm::prelude::Process;
-use leverarm::solve::Mode;
-use leverarm::solve::{Estimator, FusedEstimator, FusedInput, FusedState, SignSource};
+use leverarm::solve::{DynEstimator, Mode};
+use leverarm::solve::{FusedEstimator, FusedInput, FusedState, SignSource};
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -125,7 +125,7 @@ fn reading_and_time_columns<R: std::io::Read>(
     Ok((accel, time))
 }
 
-fn run_linear(args: &Args, estimator: &Estimator<f64>) -> Result<(), CliError> {
+fn run_linear(args: &Args, estimator: &DynEstimator<f64>) -> Result<(), CliError> {
     let mode = estimator.mode();
 
     let mut csv = CsvReader::open(&args.input)?;

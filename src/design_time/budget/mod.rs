@@ -28,7 +28,7 @@ use crate::error::{ParameterError, Requirement, ShapeError, SolveError};
 use crate::model::{gyro_jacobian_row, reading};
 use crate::solve::Mode;
 use faer::Mat;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, Dyn, Matrix, Matrix3, RawStorage, U3, Vector3};
 
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), SolveError> {
     Ok(ShapeError::check(what, expected, got)?)
@@ -41,7 +41,10 @@ fn check_finite(name: &'static str, v: &[f64]) -> Result<(), SolveError> {
 /// `K diag(s²) Kᵀ = Σ_i (K_i s_i)(K_i s_i)ᵀ` for the gain `k` and stds `s`: each std is
 /// multiplied into its gain column before squaring, so the result overflows or underflows
 /// only when it does not fit in an `f64` itself.
-fn sandwich(k: &DMatrix<f64>, stds: &[f64]) -> Matrix3<f64> {
+fn sandwich<S: RawStorage<f64, U3, Dyn>>(
+    k: &Matrix<f64, U3, Dyn, S>,
+    stds: &[f64],
+) -> Matrix3<f64> {
     let mut out = Matrix3::zeros();
     for (i, &s) in stds.iter().enumerate() {
         let c = Vector3::new(k[(0, i)], k[(1, i)], k[(2, i)]) * s;

@@ -57,7 +57,7 @@ use crate::array::{AccelArray, Accelerometer};
 use crate::error::{Requirement, SolveError};
 use crate::model::Regressor;
 use crate::numeric;
-use crate::solve::{Estimator, Mode};
+use crate::solve::{DynEstimator, Estimator, Mode};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::householder;
 use faer::{Conj, Mat, MatRef, Par};
@@ -154,7 +154,7 @@ impl Observability {
 /// (the inputs of [`crate::budget`]).
 #[derive(Debug, Clone)]
 pub struct Design {
-    estimator: Estimator<f64>,
+    estimator: DynEstimator<f64>,
     observability: Observability,
     wdot_covariance: Matrix3<f64>,
     force_covariance: Option<Matrix3<f64>>,
@@ -636,10 +636,10 @@ impl Design {
         let t = eq.m().subcols(eq.nuisance, 3);
         let sol = weighted_solve(&[basis.as_ref(), t], &inputs.stds, r..r + 3)?;
         let scale = eq.tangential_scale();
-        let estimator = Estimator::from_gains(
+        let estimator = Estimator::from_columns(
             Mode::GyroFree,
-            gain_columns(&sol, r, scale),
-            Vec::new(),
+            &gain_columns(&sol, r, scale),
+            &[],
             SMatrix::zeros(),
             SMatrix::zeros(),
         )
@@ -686,7 +686,7 @@ impl Design {
         };
         let (force_c, wdot_c) = (centripetal(&force_gain), centripetal(&wdot_gain));
         let estimator =
-            Estimator::from_gains(Mode::GyroAided, wdot_gain, force_gain, wdot_c, force_c)
+            Estimator::from_columns(Mode::GyroAided, &wdot_gain, &force_gain, wdot_c, force_c)
                 .map_err(|_| SolveError::Factorization {
                     stage: "gyro-aided gains (not finite)",
                 })?;
@@ -702,12 +702,12 @@ impl Design {
     }
 
     /// The run-time estimator.
-    pub fn estimator(&self) -> &Estimator<f64> {
+    pub fn estimator(&self) -> &DynEstimator<f64> {
         &self.estimator
     }
 
     /// The run-time estimator, by value.
-    pub fn into_estimator(self) -> Estimator<f64> {
+    pub fn into_estimator(self) -> DynEstimator<f64> {
         self.estimator
     }
 
@@ -751,7 +751,7 @@ impl Design {
     }
 }
 
-impl Estimator<f64> {
+impl DynEstimator<f64> {
     /// Shorthand for `Design::gyro_free(array, noise)?.into_estimator()`.
     ///
     /// # Errors

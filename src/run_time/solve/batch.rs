@@ -1,5 +1,5 @@
 //! Batches: many samples per call into plain caller-provided slices, shapes checked once
-//! (the public methods are on [`super::FixedEstimator`] and [`super::Estimator`]).
+//! (the public methods are on [`super::Estimator`]).
 //!
 //! # Layouts
 //!
@@ -26,13 +26,13 @@ use super::kernel;
 use crate::error::ShapeError;
 use nalgebra::{RealField, SMatrix, Vector3};
 
-/// The gains of a fixed-size estimator, borrowed by the batch loops.
-pub(super) struct Gains<'a, T: RealField + Copy, const N: usize> {
-    pub mode: Mode,
-    pub wdot: &'a SMatrix<T, 3, N>,
-    pub force: &'a SMatrix<T, 3, N>,
-    pub wdot_centripetal: &'a SMatrix<T, 3, 6>,
-    pub force_centripetal: &'a SMatrix<T, 3, 6>,
+/// The gains of an estimator of `N` sensors, `N` a constant: what the batch loops run on.
+pub struct Gains<'a, T: RealField + Copy, const N: usize> {
+    mode: Mode,
+    wdot: &'a [[T; 3]; N],
+    force: &'a [[T; 3]; N],
+    wdot_centripetal: &'a SMatrix<T, 3, 6>,
+    force_centripetal: &'a SMatrix<T, 3, 6>,
 }
 
 /// The number of samples in `len` readings of `n` sensors.
@@ -191,7 +191,7 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
     #[inline(always)]
     pub(super) fn wdot_rows(&self, readings: &[T], omegas: &[Vector3<T>], out: &mut [Vector3<T>]) {
         let (samples, _) = readings.as_chunks::<N>();
-        let gain = self.wdot.as_slice();
+        let gain = self.wdot.as_flattened();
         match self.centripetal() {
             None => {
                 let zero = Vector3::zeros();
@@ -224,8 +224,8 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
             .zip(force.iter_mut())
         {
             (*wd, *f) = kernel::aided_estimate(
-                self.wdot.as_slice(),
-                self.force.as_slice(),
+                self.wdot.as_flattened(),
+                self.force.as_flattened(),
                 self.wdot_centripetal,
                 self.force_centripetal,
                 a,
@@ -243,7 +243,7 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
             core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
         let [ox, oy, oz] = out;
         let (ox, oy, oz) = (&mut ox[..samples], &mut oy[..samples], &mut oz[..samples]);
-        let gain = self.wdot.as_slice();
+        let gain = self.wdot.as_flattened();
         match self.centripetal() {
             None => {
                 for k in 0..samples {
@@ -313,8 +313,8 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         let full = n - n % BLOCK;
         let sample = |k: usize| {
             kernel::aided_estimate_by(
-                self.wdot.as_slice(),
-                self.force.as_slice(),
+                self.wdot.as_flattened(),
+                self.force.as_flattened(),
                 self.wdot_centripetal,
                 self.force_centripetal,
                 |i| columns[i][k],
@@ -342,8 +342,8 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
             let (wbx, wby, wbz) = (&bx[b], &by[b], &bz[b]);
             for j in 0..BLOCK {
                 let (wd, f) = kernel::aided_estimate_by(
-                    self.wdot.as_slice(),
-                    self.force.as_slice(),
+                    self.wdot.as_flattened(),
+                    self.force.as_flattened(),
                     self.wdot_centripetal,
                     self.force_centripetal,
                     |i| a[i][j],
@@ -361,6 +361,225 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
     }
 }
 
+/// The gains of an estimator of any sensor count, as the batch loops borrow them.
+pub struct GainSlices<'a, T: RealField + Copy> {
+    /// Gyro-free or gyro-aided.
+    pub mode: Mode,
+    /// One ω̇ column per sensor.
+    pub wdot: &'a [[T; 3]],
+    /// One force column per sensor (zero gyro-free).
+    pub force: &'a [[T; 3]],
+    /// `−K C` of ω̇.
+    pub wdot_centripetal: &'a SMatrix<T, 3, 6>,
+    /// `−K_f C`.
+    pub force_centripetal: &'a SMatrix<T, 3, 6>,
+}
+
+impl<'a, T: RealField + Copy> GainSlices<'a, T> {
+    /// The same gains with the sensor count the constant `N`, `None` for another count.
+    #[inline(always)]
+    pub fn fixed<const N: usize>(&self) -> Option<Gains<'a, T, N>> {
+        Some(Gains {
+            mode: self.mode,
+            wdot: self.wdot.try_into().ok()?,
+            force: self.force.try_into().ok()?,
+            wdot_centripetal: self.wdot_centripetal,
+            force_centripetal: self.force_centripetal,
+        })
+    }
+}
+
+/// One batch call, its slices checked ([`Lengths`]): what [`Job::fixed`] runs with the
+/// sensor count a constant and [`Job::general`] for any count.
+pub enum Job<'a, T> {
+    /// `angular_acceleration_batch`.
+    WdotRows {
+        /// N readings per sample.
+        readings: &'a [T],
+        /// One rate per sample gyro-aided (gyro-free: any).
+        omegas: &'a [Vector3<T>],
+        /// One output per sample.
+        wdot: &'a mut [Vector3<T>],
+    },
+    /// `estimate_batch` gyro-aided.
+    EstimateRows {
+        /// N readings per sample.
+        readings: &'a [T],
+        /// One rate per sample.
+        omegas: &'a [Vector3<T>],
+        /// One ω̇ per sample.
+        wdot: &'a mut [Vector3<T>],
+        /// One f per sample.
+        force: &'a mut [Vector3<T>],
+    },
+    /// `angular_acceleration_batch_soa`.
+    WdotColumns {
+        /// Samples per column.
+        samples: usize,
+        /// N columns of `samples` readings.
+        readings: &'a [T],
+        /// The rates' x, y, z gyro-aided (gyro-free: any).
+        omegas: [&'a [T]; 3],
+        /// ω̇'s x, y, z.
+        wdot: [&'a mut [T]; 3],
+    },
+    /// `estimate_batch_soa` gyro-aided.
+    EstimateColumns {
+        /// Samples per column.
+        samples: usize,
+        /// N columns of `samples` readings.
+        readings: &'a [T],
+        /// The rates' x, y, z.
+        omegas: [&'a [T]; 3],
+        /// ω̇'s x, y, z.
+        wdot: [&'a mut [T]; 3],
+        /// f's x, y, z.
+        force: [&'a mut [T]; 3],
+    },
+}
+
+impl<T: RealField + Copy> Job<'_, T> {
+    /// Run the job with the sensor count the constant `N`.
+    #[inline(always)]
+    pub fn fixed<const N: usize>(self, gains: &Gains<'_, T, N>) {
+        match self {
+            Job::WdotRows {
+                readings,
+                omegas,
+                wdot,
+            } => gains.wdot_rows(readings, omegas, wdot),
+            Job::EstimateRows {
+                readings,
+                omegas,
+                wdot,
+                force,
+            } => gains.estimate_rows(readings, omegas, wdot, force),
+            Job::WdotColumns {
+                readings,
+                omegas,
+                wdot,
+                ..
+            } => gains.wdot_columns(readings, omegas, wdot),
+            Job::EstimateColumns {
+                readings,
+                omegas,
+                wdot,
+                force,
+                ..
+            } => gains.estimate_columns(readings, omegas, wdot, force),
+        }
+    }
+
+    /// Run the job for a sensor count that is not a constant: a loop of the per-sample
+    /// kernels (the same operations in the same order as [`Job::fixed`], so the same bits).
+    #[cfg(feature = "std")]
+    pub fn general(self, gains: &GainSlices<'_, T>) {
+        let wdot_gain = gains.wdot.as_flattened();
+        let force_gain = gains.force.as_flattened();
+        let n = gains.wdot.len();
+        let aided = gains.mode == Mode::GyroAided;
+        let centripetal = aided.then_some(gains.wdot_centripetal);
+        match self {
+            Job::WdotRows {
+                readings,
+                omegas,
+                wdot,
+            } => {
+                let zero = Vector3::zeros();
+                for (k, (sample, o)) in readings.chunks_exact(n).zip(wdot.iter_mut()).enumerate() {
+                    let w = omegas.get(k).unwrap_or(&zero);
+                    *o = kernel::angular_acceleration(wdot_gain, centripetal, sample, w);
+                }
+            }
+            Job::EstimateRows {
+                readings,
+                omegas,
+                wdot,
+                force,
+            } => {
+                for (((sample, w), wd), f) in readings
+                    .chunks_exact(n)
+                    .zip(omegas)
+                    .zip(wdot.iter_mut())
+                    .zip(force.iter_mut())
+                {
+                    (*wd, *f) = kernel::aided_estimate(
+                        wdot_gain,
+                        force_gain,
+                        gains.wdot_centripetal,
+                        gains.force_centripetal,
+                        sample,
+                        w,
+                    );
+                }
+            }
+            Job::WdotColumns {
+                samples,
+                readings,
+                omegas,
+                wdot,
+            } => {
+                let [ox, oy, oz] = wdot;
+                let mut sample = vec![T::zero(); n];
+                for k in 0..samples {
+                    for (i, a) in sample.iter_mut().enumerate() {
+                        *a = readings[i * samples + k];
+                    }
+                    let w = if aided {
+                        Vector3::new(omegas[0][k], omegas[1][k], omegas[2][k])
+                    } else {
+                        Vector3::zeros()
+                    };
+                    let wd = kernel::angular_acceleration(wdot_gain, centripetal, &sample, &w);
+                    (ox[k], oy[k], oz[k]) = (wd.x, wd.y, wd.z);
+                }
+            }
+            Job::EstimateColumns {
+                samples,
+                readings,
+                omegas,
+                wdot,
+                force,
+            } => {
+                let [dx, dy, dz] = wdot;
+                let [fx, fy, fz] = force;
+                for k in 0..samples {
+                    let (wd, f) = kernel::aided_estimate_by(
+                        wdot_gain,
+                        force_gain,
+                        gains.wdot_centripetal,
+                        gains.force_centripetal,
+                        |i| readings[i * samples + k],
+                        &Vector3::new(omegas[0][k], omegas[1][k], omegas[2][k]),
+                    );
+                    (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
+                    (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
+                }
+            }
+        }
+    }
+}
+
+/// Run `$fixed` with `$n` as the const generic `$N` when `$n` is at most 16, else `$general`.
+#[cfg(feature = "std")]
+macro_rules! with_fixed_size {
+    ($n:expr, |$N:ident| $fixed:expr, $general:block) => {
+        with_fixed_size!(@arms $n, $N, $fixed, $general,
+            1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    };
+    (@arms $n:expr, $N:ident, $fixed:expr, $general:block, $($k:literal)*) => {
+        match $n {
+            $($k => {
+                const $N: usize = $k;
+                $fixed
+            })*
+            _ => $general,
+        }
+    };
+}
+#[cfg(feature = "std")]
+pub(super) use with_fixed_size;
+
 /// Samples per block of the column kernels: one SSE vector of f32, two of f64 (measured best
 /// of 4 and 8 in `benches/batch.rs`).
 const BLOCK: usize = 4;
@@ -369,7 +588,7 @@ const BLOCK: usize = 4;
 mod tests {
     use crate::array::{Accelerometer, Layout, config1, config2, tetrahedron};
     use crate::design::{AccelNoise, Design, DesignOptions};
-    use crate::solve::{Estimator, FixedEstimator, Mode};
+    use crate::solve::{DynEstimator, FixedEstimator, Mode};
     use nalgebra::{RealField, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -407,7 +626,7 @@ mod tests {
 
     /// Every batch method of `heap` (and of its fixed form when `N` fits) against the
     /// per-sample methods, bit for bit, in rows and in columns.
-    fn check<T: RealField + Copy, const N: usize>(heap: &Estimator<T>, rng: &mut ChaCha8Rng) {
+    fn check<T: RealField + Copy, const N: usize>(heap: &DynEstimator<T>, rng: &mut ChaCha8Rng) {
         let n = heap.sensors();
         let aided = heap.mode() == Mode::GyroAided;
         let readings: Vec<T> = (0..n * SAMPLES)
@@ -548,7 +767,7 @@ mod tests {
         }
     }
 
-    fn both<const N: usize>(e: &Estimator<f64>, rng: &mut ChaCha8Rng)
+    fn both<const N: usize>(e: &DynEstimator<f64>, rng: &mut ChaCha8Rng)
     where
         f32: SupersetOf<f64>,
     {
@@ -556,7 +775,7 @@ mod tests {
         check::<f32, N>(&e.cast::<f32>(), rng);
     }
 
-    fn design(layout: &Layout, mode: Mode) -> Option<Estimator<f64>> {
+    fn design(layout: &Layout, mode: Mode) -> Option<DynEstimator<f64>> {
         Design::new(
             layout,
             &AccelNoise::default(),

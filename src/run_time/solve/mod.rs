@@ -44,16 +44,16 @@
 
 mod batch;
 mod closed_form;
-#[cfg(feature = "std")]
+mod count;
 mod estimator;
-mod fixed;
 mod fused;
 mod kernel;
 
 pub use closed_form::{Config1ClosedForm, Config2ClosedForm};
+pub use count::Count;
 #[cfg(feature = "std")]
-pub use estimator::Estimator;
-pub use fixed::{EstimatorError, FixedEstimator};
+pub use estimator::DynEstimator;
+pub use estimator::{Estimator, EstimatorError, FixedEstimator};
 #[cfg(feature = "std")]
 pub use fused::FusedEstimator;
 pub use fused::{

@@ -310,21 +310,21 @@ fn f32_estimator_agrees_with_f64() {
 fn estimator_serde_round_trip_and_validation() {
     let est = Estimator::gyro_aided(&config2(0.05).unwrap(), &AccelNoise::default()).unwrap();
     let json = serde_json::to_string(&est).unwrap();
-    let back: Estimator<f64> = serde_json::from_str(&json).unwrap();
+    let back: DynEstimator<f64> = serde_json::from_str(&json).unwrap();
     assert_eq!(back, est);
     // an f32 estimator ships the same way
     let e32 = est.cast::<f32>();
-    let back32: Estimator<f32> =
+    let back32: DynEstimator<f32> =
         serde_json::from_str(&serde_json::to_string(&e32).unwrap()).unwrap();
     assert_eq!(back32, e32);
     // deserialisation validates: a gyro-free estimator may not carry force gains
     let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
     v["mode"] = serde_json::Value::String("gyro-free".into());
-    assert!(serde_json::from_value::<Estimator<f64>>(v).is_err());
+    assert!(serde_json::from_value::<DynEstimator<f64>>(v).is_err());
     // and the gains must agree on the sensor count
     let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
     v["force_gain"].as_array_mut().unwrap().pop();
-    assert!(serde_json::from_value::<Estimator<f64>>(v).is_err());
+    assert!(serde_json::from_value::<DynEstimator<f64>>(v).is_err());
 }
 
 /// Every reading combination and a few gyro rates, in the scalar `T`.
@@ -340,7 +340,7 @@ fn probe_samples<T: nalgebra::RealField + Copy>(n: usize) -> Vec<(Vec<T>, Vector
     out
 }
 
-fn assert_fixed_matches_heap<T, const N: usize>(heap: &Estimator<T>)
+fn assert_fixed_matches_heap<T, const N: usize>(heap: &DynEstimator<T>)
 where
     T: nalgebra::RealField + Copy,
 {
@@ -401,7 +401,7 @@ fn fixed_estimator_round_trips_through_postcard() {
         for_scalar::<f64>(d.estimator());
         for_scalar::<f32>(&d.estimator().cast());
     }
-    fn for_scalar<T>(heap: &Estimator<T>)
+    fn for_scalar<T>(heap: &DynEstimator<T>)
     where
         T: nalgebra::RealField + Copy + serde::Serialize + serde::de::DeserializeOwned,
     {
