@@ -16,7 +16,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::{Accelerometer, Layout, tetrahedron};
 use leverarm::design::{AccelNoise, FusedDesign, FusedOptions, GyroTriad};
-use leverarm::solve::{FixedFusedEstimator, FusedEstimator, FusedSolver};
+use leverarm::solve::{DynFusedEstimator, FixedFusedEstimator};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -79,8 +79,8 @@ fn type_name<T: 'static>() -> &'static str {
 /// The estimators of one layout in one scalar type: fused with the gyro, gyro-free, and the
 /// gyro-aided baseline.
 struct Estimators<T: RealField + Copy> {
-    fused: FusedEstimator<T>,
-    free: FusedEstimator<T>,
+    fused: DynFusedEstimator<T>,
+    free: DynFusedEstimator<T>,
     aided: leverarm::solve::DynEstimator<T>,
 }
 

@@ -34,8 +34,8 @@ use crate::design::{DesignArgs, GyroArgs, ModeArg, fused_design, reading_columns
 use crate::layouts::LayoutArgs;
 use crate::output::{CsvOut, Input, Output};
 use leverarm::prelude::Process;
-use leverarm::solve::{DynEstimator, Mode};
-use leverarm::solve::{FusedEstimator, FusedInput, FusedState, SignSource};
+use leverarm::solve::{DynEstimator, DynFusedEstimator, Mode};
+use leverarm::solve::{FusedInput, FusedState, SignSource};
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -191,7 +191,7 @@ fn sign_word(s: SignSource) -> &'static str {
     }
 }
 
-fn run_fused(args: &Args, estimator: &FusedEstimator<f64>) -> Result<(), CliError> {
+fn run_fused(args: &Args, estimator: &DynFusedEstimator<f64>) -> Result<(), CliError> {
     let mut csv = CsvReader::open(&args.input)?;
     let (accel, time) = reading_and_time_columns(&csv, estimator.sensors())?;
     let gyro = match estimator.gyros() {

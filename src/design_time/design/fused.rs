@@ -6,7 +6,7 @@ use super::{AccelNoise, Design, DesignOptions, Observability};
 use crate::array::{AccelArray, Accelerometer};
 use crate::error::{ParameterError, Requirement, SolveError};
 use crate::model::{Regressor, centripetal_vector_jacobian};
-use crate::solve::{FusedCore, FusedEstimator, GyroModel, Mode, PROJECTOR_ROWS};
+use crate::solve::{DynFusedEstimator, FusedCore, FusedEstimator, GyroModel, Mode, PROJECTOR_ROWS};
 use faer::{Mat, MatRef};
 use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 
@@ -311,7 +311,7 @@ impl FusedObservability {
 /// ```
 #[derive(Debug, Clone)]
 pub struct FusedDesign {
-    estimator: FusedEstimator<f64>,
+    estimator: DynFusedEstimator<f64>,
     linear: Design,
     observability: FusedObservability,
     gyros: Vec<GyroTriad>,
@@ -544,7 +544,7 @@ impl FusedDesign {
             max_rate: options.max_rate,
             max_iterations: options.max_iterations,
         };
-        let estimator = FusedEstimator::from_parts(projector, core, models).map_err(|_| {
+        let estimator = FusedEstimator::from_parts(&projector, core, &models).map_err(|_| {
             SolveError::Factorization {
                 stage: "fused run-time matrices (not finite)",
             }
@@ -583,12 +583,12 @@ impl FusedDesign {
     }
 
     /// The run-time estimator.
-    pub fn estimator(&self) -> &FusedEstimator<f64> {
+    pub fn estimator(&self) -> &DynFusedEstimator<f64> {
         &self.estimator
     }
 
     /// The run-time estimator, by value.
-    pub fn into_estimator(self) -> FusedEstimator<f64> {
+    pub fn into_estimator(self) -> DynFusedEstimator<f64> {
         self.estimator
     }
 

@@ -55,10 +55,10 @@ pub use count::Count;
 pub use estimator::DynEstimator;
 pub use estimator::{Estimator, EstimatorError, FixedEstimator};
 #[cfg(feature = "std")]
-pub use fused::FusedEstimator;
+pub use fused::DynFusedEstimator;
 pub use fused::{
-    FixedFusedEstimator, FusedEstimate, FusedInput, FusedReport, FusedSolver, FusedState,
-    GyroModel, SignSource,
+    FixedFusedEstimator, FusedEstimate, FusedEstimator, FusedInput, FusedReport, FusedSolver,
+    FusedState, GyroModel, SignSource,
 };
 #[cfg(feature = "design")]
 pub(crate) use fused::{FusedCore, PROJECTOR_ROWS};
