@@ -17,7 +17,7 @@
 //!    strategy's low-pass filter is what removes an oscillating ω̇ × r there);
 //! 4. hands the result to the centripetal strategy with ω_g ([`CentripetalStrategy`]), which
 //!    removes `ω × (ω × r)` its own way; a source that estimates the rate itself
-//!    ([`TangentialSource::rate`]) hands the strategy its ω instead of the gyro's.
+//!    ([`TangentialOutput::WithRate`]) hands the strategy its ω instead of the gyro's.
 //!
 //! The [`CompensatorOutput`] carries the specific force at the reference point, the ω̇ that
 //! was subtracted (`None` when nothing was), the strategy's mode and the sample's
@@ -89,7 +89,7 @@ use crate::error::{ParameterError, ShapeError};
 use crate::kinematics::{BodyAxes, Level, centripetal, level};
 use crate::process::Process;
 use crate::stream::Stream;
-use crate::tangential::{BuildTangential, TangentialInput, TangentialSource};
+use crate::tangential::{BuildTangential, TangentialInput, TangentialOutput, TangentialSource};
 use nalgebra::{RealField, Vector3};
 
 /// One input sample of a [`LeverArmCompensator`].
@@ -357,23 +357,21 @@ where
             return self.previous(state, SampleStatus::Dropped);
         }
         let r = self.stream.lever_arm();
-        let wd = self.tangential.step(
+        let tangential = self.tangential.step(
             &mut state.tangential,
             TangentialInput {
                 omega_gyro: sample.gyro,
                 array: sample.array,
             },
         );
+        let wd = tangential.angular_acceleration();
         let f_p = match &wd {
             Some(a) => sample.force - a.cross(r),
             None => sample.force,
         };
         // the rate of the centripetal term: the source's own estimate when it makes one
-        let omega = self
-            .tangential
-            .rate(&state.tangential)
-            .unwrap_or(sample.gyro);
-        let warming_up = wd.is_none() && self.tangential.subtracts();
+        let omega = tangential.rate().unwrap_or(sample.gyro);
+        let warming_up = tangential == TangentialOutput::WarmingUp;
         if settle || (state.settle_pending && !warming_up) {
             // settled on a sample without ω̇, the filters would carry its whole tangential
             // term (27 m/s² at r = 1 m under the paper's vibration) for seconds: settle

@@ -6,13 +6,16 @@
 //! | [`LowPassOnly`] ([`LowPassOnlyConfig`]) | none: nothing is subtracted | the tangential term, to be removed by the centripetal strategy's low-pass filter; its DC (a constant ω̇) stays (§2.1) |
 //! | [`Differentiated`] ([`DifferentiatedConfig`]) | first differences of the gyro (eq. 9) | noise of variance `2Q/ΔT²` (eq. 11) |
 //! | [`ArraySolved`] | any [`AngularAccelSolver`] on the accelerometer array: a designed estimator, gyro-free or gyro-aided, or the paper's closed forms (eq. 24, 26) | its error budget ([`crate::budget`], feature `design`) |
-//! | [`FusedSource`] | any [`FusedSolver`]: ω, ω̇ and f by maximum likelihood from the array and the gyro (`docs/fused.md`); its ω also feeds the centripetal strategy ([`TangentialSource::rate`]) | the fused Cramér–Rao bound ([`crate::budget::FusedBudget`], feature `design`) |
+//! | [`FusedSource`] | any [`FusedSolver`]: ω, ω̇ and f by maximum likelihood from the array and the gyro (`docs/fused.md`); its ω also feeds the centripetal strategy ([`TangentialOutput::WithRate`]) | the fused Cramér–Rao bound ([`crate::budget::FusedBudget`], feature `design`) |
 //!
 //! A source is a [`Process`] from [`TangentialInput`] (the gyro rate and the array readings)
-//! to `Option<ω̇>`, built by the compensator from a [`BuildTangential`] configuration and its
-//! [`Stream`]. `None` means "nothing to subtract": always for [`LowPassOnly`], and on the
-//! first sample for [`Differentiated`], which has no previous rate to difference yet (the
-//! compensator flags that sample as warming up rather than pretending ω̇ = 0).
+//! to a [`TangentialOutput`], built by the compensator from a [`BuildTangential`]
+//! configuration and its [`Stream`]. The output says what the compensator does with the
+//! sample: subtract `ω̇ × r` ([`TangentialOutput::AngularAcceleration`]), also hand the
+//! centripetal strategy the source's own ω ([`TangentialOutput::WithRate`], the fused source),
+//! or subtract nothing — by design ([`TangentialOutput::Nothing`], [`LowPassOnly`]) or because
+//! no ω̇ exists yet ([`TangentialOutput::WarmingUp`], the first sample of [`Differentiated`],
+//! which the compensator flags rather than pretending ω̇ = 0).
 
 use crate::error::{ParameterError, ShapeError};
 use crate::process::{Finite, Process};
@@ -42,13 +45,60 @@ impl<T: RealField + Copy> Finite for TangentialInput<'_, T> {
     }
 }
 
+/// What a [`TangentialSource`] gives for one sample (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TangentialOutput<T> {
+    /// ω̇ (rad/s²): the compensator subtracts `ω̇ × r`.
+    AngularAcceleration(Vector3<T>),
+    /// ω̇ (rad/s²) and the source's own estimate of the body rate ω (rad/s) from one
+    /// solution: the compensator subtracts `ω̇ × r` and hands this ω, instead of the gyro's,
+    /// to the centripetal strategy, so that both terms come from one consistent estimate.
+    WithRate {
+        /// ω̇, rad/s².
+        angular_acceleration: Vector3<T>,
+        /// ω, rad/s.
+        rate: Vector3<T>,
+    },
+    /// No ω̇ yet (a source that needs a history, on its first sample): nothing is subtracted
+    /// and the compensator flags the sample as warming up.
+    WarmingUp,
+    /// Nothing to subtract, by design: the tangential term is left to the centripetal
+    /// strategy's low-pass filter.
+    Nothing,
+}
+
+impl<T: Copy> TangentialOutput<T> {
+    /// The ω̇ to subtract, if any.
+    #[inline(always)]
+    pub fn angular_acceleration(&self) -> Option<Vector3<T>> {
+        match self {
+            TangentialOutput::AngularAcceleration(a)
+            | TangentialOutput::WithRate {
+                angular_acceleration: a,
+                ..
+            } => Some(*a),
+            TangentialOutput::WarmingUp | TangentialOutput::Nothing => None,
+        }
+    }
+
+    /// The source's own ω, if it estimated one.
+    #[inline(always)]
+    pub fn rate(&self) -> Option<Vector3<T>> {
+        match self {
+            TangentialOutput::WithRate { rate, .. } => Some(*rate),
+            _ => None,
+        }
+    }
+}
+
 /// A source of the angular acceleration ω̇ (rad/s²) that the tangential term `ω̇ × r` is
-/// computed from: a [`Process`] from [`TangentialInput`] to `Option<ω̇>` (module docs).
+/// computed from: a [`Process`] from [`TangentialInput`] to [`TangentialOutput`] (module
+/// docs).
 ///
 /// `step` may assume `input.array.len() == self.array_len()` (the compensator checks it once,
 /// when it is built).
 pub trait TangentialSource<T: RealField + Copy>:
-    for<'a> Process<Input<'a> = TangentialInput<'a, T>, Output = Option<Vector3<T>>>
+    for<'a> Process<Input<'a> = TangentialInput<'a, T>, Output = TangentialOutput<T>>
 {
     /// How many accelerometer-array readings a sample carries (0 when the source does not
     /// use the array).
@@ -56,22 +106,6 @@ pub trait TangentialSource<T: RealField + Copy>:
 
     /// A short name for messages and reports (e.g. `array`, `differentiate`).
     fn name(&self) -> &'static str;
-
-    /// Whether the source ever subtracts a tangential term; `false` only for a source like
-    /// [`LowPassOnly`], whose `None` is the normal answer rather than a warm-up.
-    fn subtracts(&self) -> bool {
-        true
-    }
-
-    /// The source's own estimate of the body rate ω (rad/s) after the last step, if it makes
-    /// one (e.g. an estimator that solves ω, ω̇ and f together from the array and the gyro).
-    /// When `Some`, the compensator hands it to the centripetal strategy instead of the gyro
-    /// reading, so that the centripetal and tangential terms come from one consistent
-    /// solution. The provided implementation makes none.
-    fn rate(&self, state: &Self::State) -> Option<Vector3<T>> {
-        let _ = state;
-        None
-    }
 }
 
 /// A tangential source's configuration, built against the compensator's [`Stream`].
@@ -110,12 +144,12 @@ impl<T: RealField + Copy> BuildTangential<T> for LowPassOnlyConfig {
 
 impl<T: RealField + Copy> Process for LowPassOnly<T> {
     type Input<'a> = TangentialInput<'a, T>;
-    type Output = Option<Vector3<T>>;
+    type Output = TangentialOutput<T>;
     type State = ();
     fn init(&self) {}
     #[inline]
-    fn step(&self, _: &mut (), _: TangentialInput<'_, T>) -> Option<Vector3<T>> {
-        None
+    fn step(&self, _: &mut (), _: TangentialInput<'_, T>) -> TangentialOutput<T> {
+        TangentialOutput::Nothing
     }
 }
 
@@ -125,9 +159,6 @@ impl<T: RealField + Copy> TangentialSource<T> for LowPassOnly<T> {
     }
     fn name(&self) -> &'static str {
         "low-pass"
-    }
-    fn subtracts(&self) -> bool {
-        false
     }
 }
 
@@ -163,14 +194,17 @@ impl<T: RealField + Copy> Differentiated<T> {
 
 impl<T: RealField + Copy> Process for Differentiated<T> {
     type Input<'a> = TangentialInput<'a, T>;
-    type Output = Option<Vector3<T>>;
+    type Output = TangentialOutput<T>;
     type State = DifferentiatorState<T>;
     fn init(&self) -> Self::State {
         self.differentiator.init()
     }
     #[inline]
-    fn step(&self, state: &mut Self::State, input: TangentialInput<'_, T>) -> Option<Vector3<T>> {
-        self.differentiator.step(state, input.omega_gyro)
+    fn step(&self, state: &mut Self::State, input: TangentialInput<'_, T>) -> TangentialOutput<T> {
+        match self.differentiator.step(state, input.omega_gyro) {
+            Some(wd) => TangentialOutput::AngularAcceleration(wd),
+            None => TangentialOutput::WarmingUp,
+        }
     }
     fn skip(&self, state: &mut Self::State) {
         self.differentiator.skip(state);
@@ -230,7 +264,7 @@ impl<S: AngularAccelSolver + Clone> BuildTangential<S::Scalar> for ArraySolved<S
 
 impl<S: AngularAccelSolver> Process for ArraySolved<S> {
     type Input<'a> = TangentialInput<'a, S::Scalar>;
-    type Output = Option<Vector3<S::Scalar>>;
+    type Output = TangentialOutput<S::Scalar>;
     type State = ();
     fn init(&self) {}
     #[inline(always)]
@@ -238,8 +272,8 @@ impl<S: AngularAccelSolver> Process for ArraySolved<S> {
         &self,
         _: &mut (),
         input: TangentialInput<'_, S::Scalar>,
-    ) -> Option<Vector3<S::Scalar>> {
-        Some(self.solver.solve(input.array, &input.omega_gyro))
+    ) -> TangentialOutput<S::Scalar> {
+        TangentialOutput::AngularAcceleration(self.solver.solve(input.array, &input.omega_gyro))
     }
 }
 
@@ -256,8 +290,8 @@ impl<S: AngularAccelSolver> TangentialSource<S::Scalar> for ArraySolved<S> {
 /// (`docs/fused.md`): any [`FusedSolver`] with at most one gyro triad (the compensator's
 /// sample carries one gyro rate; a gyro-free design ignores it), a
 /// [`FusedEstimator`](crate::solve::FusedEstimator) or a
-/// [`FixedFusedEstimator`](crate::solve::FixedFusedEstimator). Its [`TangentialSource::rate`]
-/// is the fused ω, so the compensator removes the centripetal and the tangential terms with
+/// [`FixedFusedEstimator`](crate::solve::FixedFusedEstimator). Its output carries the fused ω
+/// ([`TangentialOutput::WithRate`]), so the compensator removes the centripetal and the tangential terms with
 /// one consistent solution; at high rates, where the array knows ω better than the gyro, that
 /// beats the gyro's ω. The state keeps the last estimate (the warm start and the sign of the
 /// next, and its [`FusedReport`](crate::solve::FusedReport)). Its own configuration.
@@ -311,7 +345,7 @@ impl<S: FusedSolver + Clone> BuildTangential<S::Scalar> for FusedSource<S> {
 
 impl<S: FusedSolver> Process for FusedSource<S> {
     type Input<'a> = TangentialInput<'a, S::Scalar>;
-    type Output = Option<Vector3<S::Scalar>>;
+    type Output = TangentialOutput<S::Scalar>;
     type State = FusedSourceState<S::Scalar>;
     fn init(&self) -> Self::State {
         FusedSourceState {
@@ -324,7 +358,7 @@ impl<S: FusedSolver> Process for FusedSource<S> {
         &self,
         state: &mut Self::State,
         input: TangentialInput<'_, S::Scalar>,
-    ) -> Option<Vector3<S::Scalar>> {
+    ) -> TangentialOutput<S::Scalar> {
         let gyro = if self.solver.gyros() == 1 {
             core::slice::from_ref(&input.omega_gyro)
         } else {
@@ -335,7 +369,10 @@ impl<S: FusedSolver> Process for FusedSource<S> {
             .estimate(input.array, gyro, state.fused.previous());
         state.fused.record(&e);
         state.last = Some(e);
-        Some(e.angular_acceleration)
+        TangentialOutput::WithRate {
+            angular_acceleration: e.angular_acceleration,
+            rate: e.omega,
+        }
     }
 }
 
@@ -346,10 +383,6 @@ impl<S: FusedSolver> TangentialSource<S::Scalar> for FusedSource<S> {
     fn name(&self) -> &'static str {
         "fused"
     }
-    /// The fused ω of the last sample.
-    fn rate(&self, state: &Self::State) -> Option<Vector3<S::Scalar>> {
-        state.last.map(|e| e.omega)
-    }
 }
 
 #[cfg(all(test, feature = "design"))]
@@ -358,7 +391,7 @@ mod tests {
     use crate::array::{config1, config2};
     use crate::design::AccelNoise;
     use crate::model::readings;
-    use crate::solve::{Config1ClosedForm, Config2ClosedForm, Estimator};
+    use crate::solve::{Config1ClosedForm, Config2ClosedForm, DynEstimator};
 
     fn stream() -> Stream<f64> {
         Stream::new(Vector3::x(), 100.0).unwrap()
@@ -366,12 +399,22 @@ mod tests {
 
     #[test]
     fn sources_report_their_needs() {
-        let est = Estimator::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
+        let est = DynEstimator::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
         let a = ArraySolved::new(est).unwrap();
         assert_eq!(a.array_len(), 6);
         let lp = LowPassOnlyConfig.build(&stream()).unwrap();
         assert_eq!(lp.array_len(), 0);
-        assert!(!lp.subtracts());
+        // low-pass only subtracts nothing, by design (not a warm-up)
+        assert_eq!(
+            lp.step(
+                &mut (),
+                TangentialInput {
+                    omega_gyro: Vector3::x(),
+                    array: &[],
+                }
+            ),
+            TangentialOutput::Nothing
+        );
         let d = DifferentiatedConfig.build(&stream()).unwrap();
         assert_eq!(d.name(), "differentiate");
         assert_eq!(d.differentiator().dt(), 0.01);
@@ -387,7 +430,8 @@ mod tests {
         let c1 = config1(0.05).unwrap();
         let r1 = readings(&c1, &f, &w, &wd);
         let general =
-            ArraySolved::new(Estimator::gyro_free(&c1, &AccelNoise::default()).unwrap()).unwrap();
+            ArraySolved::new(DynEstimator::gyro_free(&c1, &AccelNoise::default()).unwrap())
+                .unwrap();
         let closed = ArraySolved::new(Config1ClosedForm::<f64>::new(0.05).unwrap()).unwrap();
         for got in [
             general.step(
@@ -405,7 +449,8 @@ mod tests {
                 },
             ),
         ] {
-            assert!((got.unwrap() - wd).norm() < 1e-9);
+            assert!((got.angular_acceleration().unwrap() - wd).norm() < 1e-9);
+            assert_eq!(got.rate(), None);
         }
         let c2 = config2(0.05).unwrap();
         let r2 = readings(&c2, &f, &w, &wd);
@@ -417,7 +462,7 @@ mod tests {
                 array: &r2,
             },
         );
-        assert!((got.unwrap() - wd).norm() < 1e-9);
+        assert!((got.angular_acceleration().unwrap() - wd).norm() < 1e-9);
     }
 
     #[test]
@@ -431,9 +476,12 @@ mod tests {
             omega_gyro: w,
             array: &[],
         };
-        assert_eq!(d.step(&mut s, input(Vector3::zeros())), None);
+        assert_eq!(
+            d.step(&mut s, input(Vector3::zeros())),
+            TangentialOutput::WarmingUp
+        );
         d.skip(&mut s);
-        let got = d.step(&mut s, input(alpha)).unwrap();
+        let got = d.step(&mut s, input(alpha)).angular_acceleration().unwrap();
         assert!((got - alpha).norm() < 1e-12);
     }
 }
