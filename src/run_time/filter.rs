@@ -66,115 +66,126 @@ pub const MAX_ORDER: usize = 8;
 /// Number of sections a state holds (`MAX_ORDER / 2`).
 const MAX_SECTIONS: usize = MAX_ORDER / 2;
 
-/// What a [`ButterworthLowPass`] can filter: a scalar or a vector of them, every component
-/// through the same design.
+/// What a [`ButterworthLowPass`] can filter: `f32`, `f64`, or a `Vector3` of either, every
+/// component through the same design. Sealed.
+pub trait Signal: Copy + fmt::Debug + PartialEq + lanes::Lanes {}
+
+impl Signal for f32 {}
+impl Signal for f64 {}
+impl<T: RealField + Copy> Signal for Vector3<T> {}
+
+/// The form a filter computes and stores its state in (not part of the API).
 ///
-/// The filter runs on the signal's [`Lanes`](Signal::Lanes), the form its state is kept in:
-/// the signal itself for a scalar, and four lanes for a `Vector3` (the fourth held at zero),
+/// The signal itself for a scalar, and four lanes for a `Vector3` (the fourth held at zero),
 /// so that every operation of a step is one whole-register operation per component group and
 /// every state is stored and reloaded at the width it was written (a three-component state
 /// made the compiler mix lane widths, which stalls store-to-load forwarding on the
 /// recursion).
-pub trait Signal: Copy + fmt::Debug + PartialEq {
-    /// The scalar type of the components (and of the filter's coefficients).
-    type Scalar: RealField + Copy;
-    /// The form the filter computes and stores in: component-wise `+`, `−` and scaling.
-    type Lanes: Copy
-        + fmt::Debug
-        + PartialEq
-        + Add<Output = Self::Lanes>
-        + Sub<Output = Self::Lanes>
-        + Mul<Self::Scalar, Output = Self::Lanes>;
-    /// All components zero.
-    fn zero() -> Self;
-    /// The signal as lanes.
-    fn to_lanes(self) -> Self::Lanes;
-    /// The signal back from lanes.
-    fn from_lanes(lanes: Self::Lanes) -> Self;
-}
+mod lanes {
+    use super::{Add, Mul, RealField, Sub, Vector3, fmt};
 
-impl Signal for f32 {
-    type Scalar = f32;
-    type Lanes = f32;
-    #[inline]
-    fn zero() -> Self {
-        0.0
+    /// The lanes of a signal.
+    pub trait Lanes: Sized {
+        /// The scalar type of the components (and of the filter's coefficients).
+        type Scalar: RealField + Copy;
+        /// The form the filter computes and stores in: component-wise `+`, `−` and scaling.
+        type Lanes: Copy
+            + fmt::Debug
+            + PartialEq
+            + Add<Output = Self::Lanes>
+            + Sub<Output = Self::Lanes>
+            + Mul<Self::Scalar, Output = Self::Lanes>;
+        /// All components zero.
+        fn zero() -> Self;
+        /// The signal as lanes.
+        fn to_lanes(self) -> Self::Lanes;
+        /// The signal back from lanes.
+        fn from_lanes(lanes: Self::Lanes) -> Self;
     }
-    #[inline(always)]
-    fn to_lanes(self) -> f32 {
-        self
-    }
-    #[inline(always)]
-    fn from_lanes(lanes: f32) -> Self {
-        lanes
-    }
-}
 
-impl Signal for f64 {
-    type Scalar = f64;
-    type Lanes = f64;
-    #[inline]
-    fn zero() -> Self {
-        0.0
+    impl Lanes for f32 {
+        type Scalar = f32;
+        type Lanes = f32;
+        #[inline]
+        fn zero() -> Self {
+            0.0
+        }
+        #[inline(always)]
+        fn to_lanes(self) -> f32 {
+            self
+        }
+        #[inline(always)]
+        fn from_lanes(lanes: f32) -> Self {
+            lanes
+        }
     }
-    #[inline(always)]
-    fn to_lanes(self) -> f64 {
-        self
-    }
-    #[inline(always)]
-    fn from_lanes(lanes: f64) -> Self {
-        lanes
-    }
-}
 
-impl<T: RealField + Copy> Signal for Vector3<T> {
-    type Scalar = T;
-    type Lanes = Lanes4<T>;
-    #[inline]
-    fn zero() -> Self {
-        Vector3::zeros()
+    impl Lanes for f64 {
+        type Scalar = f64;
+        type Lanes = f64;
+        #[inline]
+        fn zero() -> Self {
+            0.0
+        }
+        #[inline(always)]
+        fn to_lanes(self) -> f64 {
+            self
+        }
+        #[inline(always)]
+        fn from_lanes(lanes: f64) -> Self {
+            lanes
+        }
     }
-    #[inline(always)]
-    fn to_lanes(self) -> Lanes4<T> {
-        Lanes4([self.x, self.y, self.z, T::zero()])
-    }
-    #[inline(always)]
-    fn from_lanes(lanes: Lanes4<T>) -> Self {
-        let [x, y, z, _] = lanes.0;
-        Vector3::new(x, y, z)
-    }
-}
 
-/// Four lanes of `T` with component-wise arithmetic: the [`Signal::Lanes`] of a `Vector3`
-/// (its components and a zero), aligned to 16 bytes in f32 and f64 alike.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C, align(16))]
-pub struct Lanes4<T>(pub [T; 4]);
-
-impl<T: RealField + Copy> Add for Lanes4<T> {
-    type Output = Self;
-    #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        let (a, b) = (self.0, o.0);
-        Self([a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]])
+    impl<T: RealField + Copy> Lanes for Vector3<T> {
+        type Scalar = T;
+        type Lanes = Lanes4<T>;
+        #[inline]
+        fn zero() -> Self {
+            Vector3::zeros()
+        }
+        #[inline(always)]
+        fn to_lanes(self) -> Lanes4<T> {
+            Lanes4([self.x, self.y, self.z, T::zero()])
+        }
+        #[inline(always)]
+        fn from_lanes(lanes: Lanes4<T>) -> Self {
+            let [x, y, z, _] = lanes.0;
+            Vector3::new(x, y, z)
+        }
     }
-}
 
-impl<T: RealField + Copy> Sub for Lanes4<T> {
-    type Output = Self;
-    #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        let (a, b) = (self.0, o.0);
-        Self([a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]])
+    /// Four lanes of `T` with component-wise arithmetic: the lanes of a `Vector3` (its
+    /// components and a zero), aligned to 16 bytes in f32 and f64 alike.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    #[repr(C, align(16))]
+    pub struct Lanes4<T>(pub [T; 4]);
+
+    impl<T: RealField + Copy> Add for Lanes4<T> {
+        type Output = Self;
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            let (a, b) = (self.0, o.0);
+            Self([a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]])
+        }
     }
-}
 
-impl<T: RealField + Copy> Mul<T> for Lanes4<T> {
-    type Output = Self;
-    #[inline(always)]
-    fn mul(self, k: T) -> Self {
-        let a = self.0;
-        Self([a[0] * k, a[1] * k, a[2] * k, a[3] * k])
+    impl<T: RealField + Copy> Sub for Lanes4<T> {
+        type Output = Self;
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            let (a, b) = (self.0, o.0);
+            Self([a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]])
+        }
+    }
+
+    impl<T: RealField + Copy> Mul<T> for Lanes4<T> {
+        type Output = Self;
+        #[inline(always)]
+        fn mul(self, k: T) -> Self {
+            let a = self.0;
+            Self([a[0] * k, a[1] * k, a[2] * k, a[3] * k])
+        }
     }
 }
 
@@ -574,7 +585,7 @@ mod tests {
     use approx::assert_relative_eq;
 
     /// Run an impulse through the filter.
-    fn impulse<T: RealField + Copy + Signal<Scalar = T>>(
+    fn impulse<T: RealField + Copy + Signal + super::lanes::Lanes<Scalar = T>>(
         f: &ButterworthLowPass<T>,
         n: usize,
     ) -> Vec<T> {
@@ -733,7 +744,7 @@ mod tests {
         }
     }
 
-    fn dc_and_cutoff<T: RealField + Copy + Signal<Scalar = T>>(tol: f64) {
+    fn dc_and_cutoff<T: RealField + Copy + Signal + super::lanes::Lanes<Scalar = T>>(tol: f64) {
         for order in 1..=MAX_ORDER {
             for &(fc, fs) in &[(5.0, 100.0), (0.5, 100.0), (20.0, 50.0), (1.0, 400.0)] {
                 let f = ButterworthLowPass::<T>::new(order, fc, fs).unwrap();
