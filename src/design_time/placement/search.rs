@@ -5,11 +5,12 @@
 use super::manifold;
 use super::objective::{Gradient, Kind, Nuisance, RANK_TOLERANCE, Row, Spec, Stage, evaluate};
 use super::optimize::{Control, Lbfgs, lbfgs};
+use super::prepare::{Prepared, Search};
 use super::rng::SplitMix64;
 use super::space::{AxisFreedom, Point, Space, same_sensor};
+use super::truth::reported;
 use super::{
-    PlacementError, PlacementProblem, PlacementResult, Prepared, Progress, RunOptions, RunStats,
-    Search, Start, Stop, reported,
+    PlacementError, PlacementProblem, PlacementResult, Progress, RunOptions, RunStats, Start, Stop,
 };
 use crate::array::{Accelerometer, Layout, Preset};
 use crate::budget::ErrorBudget;

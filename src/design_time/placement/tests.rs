@@ -1,10 +1,13 @@
 //! Unit tests of the designer: its fast criterion and gradient against [`Design`] and
 //! [`budget::wdot_covariance`], on presets and on its own results.
 
+use super::objective::{Gradient, Kind, Nuisance, Row, Spec, Stage};
+use super::truth::reported;
 use super::*;
-use crate::array::{config1, config2, tetrahedron};
-use nalgebra::Rotation3;
-use objective::{Gradient, Nuisance, Stage};
+use crate::array::{AccelArray, Accelerometer, config1, config2, tetrahedron};
+use crate::design::GyroTriad;
+use crate::solve::Mode;
+use nalgebra::{Matrix3, Rotation3, Vector3};
 
 #[test]
 fn fast_criterion_equals_the_design_on_presets() {

@@ -161,12 +161,23 @@ impl<T: RealField + Copy, N: Count, G: Count> FusedEstimator<T, N, G> {
         gyro: &G::Slice<Vector3<T>>,
         previous: Option<&Vector3<T>>,
     ) -> FusedEstimate<T> {
+        self.solve_with(readings.as_ref(), Gyro::PerTriad(gyro.as_ref()), previous)
+    }
+
+    /// The kernel on this estimator's matrices.
+    #[inline(always)]
+    fn solve_with(
+        &self,
+        readings: &[T],
+        gyro: Gyro<'_, T>,
+        previous: Option<&Vector3<T>>,
+    ) -> FusedEstimate<T> {
         solve(
             &self.core,
             self.projector.as_ref().as_flattened(),
             self.gyros.as_ref(),
-            readings.as_ref(),
-            Gyro::PerTriad(gyro.as_ref()),
+            readings,
+            gyro,
             previous,
         )
     }
@@ -242,14 +253,7 @@ impl<T: RealField + Copy, N: Count, G: Count> FusedSolver for FusedEstimator<T, 
         gyro: &[Vector3<T>],
         previous: Option<&Vector3<T>>,
     ) -> FusedEstimate<T> {
-        solve(
-            &self.core,
-            self.projector.as_ref().as_flattened(),
-            self.gyros.as_ref(),
-            readings,
-            Gyro::PerTriad(gyro),
-            previous,
-        )
+        self.solve_with(readings, Gyro::PerTriad(gyro), previous)
     }
 }
 
@@ -289,14 +293,7 @@ impl<T: RealField + Copy, N: Count, G: Count> AngularAccelSolver for FusedEstima
     /// # Panics
     /// When `readings.len()` differs from the sensor count.
     fn solve(&self, readings: &[T], omega: &Vector3<T>) -> Vector3<T> {
-        solve(
-            &self.core,
-            self.projector.as_ref().as_flattened(),
-            self.gyros.as_ref(),
-            readings,
-            Gyro::Same(omega),
-            None,
-        )
-        .angular_acceleration
+        self.solve_with(readings, Gyro::Same(omega), None)
+            .angular_acceleration
     }
 }
