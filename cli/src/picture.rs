@@ -58,8 +58,11 @@ pub fn layout_svg(layout: &Layout, envelope: &Envelope) -> String {
     // room for an arrow beyond the outermost sensor
     let (lo, hi) = (lo.add_scalar(-arrow), hi.add_scalar(arrow));
     let span = (hi - lo).max();
-    let scale = VIEW / span;
-    let centre = (lo + hi) / 2.0;
+    let frame = Frame {
+        scale: VIEW / span,
+        centre: (lo + hi) / 2.0,
+        arrow,
+    };
 
     let width = 3.0 * VIEW + 4.0 * MARGIN;
     let height = VIEW + 2.0 * MARGIN + 20.0;
@@ -77,82 +80,7 @@ pub fn layout_svg(layout: &Layout, envelope: &Envelope) -> String {
                 .set("fill", "white"),
         );
     for (k, view) in VIEWS.iter().enumerate() {
-        let x0 = MARGIN + k as f64 * (VIEW + MARGIN);
-        let y0 = MARGIN + 10.0;
-        // body point → pixel of this view (y of the picture grows downwards)
-        let px = |p: &Vector3<f64>| {
-            (
-                x0 + VIEW / 2.0 + (p[view.right] - centre[view.right]) * scale,
-                y0 + VIEW / 2.0 - (p[view.up] - centre[view.up]) * scale,
-            )
-        };
-        doc = doc
-            .add(
-                Rectangle::new()
-                    .set("x", x0)
-                    .set("y", y0)
-                    .set("width", VIEW)
-                    .set("height", VIEW)
-                    .set("fill", "none")
-                    .set("stroke", "#bbb"),
-            )
-            .add(
-                Text::new(view.title)
-                    .set("x", x0)
-                    .set("y", y0 - 6.0)
-                    .set("font-size", 11),
-            );
-        doc = draw_envelope(doc, &envelope.outline(), &px, scale);
-        for (i, s) in layout.sensors().iter().enumerate() {
-            let (x, y) = px(s.position());
-            let a = s.axis().into_inner();
-            let tip = s.position() + a * arrow;
-            let (tx, ty) = px(&tip);
-            if ((tx - x).powi(2) + (ty - y).powi(2)).sqrt() > 0.2 * arrow * scale {
-                doc = doc.add(
-                    Line::new()
-                        .set("x1", x)
-                        .set("y1", y)
-                        .set("x2", tx)
-                        .set("y2", ty)
-                        .set("stroke", "#c03")
-                        .set("stroke-width", 1.5)
-                        .set("marker-end", "url(#head)"),
-                );
-            } else {
-                // along the line of sight: ⊙ towards the viewer, ⊗ away
-                doc = doc.add(
-                    Circle::new()
-                        .set("cx", x)
-                        .set("cy", y)
-                        .set("r", 6)
-                        .set("fill", "none")
-                        .set("stroke", "#c03"),
-                );
-                if a[view.toward] < 0.0 {
-                    let d = Data::new()
-                        .move_to((x - 4.0, y - 4.0))
-                        .line_to((x + 4.0, y + 4.0))
-                        .move_to((x - 4.0, y + 4.0))
-                        .line_to((x + 4.0, y - 4.0));
-                    doc = doc.add(Path::new().set("d", d).set("stroke", "#c03"));
-                }
-            }
-            doc = doc
-                .add(
-                    Circle::new()
-                        .set("cx", x)
-                        .set("cy", y)
-                        .set("r", 2.5)
-                        .set("fill", "#024"),
-                )
-                .add(
-                    Text::new(format!("a{}", i + 1))
-                        .set("x", x + 4.0)
-                        .set("y", y + 12.0)
-                        .set("fill", "#024"),
-                );
-        }
+        doc = draw_view(doc, layout, envelope, view, k, &frame);
     }
     let note = format!(
         "{} sensors; arrows: sensing axes ({:.3} m long); grey: the envelope",
@@ -166,6 +94,124 @@ pub fn layout_svg(layout: &Layout, envelope: &Envelope) -> String {
             .set("fill", "#555"),
     );
     doc.to_string()
+}
+
+/// What every view shares: px per m, the body point at the views' centres, the arrows'
+/// length (m).
+struct Frame {
+    scale: f64,
+    centre: Vector3<f64>,
+    arrow: f64,
+}
+
+/// View `k` of the picture: its box and title, the envelope, every sensor.
+fn draw_view(
+    mut doc: Document,
+    layout: &Layout,
+    envelope: &Envelope,
+    view: &View,
+    k: usize,
+    frame: &Frame,
+) -> Document {
+    let (scale, centre) = (frame.scale, &frame.centre);
+    let x0 = MARGIN + k as f64 * (VIEW + MARGIN);
+    let y0 = MARGIN + 10.0;
+    // body point → pixel of this view (y of the picture grows downwards)
+    let px = |p: &Vector3<f64>| {
+        (
+            x0 + VIEW / 2.0 + (p[view.right] - centre[view.right]) * scale,
+            y0 + VIEW / 2.0 - (p[view.up] - centre[view.up]) * scale,
+        )
+    };
+    doc = doc
+        .add(
+            Rectangle::new()
+                .set("x", x0)
+                .set("y", y0)
+                .set("width", VIEW)
+                .set("height", VIEW)
+                .set("fill", "none")
+                .set("stroke", "#bbb"),
+        )
+        .add(
+            Text::new(view.title)
+                .set("x", x0)
+                .set("y", y0 - 6.0)
+                .set("font-size", 11),
+        );
+    doc = draw_envelope(doc, &envelope.outline(), &px, scale);
+    for (i, s) in layout.sensors().iter().enumerate() {
+        doc = draw_sensor(
+            doc,
+            i,
+            s.position(),
+            &s.axis().into_inner(),
+            view,
+            frame,
+            &px,
+        );
+    }
+    doc
+}
+
+/// Sensor `i` at `position` with sensing axis `a` in one view: its axis as an arrow (⊙ or ⊗
+/// along the line of sight), a dot and its name.
+fn draw_sensor(
+    mut doc: Document,
+    i: usize,
+    position: &Vector3<f64>,
+    a: &Vector3<f64>,
+    view: &View,
+    frame: &Frame,
+    px: &impl Fn(&Vector3<f64>) -> (f64, f64),
+) -> Document {
+    let (arrow, scale) = (frame.arrow, frame.scale);
+    let (x, y) = px(position);
+    let tip = position + a * arrow;
+    let (tx, ty) = px(&tip);
+    if ((tx - x).powi(2) + (ty - y).powi(2)).sqrt() > 0.2 * arrow * scale {
+        doc = doc.add(
+            Line::new()
+                .set("x1", x)
+                .set("y1", y)
+                .set("x2", tx)
+                .set("y2", ty)
+                .set("stroke", "#c03")
+                .set("stroke-width", 1.5)
+                .set("marker-end", "url(#head)"),
+        );
+    } else {
+        // along the line of sight: ⊙ towards the viewer, ⊗ away
+        doc = doc.add(
+            Circle::new()
+                .set("cx", x)
+                .set("cy", y)
+                .set("r", 6)
+                .set("fill", "none")
+                .set("stroke", "#c03"),
+        );
+        if a[view.toward] < 0.0 {
+            let d = Data::new()
+                .move_to((x - 4.0, y - 4.0))
+                .line_to((x + 4.0, y + 4.0))
+                .move_to((x - 4.0, y + 4.0))
+                .line_to((x + 4.0, y - 4.0));
+            doc = doc.add(Path::new().set("d", d).set("stroke", "#c03"));
+        }
+    }
+    doc.add(
+        Circle::new()
+            .set("cx", x)
+            .set("cy", y)
+            .set("r", 2.5)
+            .set("fill", "#024"),
+    )
+    .add(
+        Text::new(format!("a{}", i + 1))
+            .set("x", x + 4.0)
+            .set("y", y + 12.0)
+            .set("fill", "#024"),
+    )
 }
 
 /// The arrow head marker `#head`.

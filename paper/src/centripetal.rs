@@ -172,16 +172,6 @@ pub fn run(settings: &Settings, staging: &mut Staging) -> Result<Fig6, PaperErro
     };
     let mut panels = Vec::new();
     for (i, (p, th)) in problems.iter().zip(&thresholds).enumerate() {
-        let star = th.numeric_hz * TAU;
-        let norms = |hz: f64| {
-            let n = p.residual_norms(TAU * hz);
-            let improved = if TAU * hz < star {
-                n.low_pass
-            } else {
-                n.mechanical
-            };
-            (n.low_pass, n.mechanical, improved)
-        };
         let mut rows: Vec<(f64, Option<Simulated>)> = grid.iter().map(|&f| (f, None)).collect();
         for (j, &(ai, f)) in jobs.iter().enumerate() {
             if ai == i {
@@ -189,65 +179,7 @@ pub fn run(settings: &Settings, staging: &mut Staging) -> Result<Fig6, PaperErro
             }
         }
         rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (mut lp, mut me, mut im) = (Vec::new(), Vec::new(), Vec::new());
-        let (mut slp, mut sme, mut sth) = (Vec::new(), Vec::new(), Vec::new());
-        for (f, s) in &rows {
-            let (a, b, c) = norms(*f);
-            let mut row: Vec<Cell> = vec![th.amplitude_deg.into(), (*f).into()];
-            row.extend([a.into(), b.into(), c.into()]);
-            match s {
-                Some(s) => {
-                    row.extend([s.low_pass.into(), s.mechanical.into(), s.threshold.into()]);
-                    row.push(s.mode.as_str().into());
-                    slp.push((*f, s.low_pass));
-                    sme.push((*f, s.mechanical));
-                    sth.push((*f, s.threshold));
-                    fig.low_pass_max_relative_deviation = fig
-                        .low_pass_max_relative_deviation
-                        .max((s.low_pass - a).abs() / a);
-                    fig.mechanical_max_relative_deviation = fig
-                        .mechanical_max_relative_deviation
-                        .max((s.mechanical - b).abs() / b);
-                    fig.threshold_strategy_max_over_best = fig
-                        .threshold_strategy_max_over_best
-                        .max(s.threshold / a.min(b));
-                }
-                None => {
-                    lp.push((*f, a));
-                    me.push((*f, b));
-                    im.push((*f, c));
-                    row.extend([Cell::Empty, Cell::Empty, Cell::Empty, Cell::Empty]);
-                }
-            }
-            row.push(th.numeric_hz.into());
-            table.push(row);
-        }
-        let lo = im
-            .iter()
-            .chain(&lp)
-            .map(|p| p.1)
-            .fold(f64::INFINITY, f64::min);
-        let hi = lp.iter().chain(&me).map(|p| p.1).fold(0.0, f64::max);
-        panels.push(Panel {
-            title: format!("θm = γm = {}°", th.amplitude_deg),
-            x: Axis::log("vibration frequency Ω/2π (Hz)").range(F_MIN, F_MAX),
-            y: Axis::log("DC residual |Δf| (m/s²)"),
-            series: vec![
-                Series::line("improved (threshold), analytic", RGBA_LIGHT, im).width(7),
-                Series::line("low-pass, analytic", PALETTE[0], lp),
-                Series::dashed("mechanical (+LP), analytic", PALETTE[1], me),
-                Series::points("low-pass, simulated", PALETTE[0], Mark::Circle, slp),
-                Series::points("mechanical+LP, simulated", PALETTE[1], Mark::Triangle, sme),
-                Series::points("threshold strategy, simulated", INK, Mark::Cross, sth),
-                Series::dashed(
-                    format!("Ω*/2π = {:.4} Hz", th.numeric_hz),
-                    GREY,
-                    vec![(th.numeric_hz, lo / 1.25), (th.numeric_hz, hi * 1.25)],
-                )
-                .width(1),
-            ],
-            legend: Legend::UpperLeft,
-        });
+        panels.push(amplitude(p, th, &rows, &mut table, &mut fig));
     }
     let svg = render(
         "Fig. 6 — centripetal DC residual vs vibration frequency (r = 1 m along x, Δω = 0.2 °/s per axis)",
@@ -258,6 +190,87 @@ pub fn run(settings: &Settings, staging: &mut Staging) -> Result<Fig6, PaperErro
     staging.write("fig6_centripetal_residual.csv", &table.to_csv())?;
     staging.write("fig6_centripetal_residual.svg", &svg)?;
     Ok(fig)
+}
+
+/// One amplitude of fig. 6: its rows of the CSV (`rows`: the grid and the simulated
+/// frequencies, each with its simulation if any), the largest deviations of the simulations
+/// from the analytic residuals into `fig`, and its panel.
+fn amplitude(
+    p: &ThresholdProblem,
+    th: &Threshold,
+    rows: &[(f64, Option<Simulated>)],
+    table: &mut Table,
+    fig: &mut Fig6,
+) -> Panel {
+    let star = th.numeric_hz * TAU;
+    let norms = |hz: f64| {
+        let n = p.residual_norms(TAU * hz);
+        let improved = if TAU * hz < star {
+            n.low_pass
+        } else {
+            n.mechanical
+        };
+        (n.low_pass, n.mechanical, improved)
+    };
+    let (mut lp, mut me, mut im) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut slp, mut sme, mut sth) = (Vec::new(), Vec::new(), Vec::new());
+    for (f, s) in rows {
+        let (a, b, c) = norms(*f);
+        let mut row: Vec<Cell> = vec![th.amplitude_deg.into(), (*f).into()];
+        row.extend([a.into(), b.into(), c.into()]);
+        match s {
+            Some(s) => {
+                row.extend([s.low_pass.into(), s.mechanical.into(), s.threshold.into()]);
+                row.push(s.mode.as_str().into());
+                slp.push((*f, s.low_pass));
+                sme.push((*f, s.mechanical));
+                sth.push((*f, s.threshold));
+                fig.low_pass_max_relative_deviation = fig
+                    .low_pass_max_relative_deviation
+                    .max((s.low_pass - a).abs() / a);
+                fig.mechanical_max_relative_deviation = fig
+                    .mechanical_max_relative_deviation
+                    .max((s.mechanical - b).abs() / b);
+                fig.threshold_strategy_max_over_best = fig
+                    .threshold_strategy_max_over_best
+                    .max(s.threshold / a.min(b));
+            }
+            None => {
+                lp.push((*f, a));
+                me.push((*f, b));
+                im.push((*f, c));
+                row.extend([Cell::Empty, Cell::Empty, Cell::Empty, Cell::Empty]);
+            }
+        }
+        row.push(th.numeric_hz.into());
+        table.push(row);
+    }
+    let lo = im
+        .iter()
+        .chain(&lp)
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min);
+    let hi = lp.iter().chain(&me).map(|p| p.1).fold(0.0, f64::max);
+    Panel {
+        title: format!("θm = γm = {}°", th.amplitude_deg),
+        x: Axis::log("vibration frequency Ω/2π (Hz)").range(F_MIN, F_MAX),
+        y: Axis::log("DC residual |Δf| (m/s²)"),
+        series: vec![
+            Series::line("improved (threshold), analytic", RGBA_LIGHT, im).width(7),
+            Series::line("low-pass, analytic", PALETTE[0], lp),
+            Series::dashed("mechanical (+LP), analytic", PALETTE[1], me),
+            Series::points("low-pass, simulated", PALETTE[0], Mark::Circle, slp),
+            Series::points("mechanical+LP, simulated", PALETTE[1], Mark::Triangle, sme),
+            Series::points("threshold strategy, simulated", INK, Mark::Cross, sth),
+            Series::dashed(
+                format!("Ω*/2π = {:.4} Hz", th.numeric_hz),
+                GREY,
+                vec![(th.numeric_hz, lo / 1.25), (th.numeric_hz, hi * 1.25)],
+            )
+            .width(1),
+        ],
+        legend: Legend::UpperLeft,
+    }
 }
 
 /// A light grey for the thick line under the improved method.

@@ -301,6 +301,10 @@ fn tick(v: &f64) -> String {
     }
 }
 
+/// One panel drawn into `area`: the chart, its mesh, every series with its legend entry,
+/// the legend. Longer than the rest, and kept whole: the chart's type (a `ChartContext` over
+/// the two coordinate types) would make each piece a function with the same five generic
+/// bounds, for no gain in reading.
 fn draw_in<DB, X, Y>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,

@@ -244,6 +244,40 @@ fn single_run(
         },
     );
 
+    let curves = Curves { d, c1, c2, p2 };
+    let svg = single_figure(title, legend, t_end, band, kb1, curves)?;
+    staging.write(&format!("{file}.csv"), &table.to_csv())?;
+    staging.write(&format!("{file}.svg"), &svg)?;
+    Ok((
+        SingleRun {
+            rms: sq.rms(),
+            at_end,
+            config1_bias_identity_deviation: identity,
+        },
+        sq,
+    ))
+}
+
+/// The curves of fig. 7's single run: the ω̇x errors of the three methods, and the analytic
+/// prediction of configuration 2, against time.
+struct Curves {
+    d: Vec<(f64, f64)>,
+    c1: Vec<(f64, f64)>,
+    c2: Vec<(f64, f64)>,
+    p2: Vec<(f64, f64)>,
+}
+
+/// Fig. 7's two panels: all three methods with the differentiation band, then the two
+/// configurations with their predictions for this draw (`kb1`: configuration 1's `K b`).
+fn single_figure(
+    title: &str,
+    legend: Legend,
+    t_end: f64,
+    band: f64,
+    kb1: f64,
+    curves: Curves,
+) -> Result<String, PaperError> {
+    let Curves { d, c1, c2, p2 } = curves;
     let flat = |v: f64| vec![(0.0, v), (t_end, v)];
     let panels = [
         Panel {
@@ -272,17 +306,7 @@ fn single_run(
             legend,
         },
     ];
-    let svg = render(title, (1200, 900), (2, 1), &panels)?;
-    staging.write(&format!("{file}.csv"), &table.to_csv())?;
-    staging.write(&format!("{file}.svg"), &svg)?;
-    Ok((
-        SingleRun {
-            rms: sq.rms(),
-            at_end,
-            config1_bias_identity_deviation: identity,
-        },
-        sq,
-    ))
+    render(title, (1200, 900), (2, 1), &panels)
 }
 
 /// Configuration 2's error at 650 s under the paper's settings exactly.
@@ -425,57 +449,14 @@ pub fn run(
     let (p650, sq650) = at_650(settings, &paper_arm, progress)?;
 
     progress.stage("4.2.1: low-dynamic Monte Carlo");
-    let low_sq = sweep(
-        settings,
-        std::slice::from_ref(&paper_arm),
-        std::slice::from_ref(&low),
-        progress,
-    )?
-    .first()
-    .copied()
-    .unwrap_or_default();
+    let low_sq = sweep_one(settings, &paper_arm, &low, progress)?;
     let low_analytic = analytic(&paper_arm, &low, sigma_g)?;
 
     progress.stage("fig. 7(b): high-dynamic Monte Carlo");
-    let high_sq = sweep(
-        settings,
-        std::slice::from_ref(&paper_arm),
-        std::slice::from_ref(&high),
-        progress,
-    )?
-    .first()
-    .copied()
-    .unwrap_or_default();
+    let high_sq = sweep_one(settings, &paper_arm, &high, progress)?;
 
     progress.stage("fig. 9: inner-lever-arm Monte Carlo");
-    let rate9 = settings.inner_arm_rate_hz;
-    let sampling9 = Sampling::new(rate9, settings.ramp_duration_s).map_err(&err)?;
-    let sigma9 = settings.gyro_noise_std(rate9);
-    let g9 = gyro(sigma9)?;
-    let arms = settings
-        .inner_arms_cm
-        .iter()
-        .map(|cm| Arrays::new(cm / 100.0))
-        .collect::<Result<Vec<_>, _>>()?;
-    let pairs = arms
-        .iter()
-        .map(|a| a.sims(&Scenario::LowDynamic, sampling9, accel, g9))
-        .collect::<Result<Vec<_>, _>>()?;
-    let sums = sweep(settings, &arms, &pairs, progress)?;
-    let mut inner_arm = Vec::new();
-    for ((cm, a), (p, s)) in settings
-        .inner_arms_cm
-        .iter()
-        .zip(&arms)
-        .zip(pairs.iter().zip(&sums))
-    {
-        inner_arm.push(ArmPoint {
-            cm: *cm,
-            mc: s.rms(),
-            analytic: analytic(a, p, sigma9)?,
-        });
-    }
-    fig9(settings, &inner_arm, sigma9, staging)?;
+    let (inner_arm, sums) = inner_arm(settings, staging, progress)?;
 
     let mut closed_form_deviation: f64 = 0.0;
     let mut gyro_mismatch: f64 = 0.0;
@@ -511,6 +492,64 @@ pub fn run(
         closed_form_deviation,
         gyro_mismatch,
     })
+}
+
+/// The Monte Carlo of one pair of arrays ([`sweep`] of one).
+fn sweep_one(
+    settings: &Settings,
+    arrays: &Arrays,
+    pair: &Pair,
+    progress: &Progress,
+) -> Result<Squares, PaperError> {
+    Ok(sweep(
+        settings,
+        std::slice::from_ref(arrays),
+        std::slice::from_ref(pair),
+        progress,
+    )?
+    .first()
+    .copied()
+    .unwrap_or_default())
+}
+
+/// Fig. 9: the low-dynamic Monte Carlo at every inner lever arm, its points (Monte Carlo and
+/// analytic) and the squares of each run (for the checks); writes the figure.
+fn inner_arm(
+    settings: &Settings,
+    staging: &mut Staging,
+    progress: &Progress,
+) -> Result<(Vec<ArmPoint>, Vec<Squares>), PaperError> {
+    let err = internal("ramp runs");
+    let accel = AccelErrorModel::from_paper();
+    let rate9 = settings.inner_arm_rate_hz;
+    let sampling9 = Sampling::new(rate9, settings.ramp_duration_s).map_err(&err)?;
+    let sigma9 = settings.gyro_noise_std(rate9);
+    let g9 = gyro(sigma9)?;
+    let arms = settings
+        .inner_arms_cm
+        .iter()
+        .map(|cm| Arrays::new(cm / 100.0))
+        .collect::<Result<Vec<_>, _>>()?;
+    let pairs = arms
+        .iter()
+        .map(|a| a.sims(&Scenario::LowDynamic, sampling9, accel, g9))
+        .collect::<Result<Vec<_>, _>>()?;
+    let sums = sweep(settings, &arms, &pairs, progress)?;
+    let mut inner_arm = Vec::new();
+    for ((cm, a), (p, s)) in settings
+        .inner_arms_cm
+        .iter()
+        .zip(&arms)
+        .zip(pairs.iter().zip(&sums))
+    {
+        inner_arm.push(ArmPoint {
+            cm: *cm,
+            mc: s.rms(),
+            analytic: analytic(a, p, sigma9)?,
+        });
+    }
+    fig9(settings, &inner_arm, sigma9, staging)?;
+    Ok((inner_arm, sums))
 }
 
 /// Figure 9: RMS ω̇x error against the inner lever arm (low dynamic).

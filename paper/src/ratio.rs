@@ -69,9 +69,47 @@ pub fn run(
     staging: &mut Staging,
     progress: &Progress,
 ) -> Result<Ratio, PaperError> {
-    let err = internal("ratio runs");
     let arrays = Arrays::new(settings.inner_arm_m)?;
     let c1_analytic = Arrays::bias_std_x(&arrays.design1, AccelErrorModel::PAPER_BIAS_STD);
+    let points = monte_carlo(settings, &arrays, c1_analytic, progress)?;
+    let rate_for_ten: Vec<(f64, f64)> = settings
+        .ratio_densities_deg_s_sqrt_hz
+        .iter()
+        .map(|&n| {
+            // N f^{3/2} = 10 c1  ⇒  f = (10 c1 / N)^{2/3}
+            (n, (10.0 * c1_analytic / n.to_radians()).powf(2.0 / 3.0))
+        })
+        .collect();
+    let assumed = points
+        .iter()
+        .find(|p| {
+            p.density == settings.gyro_noise_density_deg_s_sqrt_hz
+                && p.rate_hz == settings.ratio_assumed_rate_hz
+        })
+        .copied();
+
+    let svg = figure(settings, &points, assumed.as_ref(), c1_analytic)?;
+    staging.write(
+        "fig_ratio_differentiation.csv",
+        &table(settings, &points).to_csv(),
+    )?;
+    staging.write("fig_ratio_differentiation.svg", &svg)?;
+    Ok(Ratio {
+        points,
+        rate_for_ten,
+        assumed,
+    })
+}
+
+/// The Monte Carlo of every (density, rate) point: the RMS ω̇x error of differentiation and
+/// of configuration 1 over the low-dynamic scenario, with the analytic ratio.
+fn monte_carlo(
+    settings: &Settings,
+    arrays: &Arrays,
+    c1_analytic: f64,
+    progress: &Progress,
+) -> Result<Vec<RatioPoint>, PaperError> {
+    let err = internal("ratio runs");
     let mut grid = Vec::new();
     for &n in &settings.ratio_densities_deg_s_sqrt_hz {
         for &fs in &settings.ratio_rates_hz {
@@ -120,7 +158,7 @@ pub fn run(
         },
     );
 
-    let points: Vec<RatioPoint> = grid
+    Ok(grid
         .iter()
         .zip(&sums)
         .map(|((n, fs, _, _), s)| RatioPoint {
@@ -130,23 +168,11 @@ pub fn run(
             config1: s[1].rms(),
             analytic: analytic(*n, *fs, c1_analytic),
         })
-        .collect();
-    let rate_for_ten: Vec<(f64, f64)> = settings
-        .ratio_densities_deg_s_sqrt_hz
-        .iter()
-        .map(|&n| {
-            // N f^{3/2} = 10 c1  ⇒  f = (10 c1 / N)^{2/3}
-            (n, (10.0 * c1_analytic / n.to_radians()).powf(2.0 / 3.0))
-        })
-        .collect();
-    let assumed = points
-        .iter()
-        .find(|p| {
-            p.density == settings.gyro_noise_density_deg_s_sqrt_hz
-                && p.rate_hz == settings.ratio_assumed_rate_hz
-        })
-        .copied();
+        .collect())
+}
 
+/// The CSV of the figure: one row per point.
+fn table(settings: &Settings, points: &[RatioPoint]) -> Table {
     let mut table = Table::new([
         "gyro_noise_density_deg_s_sqrt_hz",
         "rate_hz",
@@ -158,7 +184,7 @@ pub fn run(
         "trials",
         "seed",
     ]);
-    for p in &points {
+    for p in points {
         table.push(vec![
             p.density.into(),
             p.rate_hz.into(),
@@ -172,6 +198,17 @@ pub fn run(
         ]);
     }
 
+    table
+}
+
+/// The figure: the analytic ratio per density against the rate, the Monte Carlo points, the
+/// ×10 and ×1 lines and the assumed gyro.
+fn figure(
+    settings: &Settings,
+    points: &[RatioPoint],
+    assumed: Option<&RatioPoint>,
+    c1_analytic: f64,
+) -> Result<String, PaperError> {
     let (lo, hi) = settings
         .ratio_rates_hz
         .iter()
@@ -237,17 +274,10 @@ pub fn run(
         series,
         legend: Legend::UpperLeft,
     };
-    let svg = render(
+    render(
         "Differentiated gyro vs configuration 1 — where \"an order of magnitude\" holds",
         (1000, 700),
         (1, 1),
         &[panel],
-    )?;
-    staging.write("fig_ratio_differentiation.csv", &table.to_csv())?;
-    staging.write("fig_ratio_differentiation.svg", &svg)?;
-    Ok(Ratio {
-        points,
-        rate_for_ten,
-        assumed,
-    })
+    )
 }

@@ -302,16 +302,31 @@ fn rel(mc: f64, an: f64) -> f64 {
     (mc / an - 1.0).abs()
 }
 
-#[allow(clippy::too_many_lines)]
+/// The table of `summary.md`: every number the paper states (or implies) beside ours, one
+/// row per quantity, in the order of the paper.
 fn comparison(s: &Settings, fig6: &Fig6, ramps: &Ramps, fig8: &Fig8, ratio: &Ratio) -> Vec<Row> {
-    let a: &At650 = &ramps.at650;
-    let row = |q: &str, p: &str, o: String, n: String| Row {
+    let mut rows = ramp_rows(s, ramps);
+    rows.extend(ratio_rows(s, ramps, ratio));
+    rows.extend(threshold_rows(fig6));
+    rows.extend(vibration_rows(fig8));
+    rows.extend(arm_rows(ramps));
+    rows
+}
+
+/// One row of the comparison.
+fn row(q: &str, p: &str, o: String, n: String) -> Row {
+    Row {
         quantity: q.to_owned(),
         paper: p.to_owned(),
         ours: o,
         note: n,
-    };
-    let mut rows = vec![
+    }
+}
+
+/// The ramps (fig. 7): configuration 2 at 650 s, the true rate, the low-dynamic errors.
+fn ramp_rows(s: &Settings, ramps: &Ramps) -> Vec<Row> {
+    let a: &At650 = &ramps.at650;
+    vec![
         row(
             "config 2 ω̇x error at t = 650 s, high dynamic (rad/s²)",
             "−0.042 (printed as m/s²)",
@@ -370,7 +385,13 @@ fn comparison(s: &Settings, fig6: &Fig6, ramps: &Ramps, fig8: &Fig8, ratio: &Rat
                 sig(ramps.low_analytic.config2)
             ),
         ),
-    ];
+    ]
+}
+
+/// Differentiation against the array estimators.
+fn ratio_rows(s: &Settings, ramps: &Ramps, ratio: &Ratio) -> Vec<Row> {
+    let a: &At650 = &ramps.at650;
+    let mut rows = Vec::new();
     let ten = ratio
         .rate_for_ten
         .iter()
@@ -400,6 +421,12 @@ fn comparison(s: &Settings, fig6: &Fig6, ramps: &Ramps, fig8: &Fig8, ratio: &Rat
          the paper"
             .to_owned(),
     ));
+    rows
+}
+
+/// The thresholds of fig. 6.
+fn threshold_rows(fig6: &Fig6) -> Vec<Row> {
+    let mut rows = Vec::new();
     for t in &fig6.thresholds {
         rows.push(row(
             &format!("threshold Ω*/2π at {}° (Hz)", key(t.amplitude_deg)),
@@ -411,6 +438,12 @@ fn comparison(s: &Settings, fig6: &Fig6, ramps: &Ramps, fig8: &Fig8, ratio: &Rat
             ),
         ));
     }
+    rows
+}
+
+/// The vibration Monte Carlo of fig. 8 at its lowest and highest frequencies.
+fn vibration_rows(fig8: &Fig8) -> Vec<Row> {
+    let mut rows = Vec::new();
     if let (Some(lo), Some(hi)) = (fig8.points.first(), fig8.points.last()) {
         rows.push(row(
             &format!(
@@ -437,6 +470,12 @@ fn comparison(s: &Settings, fig6: &Fig6, ramps: &Ramps, fig8: &Fig8, ratio: &Rat
             ),
         ));
     }
+    rows
+}
+
+/// The inner lever arm of fig. 9.
+fn arm_rows(ramps: &Ramps) -> Vec<Row> {
+    let mut rows = Vec::new();
     let arms: Vec<_> = ramps.inner_arm.iter().filter(|p| p.cm <= 4.0).collect();
     if let (Some(lo), Some(hi)) = (arms.first(), arms.last()) {
         for (name, f, fa) in [
@@ -669,22 +708,6 @@ pub fn write(
             .map(|t| (key(t.amplitude_deg), t.numeric_hz))
             .collect(),
     );
-    let thresholds_closed = Ordered(
-        fig6.thresholds
-            .iter()
-            .map(|t| (key(t.amplitude_deg), t.closed_form_hz))
-            .collect(),
-    );
-    let fig9_key = |p: &super::ramps::ArmPoint| (p.cm <= 4.0).then_some(p.cm);
-    let paper_arm = ramps
-        .inner_arm
-        .iter()
-        .find(|p| (p.cm / 100.0 - s.inner_arm_m).abs() < 1e-12)
-        .map_or(ramps.low, |p| p.mc);
-    let paper_arm = TwoConfigs {
-        config1: paper_arm.config1,
-        config2: paper_arm.config2,
-    };
     let a = &ramps.at650;
     let summary = Summary {
         title: "Reproduction of Tan et al. (2020), Improved method of lever arm effect compensation for AHRS",
@@ -707,55 +730,13 @@ pub fn write(
             |p| p.mc.config1,
             |p| p.mc.config2,
         ),
-        analytic: Analytic {
-            low_dynamic_rms_wdot_x_error: ramps.low_analytic,
-            high_dynamic_rms_wdot_x_error: ramps.high_analytic,
-            config2_high_dynamic_wdot_x_error_at_650s: MeanStd {
-                mean: a.gyro_induced,
-                std: a.bias_std,
-            },
-            threshold_hz_by_amplitude_deg_closed_form: thresholds_closed,
-            vibration_rms_wdot_x_error: configs(
-                &fig8.points,
-                |p| Some(p.freq_hz),
-                |p| p.analytic.config1,
-                |p| p.analytic.config2,
-            ),
-            inner_arm_rms_wdot_x_error: configs(
-                &ramps.inner_arm,
-                fig9_key,
-                |p| p.analytic.config1,
-                |p| p.analytic.config2,
-            ),
-        },
-        monte_carlo: MonteCarloExtra {
-            high_dynamic_rms_wdot_x_error: ramps.high,
-            config2_high_dynamic_wdot_x_error_at_650s: McAt650 {
-                mean: a.mc_mean,
-                std: a.mc_std,
-                rms: a.mc_rms,
-                trials: s.trials,
-            },
-            config2_high_dynamic_gyro_induced_wdot_x_at_650s_simulated: a.gyro_induced_simulated,
-            inner_arm_rms_wdot_x_error_5cm: paper_arm,
-        },
+        analytic: analytic_part(fig6, ramps, fig8),
+        monte_carlo: monte_carlo_part(s, ramps),
         fig7: Fig7 {
             low_dynamic: single(s, &ramps.single_low),
             high_dynamic: single(s, &ramps.single_high),
         },
-        differentiation_ratio: RatioOut {
-            assumed_rate_hz: s.ratio_assumed_rate_hz,
-            assumed_gyro_noise_density_deg_s_sqrt_hz: s.gyro_noise_density_deg_s_sqrt_hz,
-            monte_carlo: ratio.assumed.map_or(f64::NAN, |p| p.ratio()),
-            analytic: ratio.assumed.map_or(f64::NAN, |p| p.analytic),
-            rate_hz_for_ratio_10_by_density_deg_s_sqrt_hz: Ordered(
-                ratio
-                    .rate_for_ten
-                    .iter()
-                    .map(|(n, f)| (key(*n), *f))
-                    .collect(),
-            ),
-        },
+        differentiation_ratio: ratio_part(s, ratio),
         paper: paper(),
         comparison: &rows,
         checks,
@@ -769,6 +750,85 @@ pub fn write(
     staging.write("summary.json", &json)?;
     staging.write("summary.md", &md)?;
     Ok(())
+}
+
+/// Fig. 9's key: the inner arm (cm), for the arms the paper shows.
+fn fig9_key(p: &super::ramps::ArmPoint) -> Option<f64> {
+    (p.cm <= 4.0).then_some(p.cm)
+}
+
+/// The `analytic` object of `summary.json`: the budgets' predictions.
+fn analytic_part(fig6: &Fig6, ramps: &Ramps, fig8: &Fig8) -> Analytic {
+    let a = &ramps.at650;
+    let thresholds_closed = Ordered(
+        fig6.thresholds
+            .iter()
+            .map(|t| (key(t.amplitude_deg), t.closed_form_hz))
+            .collect(),
+    );
+    Analytic {
+        low_dynamic_rms_wdot_x_error: ramps.low_analytic,
+        high_dynamic_rms_wdot_x_error: ramps.high_analytic,
+        config2_high_dynamic_wdot_x_error_at_650s: MeanStd {
+            mean: a.gyro_induced,
+            std: a.bias_std,
+        },
+        threshold_hz_by_amplitude_deg_closed_form: thresholds_closed,
+        vibration_rms_wdot_x_error: configs(
+            &fig8.points,
+            |p| Some(p.freq_hz),
+            |p| p.analytic.config1,
+            |p| p.analytic.config2,
+        ),
+        inner_arm_rms_wdot_x_error: configs(
+            &ramps.inner_arm,
+            fig9_key,
+            |p| p.analytic.config1,
+            |p| p.analytic.config2,
+        ),
+    }
+}
+
+/// The `monte_carlo` object of `summary.json`: what only the Monte Carlo gives.
+fn monte_carlo_part(s: &Settings, ramps: &Ramps) -> MonteCarloExtra {
+    let a = &ramps.at650;
+    let paper_arm = ramps
+        .inner_arm
+        .iter()
+        .find(|p| (p.cm / 100.0 - s.inner_arm_m).abs() < 1e-12)
+        .map_or(ramps.low, |p| p.mc);
+    let paper_arm = TwoConfigs {
+        config1: paper_arm.config1,
+        config2: paper_arm.config2,
+    };
+    MonteCarloExtra {
+        high_dynamic_rms_wdot_x_error: ramps.high,
+        config2_high_dynamic_wdot_x_error_at_650s: McAt650 {
+            mean: a.mc_mean,
+            std: a.mc_std,
+            rms: a.mc_rms,
+            trials: s.trials,
+        },
+        config2_high_dynamic_gyro_induced_wdot_x_at_650s_simulated: a.gyro_induced_simulated,
+        inner_arm_rms_wdot_x_error_5cm: paper_arm,
+    }
+}
+
+/// The `differentiation_ratio` object of `summary.json`.
+fn ratio_part(s: &Settings, ratio: &Ratio) -> RatioOut {
+    RatioOut {
+        assumed_rate_hz: s.ratio_assumed_rate_hz,
+        assumed_gyro_noise_density_deg_s_sqrt_hz: s.gyro_noise_density_deg_s_sqrt_hz,
+        monte_carlo: ratio.assumed.map_or(f64::NAN, |p| p.ratio()),
+        analytic: ratio.assumed.map_or(f64::NAN, |p| p.analytic),
+        rate_hz_for_ratio_10_by_density_deg_s_sqrt_hz: Ordered(
+            ratio
+                .rate_for_ten
+                .iter()
+                .map(|(n, f)| (key(*n), *f))
+                .collect(),
+        ),
+    }
 }
 
 #[cfg(test)]

@@ -15,6 +15,7 @@ use super::plot::{Axis, Legend, Mark, PALETTE, Panel, Series, render};
 use super::table::Table;
 use crate::PaperError;
 use leverarm::sim::{AccelErrorModel, GyroErrorModel, MonteCarlo, Sampling, Scenario};
+use leverarm::tangential::GyroDifferentiator;
 use rayon::prelude::*;
 
 /// One frequency of fig. 8.
@@ -73,32 +74,7 @@ pub fn run(
         .iter()
         .map(Pair::differentiator)
         .collect::<Result<Vec<_>, _>>()?;
-    let n = pairs.len();
-    let samples = sampling.samples() as u64;
-    let sums = MonteCarlo::new(settings.seed, settings.trials).map_reduce(
-        |trial| {
-            let mut out = vec![Squares::default(); n];
-            for (j, (p, d)) in pairs.iter().zip(&diffs).enumerate() {
-                let sq = &mut out[j];
-                let s = stream(&arrays, p, d, trial, |step| {
-                    if step.k >= 1 {
-                        sq.add(step);
-                    }
-                });
-                sq.checks(&s);
-                progress.inc(2 * samples);
-            }
-            out
-        },
-        || vec![Squares::default(); n],
-        |a, b| {
-            a.into_iter()
-                .zip(b)
-                .map(|(x, y)| Squares::merge(x, y))
-                .collect()
-        },
-    );
-
+    let sums = monte_carlo(settings, &arrays, &pairs, &diffs, sampling, progress);
     let sb = AccelErrorModel::PAPER_BIAS_STD;
     let dw = GyroErrorModel::from_paper().constant_error();
     let b1 = Arrays::bias_std_x(&arrays.design1, sb);
@@ -130,6 +106,50 @@ pub fn run(
         fig.gyro_mismatch = fig.gyro_mismatch.max(s.gyro_mismatch);
     }
 
+    let svg = figure(settings, &fig)?;
+    staging.write("fig8_vibration.csv", &table(settings, &fig).to_csv())?;
+    staging.write("fig8_vibration.svg", &svg)?;
+    Ok(fig)
+}
+
+/// The Monte Carlo of every frequency: the squared ω̇x errors of both configurations.
+fn monte_carlo(
+    settings: &Settings,
+    arrays: &Arrays,
+    pairs: &[Pair],
+    diffs: &[GyroDifferentiator<f64>],
+    sampling: Sampling,
+    progress: &Progress,
+) -> Vec<Squares> {
+    let n = pairs.len();
+    let samples = sampling.samples() as u64;
+    MonteCarlo::new(settings.seed, settings.trials).map_reduce(
+        |trial| {
+            let mut out = vec![Squares::default(); n];
+            for (j, (p, d)) in pairs.iter().zip(diffs).enumerate() {
+                let sq = &mut out[j];
+                let s = stream(arrays, p, d, trial, |step| {
+                    if step.k >= 1 {
+                        sq.add(step);
+                    }
+                });
+                sq.checks(&s);
+                progress.inc(2 * samples);
+            }
+            out
+        },
+        || vec![Squares::default(); n],
+        |a, b| {
+            a.into_iter()
+                .zip(b)
+                .map(|(x, y)| Squares::merge(x, y))
+                .collect()
+        },
+    )
+}
+
+/// The CSV of the figure: one row per frequency.
+fn table(settings: &Settings, fig: &Fig8) -> Table {
     let mut table = Table::new([
         "freq_hz",
         "config1",
@@ -150,6 +170,12 @@ pub fn run(
             settings.seed.into(),
         ]);
     }
+    table
+}
+
+/// The figure: both configurations, analytic and Monte Carlo, against the frequency.
+fn figure(settings: &Settings, fig: &Fig8) -> Result<String, PaperError> {
+    let rate = settings.vibration_rate_hz;
     let pts = |f: fn(&FreqPoint) -> f64| fig.points.iter().map(|p| (p.freq_hz, f(p))).collect();
     let fmax = settings
         .vibration_freqs_hz
@@ -200,13 +226,10 @@ pub fn run(
         ],
         legend: Legend::UpperLeft,
     };
-    let svg = render(
+    render(
         "Fig. 8 — ω̇x error under angular vibration (eq. 5–6), gyro 0.2 °/s + white noise",
         (1000, 650),
         (1, 1),
         &[panel],
-    )?;
-    staging.write("fig8_vibration.csv", &table.to_csv())?;
-    staging.write("fig8_vibration.svg", &svg)?;
-    Ok(fig)
+    )
 }

@@ -406,40 +406,22 @@ fn rate_rank(reduced: &SMatrix<f64, 6, 6>, tol: f64) -> usize {
         .unwrap_or(0)
 }
 
-impl FusedDesign {
-    /// The fused design of `array` with accelerometer noise `noise` and the gyro triads
-    /// `gyros` (none for the gyro-free nonlinear mode).
-    ///
-    /// # Errors
-    /// Everything [`Design::new`] reports for the gyro-aided linear part (an invalid layout
-    /// or noise model, [`SolveError::NotIdentifiable`] when `[F T]` is short of rank 6, a
-    /// failed factorisation); [`SolveError::Parameter`] for bad options;
-    /// [`SolveError::RateNotIdentifiable`] without a gyro when the array alone cannot
-    /// determine ω ([`FusedObservability::rate_rank`] below 3).
-    pub fn new<A: AccelArray + ?Sized>(
-        array: &A,
-        noise: &AccelNoise,
-        gyros: &[GyroTriad],
-        options: &FusedOptions,
-    ) -> Result<Self, SolveError> {
-        options.validate()?;
-        for g in gyros {
-            // the constructors validate; checked again so that no triad reaches a
-            // factorisation unchecked
-            let checked = GyroTriad::with_covariance(g.covariance)?;
-            if let Some(r) = g.range {
-                checked.with_range(r)?;
-            }
-        }
-        let tol = options.design.rank_tolerance;
-        let linear = Design::new(array, noise, Mode::GyroAided, &options.design)?;
-        let reg = linear.regressor();
-        let stds = linear.noise_std();
-        let n = stds.len();
-        let sigma0 = stds.iter().copied().fold(f64::INFINITY, f64::min);
-        let weights: Vec<f64> = stds.iter().map(|s| sigma0 / s).collect();
+/// The reduced centripetal regressor of a layout: `P⊥ W C = U R` with `P⊥` the projection
+/// off `[F T]` and `W` the whitening (to σ₀).
+struct Reduced {
+    /// Its rank (the centripetal combinations the array sees once f and ω̇ are out).
+    rank: usize,
+    /// `R` (rows beyond the rank zero).
+    matrix: SMatrix<f64, 6, 6>,
+    /// `R⁻¹` when the rank is 6 and `R` is well conditioned.
+    inverse: Option<SMatrix<f64, 6, 6>>,
+    /// `U` (N × rank).
+    basis: Mat<f64>,
+}
 
-        // the reduced centripetal regressor: P⊥ W C = U R
+impl Reduced {
+    fn of(reg: &Regressor, weights: &[f64], tol: f64) -> Result<Self, SolveError> {
+        let n = weights.len();
         let m = reduced_rank(reg, tol)?;
         let gw = Mat::from_fn(n, 6, |i, j| {
             weights[i]
@@ -469,28 +451,113 @@ impl FusedDesign {
             singular = s;
             v_right = v;
         }
-        let reduced_inverse = (m == 6 && singular[5] > tol * singular[0])
+        let inverse = (m == 6 && singular[5] > tol * singular[0])
             .then(|| SMatrix::<f64, 6, 6>::from_fn(|i, k| v_right[(i, k)] / singular[k]));
+        Ok(Self {
+            rank: m,
+            matrix: reduced,
+            inverse,
+            basis,
+        })
+    }
+}
 
-        // the projector: ω̇ and f gains, then Uᵀ W
-        let est = linear.estimator();
-        let (kw, kf) = (
-            est.wdot_gain(),
-            est.force_gain()
-                .expect("a gyro-aided design has a force gain"),
-        );
-        let mut projector = Vec::with_capacity(PROJECTOR_ROWS * n);
-        for i in 0..n {
-            projector.extend((0..3).map(|r| kw[(r, i)]));
-            projector.extend((0..3).map(|r| kf[(r, i)]));
-            projector.extend((0..6).map(|k| {
-                if k < m {
-                    basis[(i, k)] * weights[i]
-                } else {
-                    0.0
-                }
-            }));
+/// The per-sample projector, 12 scalars per sensor: the gyro-aided ω̇ and f gains, then
+/// `Uᵀ W`.
+fn projector(linear: &Design, reduced: &Reduced, weights: &[f64]) -> Vec<f64> {
+    let n = weights.len();
+    let est = linear.estimator();
+    let (kw, kf) = (
+        est.wdot_gain(),
+        est.force_gain()
+            .expect("a gyro-aided design has a force gain"),
+    );
+    let mut projector = Vec::with_capacity(PROJECTOR_ROWS * n);
+    for i in 0..n {
+        projector.extend((0..3).map(|r| kw[(r, i)]));
+        projector.extend((0..3).map(|r| kf[(r, i)]));
+        projector.extend((0..6).map(|k| {
+            if k < reduced.rank {
+                reduced.basis[(i, k)] * weights[i]
+            } else {
+                0.0
+            }
+        }));
+    }
+    projector
+}
+
+/// The run-time models of the gyro triads: each subset's information (scaled by σ₀²) and the
+/// triad's weight in the fallback rate.
+fn gyro_models(gyros: &[GyroTriad], sigma0: f64) -> Result<Vec<GyroModel<f64>>, SolveError> {
+    let total: Matrix3<f64> = gyros
+        .iter()
+        .map(|g| subset_information(g.covariance(), 0b111))
+        .sum();
+    let total_inv = if gyros.is_empty() {
+        Matrix3::zeros()
+    } else {
+        total.try_inverse().ok_or(SolveError::Factorization {
+            stage: "inverse of the total gyro information",
+        })?
+    };
+    Ok(gyros
+        .iter()
+        .map(|g| GyroModel {
+            range: g.range(),
+            information: core::array::from_fn(|mask| {
+                subset_information(g.covariance(), mask) * (sigma0 * sigma0)
+            }),
+            mix: total_inv * subset_information(g.covariance(), 0b111),
+        })
+        .collect())
+}
+
+impl FusedDesign {
+    /// The fused design of `array` with accelerometer noise `noise` and the gyro triads
+    /// `gyros` (none for the gyro-free nonlinear mode).
+    ///
+    /// # Errors
+    /// Everything [`Design::new`] reports for the gyro-aided linear part (an invalid layout
+    /// or noise model, [`SolveError::NotIdentifiable`] when `[F T]` is short of rank 6, a
+    /// failed factorisation); [`SolveError::Parameter`] for bad options;
+    /// [`SolveError::RateNotIdentifiable`] without a gyro when the array alone cannot
+    /// determine ω ([`FusedObservability::rate_rank`] below 3).
+    pub fn new<A: AccelArray + ?Sized>(
+        array: &A,
+        noise: &AccelNoise,
+        gyros: &[GyroTriad],
+        options: &FusedOptions,
+    ) -> Result<Self, SolveError> {
+        options.validate()?;
+        for g in gyros {
+            // the constructors validate; checked again so that no triad reaches a
+            // factorisation unchecked
+            let checked = GyroTriad::with_covariance(g.covariance)?;
+            if let Some(r) = g.range {
+                checked.with_range(r)?;
+            }
         }
+        let tol = options.design.rank_tolerance;
+        let linear = Design::new(array, noise, Mode::GyroAided, &options.design)?;
+        let stds = linear.noise_std();
+        let sigma0 = stds.iter().copied().fold(f64::INFINITY, f64::min);
+        let weights: Vec<f64> = stds.iter().map(|s| sigma0 / s).collect();
+        let reduced = Reduced::of(linear.regressor(), &weights, tol)?;
+        let projector = projector(&linear, &reduced, &weights);
+        let models = gyro_models(gyros, sigma0)?;
+        let rate_rank = rate_rank(&reduced.matrix, tol);
+        let observability = FusedObservability {
+            linear: linear.observability().clone(),
+            reduced_rank: reduced.rank,
+            rate_rank,
+            linear_start: reduced.inverse.is_some(),
+            gyros: gyros.len(),
+        };
+        if gyros.is_empty() && rate_rank < 3 {
+            return Err(SolveError::RateNotIdentifiable { rate_rank });
+        }
+        let est = linear.estimator();
         let mut centripetal = SMatrix::<f64, 6, 6>::zeros();
         centripetal
             .fixed_rows_mut::<3>(0)
@@ -498,45 +565,10 @@ impl FusedDesign {
         centripetal
             .fixed_rows_mut::<3>(3)
             .copy_from(est.force_centripetal_gain());
-
-        // the gyro triads
-        let total: Matrix3<f64> = gyros
-            .iter()
-            .map(|g| subset_information(g.covariance(), 0b111))
-            .sum();
-        let total_inv = if gyros.is_empty() {
-            Matrix3::zeros()
-        } else {
-            total.try_inverse().ok_or(SolveError::Factorization {
-                stage: "inverse of the total gyro information",
-            })?
-        };
-        let models: Vec<GyroModel<f64>> = gyros
-            .iter()
-            .map(|g| GyroModel {
-                range: g.range(),
-                information: core::array::from_fn(|mask| {
-                    subset_information(g.covariance(), mask) * (sigma0 * sigma0)
-                }),
-                mix: total_inv * subset_information(g.covariance(), 0b111),
-            })
-            .collect();
-
-        let rate_rank = rate_rank(&reduced, tol);
-        let observability = FusedObservability {
-            linear: linear.observability().clone(),
-            reduced_rank: m,
-            rate_rank,
-            linear_start: reduced_inverse.is_some(),
-            gyros: gyros.len(),
-        };
-        if gyros.is_empty() && rate_rank < 3 {
-            return Err(SolveError::RateNotIdentifiable { rate_rank });
-        }
         let core = FusedCore {
             centripetal,
-            reduced,
-            reduced_inverse,
+            reduced: reduced.matrix,
+            reduced_inverse: reduced.inverse,
             sigma0,
             tolerance2: (options.tolerance * sigma0).powi(2),
             snr2: options.rate_snr * options.rate_snr,

@@ -824,7 +824,8 @@ fn seeds(prep: &Prepared, random: usize, presets_on: bool) -> Vec<Seed> {
     out
 }
 
-/// The search of [`PlacementProblem::run_with`].
+/// The search of [`PlacementProblem::run_with`]: every start in turn, the best ones refined,
+/// and the first of them (best first) that the library's own designs accept.
 pub(crate) fn run(
     prep: &Prepared,
     problem: &PlacementProblem,
@@ -835,79 +836,30 @@ pub(crate) fn run(
     let seeds = seeds(prep, problem.starts, problem.preset_starts);
     let mut found: Vec<Found> = Vec::new();
     let mut starts_run = 0;
-    let scale = prep.scale();
+    let report = |starts_done: usize, best: Option<f64>| Progress {
+        starts_done,
+        starts_total: seeds.len(),
+        best_criterion: best.map(|v| reported(&prep.criterion, v * prep.scale())),
+        best_ratio: best.map(|v| v / prep.bounds.criterion),
+        elapsed: t0.elapsed(),
+    };
     for &seed in &seeds {
         if control.should_stop() {
             break;
         }
         starts_run += 1;
-        let result = match &prep.search {
-            Search::Continuous(space) => continuous(prep, space, seed, problem.seed, &control)
-                .map(|(pt, v)| (Solution::Point(pt), v)),
-            Search::Discrete(pool) => {
-                let Seed::Random(i) = seed else {
-                    unreachable!("candidate searches start at random")
-                };
-                fedorov(prep, pool, i, problem.seed, &control)
-                    .map(|(s, v)| (Solution::Selection(s), v))
-            }
-        };
-        if let Some((solution, value)) = result {
-            let start = match seed {
-                Seed::Random(index) => Start::Random { index },
-                Seed::Preset(preset) => Start::Preset {
-                    preset,
-                    extra: match &prep.search {
-                        Search::Continuous(space) => preset_extra(space, preset),
-                        Search::Discrete(_) => 0,
-                    },
-                },
-            };
-            found.push(Found {
-                solution,
-                value,
-                start,
-            });
-        }
+        found.extend(start_one(prep, seed, problem.seed, &control));
         if let Some(cb) = options.progress.as_mut() {
             let best = found.iter().map(|f| f.value).fold(f64::INFINITY, f64::min);
-            let best = best.is_finite().then_some(best);
-            cb(&Progress {
-                starts_done: starts_run,
-                starts_total: seeds.len(),
-                best_criterion: best.map(|v| reported(&prep.criterion, v * scale)),
-                best_ratio: best.map(|v| v / prep.bounds.criterion),
-                elapsed: t0.elapsed(),
-            });
+            cb(&report(starts_run, best.is_finite().then_some(best)));
         }
     }
     let feasible = found.len();
     found.sort_by(|a, b| a.value.total_cmp(&b.value));
-    // refine the best results by continuous exchange
     if let Search::Continuous(space) = &prep.search {
-        let mut refined = false;
-        for (i, f) in found.iter_mut().take(REFINED).enumerate() {
-            if control.should_stop() {
-                break;
-            }
-            refined = true;
-            if let Solution::Point(pt) = &mut f.solution
-                && let Some(v) = refine(prep, space, pt, i as u64, problem.seed, &control)
-                && v < f.value
-            {
-                f.value = v;
-            }
-        }
-        found.sort_by(|a, b| a.value.total_cmp(&b.value));
+        let refined = refine_best(prep, space, &mut found, problem.seed, &control);
         if let (true, Some(cb)) = (refined, options.progress.as_mut()) {
-            let best = found.first().map(|f| f.value);
-            cb(&Progress {
-                starts_done: starts_run,
-                starts_total: seeds.len(),
-                best_criterion: best.map(|v| reported(&prep.criterion, v * scale)),
-                best_ratio: best.map(|v| v / prep.bounds.criterion),
-                elapsed: t0.elapsed(),
-            });
+            cb(&report(starts_run, found.first().map(|f| f.value)));
         }
     }
     let stop = control.stop().unwrap_or(Stop::Completed);
@@ -942,4 +894,59 @@ pub(crate) fn run(
         starts: starts_run,
         stop,
     })
+}
+
+/// One start: the optimiser of the search space from `seed`, and what it found.
+fn start_one(prep: &Prepared, seed: Seed, problem_seed: u64, control: &Control) -> Option<Found> {
+    let (solution, value) = match &prep.search {
+        Search::Continuous(space) => continuous(prep, space, seed, problem_seed, control)
+            .map(|(pt, v)| (Solution::Point(pt), v)),
+        Search::Discrete(pool) => {
+            let Seed::Random(i) = seed else {
+                unreachable!("candidate searches start at random")
+            };
+            fedorov(prep, pool, i, problem_seed, control).map(|(s, v)| (Solution::Selection(s), v))
+        }
+    }?;
+    let start = match seed {
+        Seed::Random(index) => Start::Random { index },
+        Seed::Preset(preset) => Start::Preset {
+            preset,
+            extra: match &prep.search {
+                Search::Continuous(space) => preset_extra(space, preset),
+                Search::Discrete(_) => 0,
+            },
+        },
+    };
+    Some(Found {
+        solution,
+        value,
+        start,
+    })
+}
+
+/// Refine the best results (sorted, best first) by continuous exchange, and sort them again;
+/// `true` when any was refined (the search was not stopped first).
+fn refine_best(
+    prep: &Prepared,
+    space: &Space,
+    found: &mut [Found],
+    problem_seed: u64,
+    control: &Control,
+) -> bool {
+    let mut refined = false;
+    for (i, f) in found.iter_mut().take(REFINED).enumerate() {
+        if control.should_stop() {
+            break;
+        }
+        refined = true;
+        if let Solution::Point(pt) = &mut f.solution
+            && let Some(v) = refine(prep, space, pt, i as u64, problem_seed, control)
+            && v < f.value
+        {
+            f.value = v;
+        }
+    }
+    found.sort_by(|a, b| a.value.total_cmp(&b.value));
+    refined
 }
