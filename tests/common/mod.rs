@@ -8,6 +8,7 @@
 #![allow(dead_code)]
 
 pub mod dd;
+pub mod fused;
 pub mod placement;
 pub mod solve;
 
