@@ -20,6 +20,7 @@ use leverarm::sim::SimRun;
 use leverarm::stream::Stream;
 use leverarm::tangential::{DifferentiatedConfig, LowPassOnlyConfig, TangentialSource};
 
+/// No NaN or infinity anywhere in a state (its `Debug` form lists every field).
 fn assert_clean<D: std::fmt::Debug>(state: &D) {
     let s = format!("{state:?}");
     assert!(!s.contains("NaN") && !s.contains("inf"), "{s}");

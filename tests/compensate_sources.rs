@@ -176,8 +176,6 @@ fn every_strategy_runs_with_every_source() {
     assert!(tail < ac + 0.05, "threshold: {tail}");
 }
 
-/// No NaN or infinity anywhere in a state (its `Debug` form lists every field).
-
 /// The same configuration in f32 and f64 (configuration 2, gyro-aided) on the same noisy run.
 fn f32_follows_f64_with<C>(name: &str, config: C, tol: f64)
 where
