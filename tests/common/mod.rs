@@ -7,6 +7,7 @@
 //! l = 0.01–1 m, rotations uniform on SO(3) (Shoemake's quaternion).
 #![allow(dead_code)]
 
+pub mod centripetal;
 pub mod compensate;
 pub mod dd;
 pub mod fused;
