@@ -2,6 +2,8 @@
 //! shape of an input error, list a directory.
 #![allow(dead_code)] // each test crate uses its own subset
 
+pub mod data;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
