@@ -16,3 +16,6 @@ pub(crate) use fused::subset_information;
 pub use fused::{FusedDesign, FusedObservability, FusedOptions, GyroTriad};
 pub use linear::{Design, DesignOptions, Observability};
 pub use noise::AccelNoise;
+
+#[cfg(test)]
+mod tests;
