@@ -80,9 +80,10 @@ pub enum Command {
     Compensate(cmd::compensate::Args),
     /// Simulate a paper scenario (section 4) through the sensor models and write it as CSV.
     Simulate(cmd::simulate::Args),
-    /// Design a layout: where N accelerometers go in an envelope and which way they point,
-    /// to minimise the error of ω̇; writes the layout file (and an SVG of it).
-    Design(cmd::design::Args),
+    /// Place sensors: where N accelerometers go in an envelope and which way they point, to
+    /// minimise the error of ω̇; writes the layout file (and an SVG of it).
+    #[command(alias = "design")]
+    Place(cmd::place::Args),
 }
 
 /// Run one parsed command line.
@@ -96,7 +97,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Budget(args) => cmd::budget::run(args),
         Command::Compensate(args) => cmd::compensate::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
-        Command::Design(args) => cmd::design::run(args),
+        Command::Place(args) => cmd::place::run(args),
     }
 }
 

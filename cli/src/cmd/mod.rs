@@ -4,7 +4,7 @@
 
 pub mod budget;
 pub mod compensate;
-pub mod design;
 pub mod layout;
+pub mod place;
 pub mod simulate;
 pub mod solve;

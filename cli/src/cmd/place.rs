@@ -1,5 +1,5 @@
-//! `leverarm design`: choose where the accelerometers go and which way they point
-//! ([`leverarm::placement`], `docs/designer.md`).
+//! `leverarm place`: choose where the accelerometers go and which way they point
+//! ([`leverarm::placement`], `docs/placement.md`). `design` is an alias of the command.
 //!
 //! Writes the layout found to `--output` (a layout file every other command reads; the added
 //! sensors have no `noise_std`, so `--accel-noise` of those commands applies), optionally its
@@ -351,7 +351,7 @@ impl Summary {
     }
 }
 
-/// The option a designer field belongs to.
+/// The option a placement field belongs to.
 fn option_of(field: &str) -> &'static str {
     match field {
         "noise_std" => "--accel-noise",
@@ -367,8 +367,8 @@ fn option_of(field: &str) -> &'static str {
     }
 }
 
-/// The [`CliError`] of a designer error, naming the option at fault.
-fn designer_error(e: PlacementError, fixed: Option<&Path>) -> CliError {
+/// The [`CliError`] of a placement error, naming the option at fault.
+fn placement_error(e: PlacementError, fixed: Option<&Path>) -> CliError {
     match e {
         PlacementError::Parameter(p) => CliError::option(option_of(p.field), p.to_string()),
         PlacementError::Unsatisfiable { field, reason } => {
@@ -390,8 +390,8 @@ fn designer_error(e: PlacementError, fixed: Option<&Path>) -> CliError {
 }
 
 impl Args {
-    /// The designer's mode.
-    fn designer_mode(&self) -> Result<PlacementMode, CliError> {
+    /// The placement's mode.
+    fn placement_mode(&self) -> Result<PlacementMode, CliError> {
         match self.mode {
             ModeArg::GyroFree => Ok(PlacementMode::GyroFree),
             ModeArg::GyroAided => Ok(PlacementMode::GyroAided),
@@ -450,7 +450,7 @@ impl Args {
                 return Ok(Envelope::candidates_from(&layout));
             }
         };
-        e.map_err(|e| designer_error(e, None))
+        e.map_err(|e| placement_error(e, None))
     }
 
     /// The problem the options describe.
@@ -482,7 +482,7 @@ impl Args {
         };
         let mut problem = PlacementProblem::new(sensors, self.envelope()?)
             .with_axes(axes)
-            .with_mode(self.designer_mode()?)
+            .with_mode(self.placement_mode()?)
             .with_criterion(criterion)
             .with_tolerate_failures(self.tolerate_failures)
             .with_seed(self.seed)
@@ -492,7 +492,7 @@ impl Args {
         }
         problem
             .validate()
-            .map_err(|e| designer_error(e, self.fixed.as_deref()))?;
+            .map_err(|e| placement_error(e, self.fixed.as_deref()))?;
         Ok((problem, fixed))
     }
 
@@ -597,7 +597,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             "design: {e}; nothing was written (try more --starts, a larger --envelope, or \
              another --mode)"
         )),
-        e => designer_error(e, args.fixed.as_deref()),
+        e => placement_error(e, args.fixed.as_deref()),
     })?;
 
     let summary = Summary::of(args, fixed, &result);

@@ -1,4 +1,4 @@
-//! `leverarm design`: the layout designer end to end — the layout file it writes is read by
+//! `leverarm place`: the sensor placement end to end — the layout file it writes is read by
 //! the other commands, the picture, determinism, failures, candidates, fixed sensors, the
 //! time limit and Ctrl-C, and the one-line errors of bad options.
 
@@ -24,7 +24,7 @@ fn six_sensors_in_a_ball_reach_the_bound_and_every_command_reads_the_layout() {
     let summary = json(&ok(&leverarm(
         d,
         &[
-            "design",
+            "place",
             "--sensors",
             "6",
             "--envelope",
@@ -47,7 +47,7 @@ fn six_sensors_in_a_ball_reach_the_bound_and_every_command_reads_the_layout() {
     assert!((b - bound).abs() < 1e-12 * bound, "{b} vs {bound}");
     assert_eq!(files(d), ["six.json", "six.svg"]);
 
-    // the budget of the written layout is the designer's covariance
+    // the budget of the written layout is the placement's covariance
     let layout = layout_file(&d.join("six.json"));
     assert_eq!(layout.len(), 6);
     for s in layout.sensors() {
@@ -103,7 +103,7 @@ fn the_same_seed_gives_the_same_layout() {
         ok(&leverarm(
             d,
             &[
-                "design",
+                "place",
                 "--sensors",
                 "9",
                 "--envelope",
@@ -139,7 +139,7 @@ fn tolerating_a_failure_reports_its_price() {
     let s = json(&ok(&leverarm(
         d,
         &[
-            "design",
+            "place",
             "--sensors",
             "8",
             "--envelope",
@@ -206,7 +206,7 @@ fn candidates_and_fixed_sensors() {
     ok(&leverarm(
         d,
         &[
-            "design",
+            "place",
             "--sensors",
             "6",
             "--mode",
@@ -242,7 +242,7 @@ fn candidates_and_fixed_sensors() {
     let s = json(&ok(&leverarm(
         d,
         &[
-            "design",
+            "place",
             "--fixed",
             "fixed.json",
             "--sensors",
@@ -388,7 +388,7 @@ fn bad_options_get_one_line_errors_and_leave_no_file() {
                 &serde_json::to_string(&config1(0.05).unwrap()).unwrap(),
             );
         }
-        let mut args = vec!["design"];
+        let mut args = vec!["place"];
         args.extend_from_slice(extra);
         args.extend(["--output", "out.json"]);
         input_error(&leverarm(d, &args), needles);
@@ -406,7 +406,7 @@ fn bad_options_get_one_line_errors_and_leave_no_file() {
         &leverarm(
             d,
             &[
-                "design",
+                "place",
                 "--fixed",
                 "in.json",
                 "--sensors",
@@ -424,7 +424,7 @@ fn bad_options_get_one_line_errors_and_leave_no_file() {
 
 /// A search of many cheap starts: far longer than the tests wait, feasible from the first.
 const LONG: [&str; 8] = [
-    "design",
+    "place",
     "--sensors",
     "6",
     "--envelope",
@@ -449,7 +449,7 @@ fn a_fused_design_beats_the_gyro_aided_optimum_at_high_rate() {
     let fused = json(&ok(&leverarm(
         d,
         &[
-            &["design"][..],
+            &["place"][..],
             &common,
             &noise,
             &["--mode", "fused", &omega, "--gyro-noise", "0.01"],
@@ -460,6 +460,7 @@ fn a_fused_design_beats_the_gyro_aided_optimum_at_high_rate() {
     assert_eq!(fused["mode"], "fused");
     let ratio = fused["ratio"].as_f64().unwrap();
     assert!((1.0..1.2).contains(&ratio), "fused ratio {ratio}");
+    // through the command's alias, `design`
     ok(&leverarm(
         d,
         &[
