@@ -54,7 +54,7 @@
 //! |---|---|---|
 //! | — | the `#![no_std]` run-time core: kinematics, the forward model, [`solve::FixedEstimator`], closed forms, filters, every strategy, the sources, the compensator (no allocator; `libm`) | |
 //! | `std` | [`array::Layout`] and presets, [`solve::Estimator`], [`model::Regressor`] | yes |
-//! | `design` | faer: [`design::Design`], identifiability, [`budget`], the Cramér–Rao bound, the layout [`designer`] | yes |
+//! | `design` | faer: [`design::Design`], identifiability, [`budget`], the Cramér–Rao bound, the layout [`placement`] | yes |
 //! | `serde` | serialisation (the fixed-size estimator also in `no_std` formats such as postcard) | no |
 //! | `sim` | trajectories, sensor error models, a seeded parallel Monte Carlo | no |
 //!
@@ -124,7 +124,7 @@
 //! | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
 //! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation, fused maximum-likelihood estimation of ω, ω̇ and f ([`solve::FusedEstimator`], `docs/fused.md`) | eq. 9, 24, 26 |
 //! | [`budget`] | error propagation and budgets, Cramér–Rao bound (also of the fused estimate) | eq. 11, 25, 27 |
-//! | [`designer`] | the layout designer: where the sensors go and which way they point, against the information bound (feature `design`) | — |
+//! | [`placement`] | the sensor placement: where the sensors go and which way they point, against the information bound (feature `design`) | — |
 //! | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
 //! | [`filter`] | Butterworth low-pass filters for scalars and vectors | §2.1 |
 //! | [`process`] | the run-time protocol [`Process`]; [`process::Guarded`] | — |

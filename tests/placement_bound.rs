@@ -179,8 +179,8 @@ fn the_information_bound_holds_for_random_layouts() {
 /// satisfy `(TᵀT)_xy − (TᵀC)_{z,yy} + (TᵀC)_{z,xx} = −(3/2) l² Σ_i s_x s_y` (and its cyclic
 /// versions). The bound needs every sensor at a corner with such an axis, `TᵀT` isotropic
 /// and `T ⊥ C`, so it needs `Σ s_x s_y = Σ s_y s_z = Σ s_z s_x = 0`: as many sensors on each
-/// of the cube's four diagonals, N a multiple of 4 (`docs/designer.md`). Six sensors cannot
-/// reach it gyro-free; gyro-aided (no `T ⊥ C`) they can, and the designer finds both.
+/// of the cube's four diagonals, N a multiple of 4 (`docs/placement.md`). Six sensors cannot
+/// reach it gyro-free; gyro-aided (no `T ⊥ C`) they can, and the placement finds both.
 #[test]
 fn six_gyro_free_sensors_cannot_reach_the_bound_in_a_cube() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);

@@ -34,7 +34,7 @@ fn fused(n: usize, envelope: Envelope, rate: Vector3<f64>, gyro: GyroTriad) -> P
 /// one with ω known (`Design::new` + `budget::wdot_covariance`, in the order of positive
 /// semi-definite matrices), whatever the gyro's noise and the rate, so the information bound
 /// `tr Cov(ω̇) ≥ 9 / Σ |l_i|²/σ_i²` holds in the fused mode too; a gyro of vanishing noise
-/// gives the gyro-aided covariance back. The designer reports the same bound as gyro-aided.
+/// gives the gyro-aided covariance back. The placement reports the same bound as gyro-aided.
 #[test]
 fn the_fused_bound_holds_the_gyro_adds_nothing_about_wdot() {
     let mut rng = ChaCha8Rng::seed_from_u64(17);
@@ -87,7 +87,7 @@ fn the_fused_bound_holds_the_gyro_adds_nothing_about_wdot() {
 }
 
 /// At rest the array carries no information about ω (`∂w/∂ω = 0` at ω = 0), so the fused
-/// criterion is the gyro-aided one: on random layouts to rounding, and the designer returns
+/// criterion is the gyro-aided one: on random layouts to rounding, and the placement returns
 /// the same layout with the same criterion.
 #[test]
 fn fused_at_rest_is_the_gyro_aided_design() {

@@ -1,7 +1,7 @@
 //! Where the designed sensors may go: a box, a ball, one or two boards, or a finite list of
 //! candidate sensors, placed in the body frame by a rotation and a centre.
 //!
-//! The designer works in the envelope's own frame, with positions measured from the
+//! The placement works in the envelope's own frame, with positions measured from the
 //! envelope's centre and divided by its radius R; the maps here take the optimiser's free
 //! parameters to such positions, smoothly and onto the whole region (boundary included), so
 //! that an optimum on the boundary is an ordinary stationary point.
@@ -45,7 +45,7 @@ pub enum Shape {
         separation: f64,
     },
     /// A finite list of candidate sensors (footprints): positions and sensing axes in the
-    /// envelope's frame. The designer picks among them (with [`super::Axes::Set`] or
+    /// envelope's frame. The placement picks among them (with [`super::Axes::Set`] or
     /// [`super::Axes::Triads`] it picks among their positions instead, each with the set's
     /// axes or a triad).
     Candidates(Vec<Accelerometer>),
@@ -222,7 +222,7 @@ impl Envelope {
     /// The radius R of the information bound (m): the largest distance of a point of the
     /// envelope from its centre (the box's half-diagonal, the ball's radius, the board's
     /// half-diagonal; for candidates, from the point of [`Envelope::bound_centre`]). The ω̇
-    /// covariance does not depend on the reference point (`docs/designer.md`), so the bound
+    /// covariance does not depend on the reference point (`docs/placement.md`), so the bound
     /// may measure distances from the envelope's centre rather than from the body's reference
     /// point.
     pub fn radius(&self) -> f64 {

@@ -1,5 +1,5 @@
-//! The layout designer (feature `design`): where the accelerometers go and which way they
-//! point, chosen to minimise the error of ω̇ (`docs/designer.md`).
+//! The sensor placement (feature `design`): where the accelerometers go and which way they
+//! point, chosen to minimise the error of ω̇ (`docs/placement.md`).
 //!
 //! A [`PlacementProblem`] says how many sensors to place (or which are already fixed and how
 //! many to add), where they may go ([`Envelope`]: a box, a ball, one or two boards, or a list
@@ -37,12 +37,12 @@
 //! lists by Fedorov's exchange algorithm. The starts are the presets fitted to the envelope
 //! (when they fit) and seeded random layouts; everything is deterministic for a seed.
 //!
-//! The designer's own criterion is checked against [`Design::new`](crate::design::Design::new) and
+//! The placement's own criterion is checked against [`Design::new`](crate::design::Design::new) and
 //! [`budget::wdot_covariance`](crate::budget::wdot_covariance) on its result: the reported figures come from those. In the
 //! fused mode ([`PlacementMode::Fused`]: ω, ω̇ and f estimated jointly with a gyro, designed at
 //! a given rate) the criterion is that of the ω̇ block of the fused Cramér–Rao bound, and the
 //! figures come from [`FusedDesign::new`](crate::design::FusedDesign::new) and [`budget::fused_cramer_rao_bound`](crate::budget::fused_cramer_rao_bound);
-//! [`Criterion::WeightedTheta`] also weighs the bound on ω (`docs/designer.md`, §7).
+//! [`Criterion::WeightedTheta`] also weighs the bound on ω (`docs/placement.md`, §7).
 //!
 //! # Progress, time limit and cancellation
 //!
@@ -71,7 +71,7 @@ pub use problem::{
 };
 pub use report::{Evaluation, FailureReport, PlacementResult, Progress, RunStats, Start, Stop};
 
-/// Largest number of failure cases (k-subsets of N) the designer evaluates per criterion.
+/// Largest number of failure cases (k-subsets of N) the placement evaluates per criterion.
 pub const MAX_FAILURE_CASES: usize = 5000;
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
-//! The designer's fast criterion and its analytic gradient with respect to every sensor's
-//! axis and position (`docs/designer.md`, "Method").
+//! The placement's fast criterion and its analytic gradient with respect to every sensor's
+//! axis and position (`docs/placement.md`, "Method").
 //!
 //! A sensor is a [`Row`]: unit axis `u`, position `p` (envelope frame, from the envelope's
 //! centre, over its radius R) and weight `w = σ_ref/σ ≤ 1`. Its whitened regressor rows are
@@ -165,7 +165,7 @@ pub(crate) struct Spec {
     pub cases: Vec<Vec<usize>>,
 }
 
-/// The operating point of the fused criterion, in the designer's terms.
+/// The operating point of the fused criterion, in the placement's terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FusedSpec {
     /// ω₀ in the envelope frame, rad/s.
@@ -189,7 +189,7 @@ pub(crate) struct Stage {
 /// counts as zero below `1e-12` of the largest. This is stricter than the design's `1e-9`
 /// ([`crate::design::DesignOptions`]) on purpose: a layout whose nuisance (or that of a failure
 /// case) has a singular value between the two is nearly, but not exactly, rank-deficient, and
-/// its ω̇ variance then depends on the tolerance; the designer counts such a direction as
+/// its ω̇ variance then depends on the tolerance; the placement counts such a direction as
 /// nuisance (the pessimistic reading), so that it never relies on a near-degeneracy, and the
 /// layouts it returns are decided the same way by both tolerances.
 pub(crate) const RANK_TOLERANCE: f64 = 1e-12;

@@ -1,4 +1,4 @@
-//! The designer's unconstrained optimiser (limited-memory BFGS with a backtracking Armijo
+//! The placement's unconstrained optimiser (limited-memory BFGS with a backtracking Armijo
 //! line search) and the run control that bounds time and honours cancellation.
 
 use super::Stop;

@@ -26,7 +26,7 @@ pub(super) struct Bounds {
     pub(super) criterion: f64,
 }
 
-/// A validated problem in the designer's scaled envelope-frame terms.
+/// A validated problem in the placement's scaled envelope-frame terms.
 pub(crate) struct Prepared {
     pub(super) mode: Mode,
     /// The fused operating point (body frame), with `mode` gyro-aided.
@@ -54,7 +54,7 @@ pub(crate) enum Search {
 }
 
 impl Prepared {
-    /// The scale from the designer's units to the criterion's (rad²/s⁴ and the weights').
+    /// The scale from the placement's units to the criterion's (rad²/s⁴ and the weights').
     pub(super) fn scale(&self) -> f64 {
         match self.criterion {
             Criterion::Weighted { .. } | Criterion::WeightedTheta { .. } => {

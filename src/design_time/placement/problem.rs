@@ -35,7 +35,7 @@ impl SensorSpec {
         }
     }
 
-    /// How many sensors the designer places.
+    /// How many sensors the placement places.
     pub fn added(&self) -> usize {
         match self {
             SensorSpec::Count(n) => *n,
@@ -82,7 +82,7 @@ pub enum PlacementMode {
     /// Fused maximum-likelihood estimation of (ω, ω̇, f) with a gyro triad
     /// ([`crate::design::FusedDesign`], `docs/fused.md`) at a given rate: the criterion is that
     /// of the ω̇ block of the Cramér–Rao bound [`budget::fused_cramer_rao_bound`](crate::budget::fused_cramer_rao_bound) there
-    /// (`docs/designer.md`, §7). Its linear part is the gyro-aided design.
+    /// (`docs/placement.md`, §7). Its linear part is the gyro-aided design.
     Fused(FusedMode),
 }
 
@@ -104,7 +104,7 @@ pub struct FusedMode {
 }
 
 impl FusedMode {
-    /// The largest rate component the designer accepts, rad/s: the crate's default sample
+    /// The largest rate component the placement accepts, rad/s: the crate's default sample
     /// bound ([`SampleBounds::DEFAULT_MAX_RATE`](crate::stream::SampleBounds::DEFAULT_MAX_RATE),
     /// 10⁴ rad/s), which is also the fused estimator's clamp.
     pub const MAX_RATE: f64 = crate::stream::SampleBounds::DEFAULT_MAX_RATE;
@@ -171,7 +171,7 @@ impl From<Mode> for PlacementMode {
     }
 }
 
-/// What the designer minimises (Σ = Cov(ω̇) from the accelerometer white noise, body frame).
+/// What the placement minimises (Σ = Cov(ω̇) from the accelerometer white noise, body frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum Criterion {
@@ -193,7 +193,7 @@ pub enum Criterion {
     },
     /// [`Criterion::Weighted`] plus `Σ_k omega_k Cov(ω)_kk`: also per-axis weights of the
     /// variances of ω (body axes), which only the fused mode estimates (Cov from the
-    /// Cramér–Rao bound of θ = (ω, ω̇, f), `docs/designer.md` §7). E.g. `omega = (2|ω₀| r)²`
+    /// Cramér–Rao bound of θ = (ω, ω̇, f), `docs/placement.md` §7). E.g. `omega = (2|ω₀| r)²`
     /// per axis weighs the centripetal error at a lever arm r, `2|ω₀| r |δω|` to first order,
     /// against the tangential one, `r |δω̇|` (`wdot = r²`).
     WeightedTheta {

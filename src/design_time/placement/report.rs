@@ -45,7 +45,7 @@ pub struct Progress {
     pub starts_done: usize,
     /// Starts planned.
     pub starts_total: usize,
-    /// The best criterion so far (the designer's own evaluation, in the criterion's units).
+    /// The best criterion so far (the placement's own evaluation, in the criterion's units).
     pub best_criterion: Option<f64>,
     /// Its ratio to the bound.
     pub best_ratio: Option<f64>,
@@ -81,14 +81,14 @@ pub struct Evaluation {
     /// The criterion: with failures tolerated the worst over them, else with every sensor.
     pub criterion: f64,
     /// Its lower bound over every layout of N sensors in the envelope (the information bound,
-    /// `docs/designer.md`).
+    /// `docs/placement.md`).
     pub bound: f64,
     /// Criterion over bound (for D, of `(det Σ)^{1/3}`), ≥ 1; 1 means no layout can do
     /// better.
     pub ratio: f64,
     /// `tr Cov(ω̇)` with every sensor (rad²/s⁴).
     pub trace: f64,
-    /// The trace bound `9 / Σ_i (R_i²/σ_i²)` (R_i = R for sensors the designer places,
+    /// The trace bound `9 / Σ_i (R_i²/σ_i²)` (R_i = R for sensors the placement places,
     /// their distance from the envelope's centre for fixed ones): `9σ²/(N R²)` for N equal
     /// sensors.
     pub trace_bound: f64,

@@ -1,4 +1,4 @@
-//! A tiny seeded generator for the designer's multi-start: SplitMix64 (Steele, Lea & Flood
+//! A tiny seeded generator for the placement's multi-start: SplitMix64 (Steele, Lea & Flood
 //! 2014, the seeding generator of the xoshiro family), so that design time needs no `rand`
 //! crate. Every start draws from its own stream, derived from the problem's seed and the
 //! start's index, so a start's result does not depend on how many starts ran before it.

@@ -157,7 +157,7 @@ enum Solution {
 #[derive(Debug, Clone)]
 struct Found {
     solution: Solution,
-    /// The exact criterion (positive form, designer's units).
+    /// The exact criterion (positive form, placement's units).
     value: f64,
     start: Start,
 }

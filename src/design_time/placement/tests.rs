@@ -1,4 +1,4 @@
-//! Unit tests of the designer: its fast criterion and gradient against [`Design`] and
+//! Unit tests of the placement: its fast criterion and gradient against [`Design`] and
 //! [`budget::wdot_covariance`], on presets and on its own results.
 
 use super::objective::{Gradient, Kind, Nuisance, Row, Spec, Stage};
@@ -49,7 +49,7 @@ fn truth(p: &PlacementProblem, sensors: &[Accelerometer]) -> f64 {
     p.evaluate(sensors).unwrap().criterion
 }
 
-/// On the designer's own results the fast criterion equals the truth to 1e-9, and its
+/// On the placement's own results the fast criterion equals the truth to 1e-9, and its
 /// gradient (positions and axes, mapped to the body frame) equals central differences of the
 /// truth, wherever the criterion is smooth (gyro-aided, and gyro-free with a nuisance of full
 /// rank; a rank-deficient gyro-free optimum is only defined on its rank-deficient set).
@@ -266,10 +266,10 @@ fn fused_problem(
         .with_starts(2)
 }
 
-/// Fused mode: the designer's fast criterion equals the truth (`FusedDesign::new` +
+/// Fused mode: the placement's fast criterion equals the truth (`FusedDesign::new` +
 /// `budget::fused_cramer_rao_bound`) to 1e-9 relative, and its gradient (positions and axes,
 /// body frame) equals central differences of the truth, on random layouts and on the
-/// designer's own results, in a rotated envelope, for A, D, E and the weighted criteria with
+/// placement's own results, in a rotated envelope, for A, D, E and the weighted criteria with
 /// an ω weight, with and without a saturated gyro channel.
 #[test]
 fn fused_criterion_and_gradient_agree_with_the_fused_bound() {

@@ -1,4 +1,4 @@
-//! The layout designer (issue 10): one design of N = 12 single-axis sensors in a box.
+//! The sensor placement (issue 10): one design of N = 12 single-axis sensors in a box.
 //!
 //! * `design_N12_box/{gyro_free|gyro_aided|fused_20rad_s}`: [`PlacementProblem::run`] with the
 //!   defaults (criterion A, any axis, 12 random starts plus the presets that fit, seed 0) for
@@ -7,7 +7,7 @@
 //!   is a whole search: starts, refinement, and the final check against `Design::new` (fused:
 //!   `FusedDesign::new` and `FusedBudget::new`).
 //!
-//! Run briefly with `cargo bench -p leverarm --bench designer -- --quick`.
+//! Run briefly with `cargo bench -p leverarm --bench placement -- --quick`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use leverarm::design::GyroTriad;

@@ -1,14 +1,14 @@
-//! The designer's full sweep (issue 10): for N = 6–24 sensors in a cube, a ball, a board and
+//! The placement's full sweep (issue 10): for N = 6–24 sensors in a cube, a ball, a board and
 //! two boards, gyro-free and gyro-aided, the ratio of the designed layout's tr Cov(ω̇) to the
 //! information bound 9σ²/(N R²), beside the best of 100 random identifiable layouts and the
-//! best fitting preset; it checks that the designer is never worse than either and prints the
-//! Markdown tables of `docs/designer.md`.
+//! best fitting preset; it checks that the placement is never worse than either and prints the
+//! Markdown tables of `docs/placement.md`.
 //!
-//! Run with `cargo run --release --example designer_sweep [-- N_MIN N_MAX [STARTS]]` (about
+//! Run with `cargo run --release --example placement_sweep [-- N_MIN N_MAX [STARTS]]` (about
 //! 40 s for the whole sweep with the default 12 random starts, release build, one core).
 //!
-//! `cargo run --release --example designer_sweep -- fused` prints the fused-mode tables of
-//! `docs/designer.md` §7 instead: N = 6, 8 and 12 in a ball and a cube, a 0.01 rad/s gyro, the
+//! `cargo run --release --example placement_sweep -- fused` prints the fused-mode tables of
+//! `docs/placement.md` §7 instead: N = 6, 8 and 12 in a ball and a cube, a 0.01 rad/s gyro, the
 //! design rate along (1, 2, 3)/√14 at 0, 5 and 20 rad/s; the gyro-aided optimum (ω exact)
 //! evaluated fused beside the fused optimum, and at 20 rad/s the A-optimal fused layout beside
 //! the one of `Criterion::WeightedTheta` with the weights of a lever arm (a few seconds).
@@ -106,7 +106,7 @@ fn best_preset(p: &PlacementProblem, n: usize) -> Option<f64> {
         .reduce(f64::min)
 }
 
-/// The fused-mode tables (`docs/designer.md` §7).
+/// The fused-mode tables (`docs/placement.md` §7).
 fn fused_tables() -> Result<(), Box<dyn std::error::Error>> {
     let gyro = GyroTriad::new(0.01)?;
     let dir = Vector3::new(1.0, 2.0, 3.0).normalize();
