@@ -1,5 +1,5 @@
-//! Batch ω̇ over 10⁶ samples against the stream floor, measured in the same run (issue 11,
-//! target 1: a batch at ≥ 0.9× the floor).
+//! Batch ω̇ over 10⁶ samples against the stream floor, measured in the same run (the
+//! target: a batch at ≥ 0.9× the floor, `docs/performance.md`).
 //!
 //! Groups `batch_{f64|f32}_N{6|12}_{gyro_free|gyro_aided}`, each over one seeded buffer of
 //! 10⁶ samples (readings ±50 m/s², rates ±10 rad/s) held in both layouts:
@@ -16,8 +16,8 @@
 //! * `batch_rows`: `FixedEstimator::angular_acceleration_batch`; `heap_batch_rows`:
 //!   `Estimator::angular_acceleration_batch`; `estimate_rows` (gyro-aided):
 //!   `FixedEstimator::estimate_batch` (ω̇ and f).
-//! * `per_sample_structs`: what `Estimator::estimate_batch` was before issue 11, a loop of
-//!   `Estimator::estimate` into one `Estimate` (with an `Option` force) per sample;
+//! * `per_sample_structs`: the per-sample API in a loop, `Estimator::estimate` into one
+//!   `Estimate` (with an `Option` force) per sample;
 //!   `fixed_per_sample`: a loop of `FixedEstimator::angular_acceleration` into
 //!   `[Vector3<T>]`.
 //!
@@ -245,7 +245,7 @@ fn fixed_per_sample<T: RealField + Copy, const N: usize>(
     }
 }
 
-/// The pre-issue-11 `Estimator::estimate_batch`: one `Estimate` per sample.
+/// The per-sample API in a loop: one `Estimate` per sample.
 #[inline(never)]
 fn per_sample_structs<T: RealField + Copy>(
     est: &DynEstimator<T>,

@@ -1,4 +1,4 @@
-//! Per-sample cost of fused maximum-likelihood estimation (issue 9; `docs/fused.md`).
+//! Per-sample cost of fused maximum-likelihood estimation (`docs/fused.md`).
 //!
 //! * `fused_per_sample/{form}/{f64|f32}/N={12,24}`: one fused solve (ω, ω̇, f from the array
 //!   and one gyro triad), looped over 1024 pre-drawn noisy samples (throughput = samples, so

@@ -1,4 +1,4 @@
-//! The sensor placement (issue 10): one design of N = 12 single-axis sensors in a box.
+//! The sensor placement: one design of N = 12 single-axis sensors in a box.
 //!
 //! * `design_N12_box/{gyro_free|gyro_aided|fused_20rad_s}`: [`PlacementProblem::run`] with the
 //!   defaults (criterion A, any axis, 12 random starts plus the presets that fit, seed 0) for

@@ -1,4 +1,4 @@
-//! Run-time and design-time costs of the angular-acceleration estimators (issue 2, §6).
+//! Run-time and design-time costs of the angular-acceleration estimators.
 //!
 //! * `estimate_per_sample/{mode}/{f64|f32}/N={6,12,96}`: `Estimator::estimate` on one sample,
 //!   looped over 1024 pre-drawn samples (throughput = samples, so criterion's time per
@@ -8,7 +8,7 @@
 //!   on random generic layouts (N = 6 gyro-free is configuration 1: a generic 6-sensor layout
 //!   is gyro-aided only), beside `design/thin_qr_Nx12/N={1000,10000}`, the same-run baseline:
 //!   one faer Householder QR (R only) of a seeded N × 12 matrix, the least a gyro-free design
-//!   of N sensors computes (issue 11, target 2: N = 1000 in ≤ 1 ms); `…_weighted/N=1000` are
+//!   of N sensors computes (the target: N = 1000 in ≤ 1 ms, `docs/performance.md`); `…_weighted/N=1000` are
 //!   the same designs with per-sensor σ spread over three decades.
 //!
 //! Inputs are seeded (ChaCha8, fixed seeds): positions 0.02–0.5 m, random unit axes, noise

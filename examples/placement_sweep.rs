@@ -1,4 +1,4 @@
-//! The placement's full sweep (issue 10): for N = 6–24 sensors in a cube, a ball, a board and
+//! The placement's full sweep: for N = 6–24 sensors in a cube, a ball, a board and
 //! two boards, gyro-free and gyro-aided, the ratio of the designed layout's tr Cov(ω̇) to the
 //! information bound 9σ²/(N R²), beside the best of 100 random identifiable layouts and the
 //! best fitting preset; it checks that the placement is never worse than either and prints the

@@ -1,4 +1,4 @@
-//! Seeded Monte Carlo checks of the analytic error budget (issue 2, §5; `budget`):
+//! Seeded Monte Carlo checks of the analytic error budget (`budget`):
 //! accelerometer white noise (`K R Kᵀ`, also with noise that differs from the design
 //! weights), random constant biases (`bias_covariance`, `bias_effect`), gyro errors
 //! (`gyro_sensitivity`, `gyro_induced_error`), the differentiation baseline (eq. 11) and the

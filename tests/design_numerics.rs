@@ -1,4 +1,4 @@
-//! Regression tests of the design's numerics (issue 7, §3): the estimator must not depend on
+//! The design's numerics: the estimator must not depend on
 //! a common scale of the noise stds or of the positions, must be the BLUE when the stds are
 //! spread over many decades, `Design::analyse` and `Design::new` must agree at the edge of
 //! the rank tolerance, and sensing axes of any length must normalise.
@@ -10,7 +10,7 @@
 //!
 //! Tolerances are `ROUNDING · ε · (κ + N)` with κ the reported condition number (of the
 //! equilibrated geometry) and `ROUNDING` = 64; the worst ratio observed is below 1 (errors of
-//! a few ε). Before the fixes of issue 7 the errors were of order one.
+//! a few ε); a real defect gives errors of order one.
 
 mod common;
 
@@ -303,9 +303,9 @@ fn joint_edge_layout(h: f64) -> Layout {
     Layout::new(sensors).unwrap()
 }
 
-/// Before issue 7, `analyse` called 41 of these 400 layouts identifiable gyro-aided (ω̇ and
-/// f each observable) while `new` refused them with "only 3 of 3 directions are observable"
-/// (the joint `[F T]` below rank 6).
+/// Near the rank tolerance ω̇ and f can each be observable while the joint `[F T]` is below
+/// rank 6: `analyse` and `new` must give the same answer for every one of these 400 layouts
+/// (identifiability includes the joint rank).
 #[test]
 fn analyse_and_new_agree_at_the_rank_tolerance() {
     let noise = AccelNoise::Default(1e-3);

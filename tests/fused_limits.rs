@@ -21,7 +21,7 @@ fn clip(y: V3, range: f64) -> V3 {
     y.map(|c| c.clamp(-range, range))
 }
 
-/// The spin-up of the issue: from rest to 3000 °/s in 2 s about a tilted axis, sampled at
+/// A spin-up from rest to 3000 °/s in 2 s about a tilted axis, sampled at
 /// 1 kHz, with a gyro of range 2000 °/s whose z channel clips from 1.4 s on (the x and y
 /// channels stay in range). While it clips the clipped channel is dropped, the array
 /// carries ω about z, and the errors of ω and ω̇ stay within the Cramér–Rao bound of the

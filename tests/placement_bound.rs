@@ -28,7 +28,7 @@ fn a_ball_of_six_reaches_the_bound_in_both_modes_and_beats_the_paper() {
                 .with_preset_starts(presets);
             let r = p.run().unwrap();
             let e = &r.evaluation;
-            // the bound of the issue: 9σ²/(N R²) = 3σ²/(2l²) for six sensors in a ball of radius l
+            // the information bound: 9σ²/(N R²) = 3σ²/(2l²) for six sensors in a ball of radius l
             let bound = 9.0 * SIGMA * SIGMA / (6.0 * L * L);
             assert!((e.trace_bound / bound - 1.0).abs() < 1e-12);
             assert!(

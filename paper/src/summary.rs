@@ -2,7 +2,7 @@
 //! Carlo results beside their analytic predictions, the consistency checks, the settings and
 //! the assumptions the paper leaves out.
 //!
-//! The JSON keys that the issue fixes are at the top level with plain numbers (rad/s², Hz):
+//! The JSON keys the reproduction promises are at the top level with plain numbers (rad/s², Hz):
 //! `config2_high_dynamic_wdot_x_error_at_650s`, `config2_high_dynamic_gyro_induced_wdot_x_at_650s`,
 //! `low_dynamic_rms_wdot_x_error` {`differentiation`, `config1`, `config2`},
 //! `threshold_hz_by_amplitude_deg` {"1", "2", "5", "10"}, `vibration_rms_wdot_x_error`

@@ -14,7 +14,7 @@
 //!
 //! # Why not `biquad` or `idsp`
 //!
-//! Both were checked (crates.io, 2026): `biquad` 0.6 (well kept, `no_std`) designs single
+//! `biquad` 0.6 (well kept, `no_std`) designs single
 //! second-order sections from the RBJ cookbook with one Q; a Butterworth filter of order N
 //! needs the per-section Q values and a first-order section for odd N, which it leaves to the
 //! caller, and its `DirectForm*` types hold coefficients and state together (we want them

@@ -168,8 +168,7 @@ fn design_rejects_bad_inputs() {
 }
 
 /// `tests/design_numerics.rs`): at h = 1e-9 m ω̇ and f are each observable to the tolerance but
-/// `[F T]` is not of rank 6 jointly; `analyse` said identifiable and `new` refused with "only 3
-/// of 3 directions are observable" before `Observability` carried the joint rank.
+/// `[F T]` is not of rank 6 jointly, which `Observability` must report (`design_rank`).
 fn joint_edge_layout(h: f64) -> Layout {
     let mut sensors = Vec::new();
     for x in [0.1, -0.1] {

@@ -9,7 +9,7 @@
 //! (u_y p_z + u_z p_y)/√2]`. The ω̇ covariance in units of `σ_ref²/R²` is then
 //!
 //! * gyro-aided: the ω̇ block of `J⁻¹`, `J = Σ M_i M_iᵀ`, `M_i = w [u; p × u]`;
-//! * fused at the rate ω₀ (envelope frame, rad/s): the ω̇ block of `J⁻¹`, now 9 × 9 over
+//! * fused at the rate ω₀ (envelope frame, rad/s): the ω̇ block of `J⁻¹`, here 9 × 9 over
 //!   (ω, f, ω̇), `J = Σ M_i M_iᵀ + diag(Γ, 0, 0)`, `M_i = w [a_i; u; p × u]` with
 //!   `a_i = (ω₀·p) u + (ω₀·u) p − 2 (u·p) ω₀` (the gyro-sensitivity row `C_i E(ω₀)`, scaled)
 //!   and Γ the gyro's information in units of `R²/σ_ref²`; inverted by blocks, the 6 × 6

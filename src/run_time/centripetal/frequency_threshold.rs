@@ -405,7 +405,7 @@ struct Period<T: RealField + Copy> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Event {
     Quiet,
-    /// A period closed; `trusted` when the estimate is now trusted.
+    /// A period closed; `trusted` when the estimate is trusted from this period on.
     Period {
         trusted: bool,
     },
