@@ -33,28 +33,29 @@
 //!   (needs `rank [F T] = 6`, N ≥ 6; the paper's configuration 2, eq. 26).
 //!
 //! Design happens once (faer, identifiability, conditioning); the result is a plain matrix,
-//! the [`solve::Estimator`] (or its heap-free twin [`solve::FixedEstimator`] for firmware),
-//! applied per sample without allocation or failure. [`budget`] propagates accelerometer noise
-//! and bias, gyro error and lever arm through it.
+//! the [`solve::Estimator`] — of any sensor count on the heap ([`solve::DynEstimator`]) or of a
+//! count fixed at compile time, heap-free, for firmware ([`solve::FixedEstimator`]) — applied
+//! per sample without allocation or failure. [`budget`] propagates accelerometer noise and
+//! bias, gyro error and lever arm through it.
 //!
 //! ## Compensating a triad, sample by sample
 //!
-//! [`LeverArmCompensator`] ties a tangential source (ω̇ from the array, from the differenced
-//! gyro, or none) and a centripetal strategy (low-pass, mechanical, mechanical + low-pass, or
-//! the paper's frequency-threshold switch) to a [`Stream`] that owns the triad's lever arm, the
-//! sample rate and the bounds of an admissible sample; it turns the triad's reading into the
-//! specific force at the reference point and levels on it. Everything that runs per sample
-//! implements one protocol, [`Process`] (`init`, `step`, `skip`; bring it into scope with
-//! `use leverarm::prelude::*`), and a bad sample is handled in one place (see
-//! [`process`]).
+//! [`compensate::LeverArmCompensator`] ties a tangential source (ω̇ from the array, from the
+//! differenced gyro, or none) and a centripetal strategy (low-pass, mechanical, mechanical +
+//! low-pass, or the paper's frequency-threshold switch) to a [`stream::Stream`] that owns the
+//! triad's lever arm, the sample rate and the bounds of an admissible sample; it turns the
+//! triad's reading into the specific force at the reference point and levels on it.
+//! Everything that runs per sample implements one protocol, [`process::Process`] (`init`,
+//! `step`, `skip`; bring it into scope with `use leverarm::prelude::*`), and a bad sample is
+//! handled in one place (see [`process`]).
 //!
 //! ## Design time, run time, and `no_std`
 //!
 //! | feature | adds | default |
 //! |---|---|---|
 //! | — | the `#![no_std]` run-time core: kinematics, the forward model, [`solve::FixedEstimator`], closed forms, filters, every strategy, the sources, the compensator (no allocator; `libm`) | |
-//! | `std` | [`array::Layout`] and presets, [`solve::Estimator`], [`model::Regressor`] | yes |
-//! | `design` | faer: [`design::Design`], identifiability, [`budget`], the Cramér–Rao bound, the layout [`placement`] | yes |
+//! | `std` | [`array::Layout`] and presets, [`solve::DynEstimator`], [`model::Regressor`] | yes |
+//! | `design` | design time, faer: [`design`], [`budget`], [`placement`], [`rectification`] | yes |
 //! | `serde` | serialisation (the fixed-size estimator also in `no_std` formats such as postcard) | no |
 //! | `sim` | trajectories, sensor error models, a seeded parallel Monte Carlo | no |
 //!
@@ -117,23 +118,31 @@
 //!
 //! ## Modules
 //!
-//! | module | what | paper |
-//! |---|---|---|
-//! | [`kinematics`] | lever-arm terms, specific-force transfer, levelling in a named body-axes convention | eq. 1–4 |
-//! | [`array`](mod@array) | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
-//! | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
-//! | [`solve`] | [`solve::AngularAccelSolver`], least squares, closed forms, differentiation, fused maximum-likelihood estimation of ω, ω̇ and f ([`solve::FusedEstimator`], `docs/fused.md`) | eq. 9, 24, 26 |
-//! | [`budget`] | error propagation and budgets, Cramér–Rao bound (also of the fused estimate) | eq. 11, 25, 27 |
-//! | [`placement`] | the sensor placement: where the sensors go and which way they point, against the information bound (feature `design`) | — |
-//! | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
-//! | [`filter`] | Butterworth low-pass filters for scalars and vectors | §2.1 |
-//! | [`process`] | the run-time protocol [`Process`]; [`process::Guarded`] | — |
-//! | [`stream`] | the [`Stream`]: lever arm, sample rate, sample bounds | — |
-//! | [`centripetal`] | [`centripetal::CentripetalStrategy`]: low-pass, mechanical, the frequency-threshold switch; rectification analysis | eq. 8, §2–3 |
-//! | [`tangential`] | [`tangential::TangentialSource`]: none, differentiated gyro, any [`AngularAccelSolver`] on the array, the fused estimate | eq. 9, §3.2 |
-//! | [`compensate`] | the streaming [`LeverArmCompensator`] | §3 |
-//! | [`error`] | [`ParameterError`], [`ShapeError`], [`LayoutError`] | — |
-//! | [`sim`] | trajectories, sensor error models, seeded parallel Monte Carlo (feature `sim`) | §4 |
+//! The source is in one folder per layer (`ARCHITECTURE.md`): what every layer shares
+//! (`src/physics/`), the run time that runs in firmware (`src/run_time/`, `no_std`), design time
+//! (`src/design_time/`, feature `design`) and simulation (`src/sim/`, feature `sim`). Each
+//! module below is public at one path, `leverarm::<module>`.
+//!
+//! | layer | module | what | paper |
+//! |---|---|---|---|
+//! | shared | [`kinematics`] | lever-arm terms, specific-force transfer, levelling in a named body-axes convention | eq. 1–4 |
+//! | shared | [`array`](mod@array) | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
+//! | shared | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
+//! | shared | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
+//! | shared | [`error`] | [`error::ParameterError`], [`error::ShapeError`], [`error::LayoutError`], and with `design` [`error::SolveError`] | — |
+//! | run time | [`process`] | the run-time protocol [`process::Process`]; [`process::Guarded`] | — |
+//! | run time | [`stream`] | the [`stream::Stream`]: lever arm, sample rate, sample bounds | — |
+//! | run time | [`filter`] | Butterworth low-pass filters for scalars and vectors | §2.1 |
+//! | run time | [`solve`] | [`solve::AngularAccelSolver`]; the [`solve::Estimator`] of any [`solve::Count`]; closed forms; the fused [`solve::FusedEstimator`] (`docs/fused.md`) | eq. 24, 26 |
+//! | run time | [`centripetal`] | [`centripetal::CentripetalStrategy`]: low-pass, mechanical, the frequency-threshold switch and its closed-form Ω\* | eq. 8, §2–3 |
+//! | run time | [`tangential`] | [`tangential::TangentialSource`]: none, the differentiated gyro, any [`solve::AngularAccelSolver`] on the array, the fused estimate | eq. 9, §3.2 |
+//! | run time | [`compensate`] | the streaming [`compensate::LeverArmCompensator`] | §3 |
+//! | design time | [`design`] | estimator design: identifiability, conditioning, the gains ([`design::Design`], [`design::FusedDesign`]) | eq. 24–26 |
+//! | design time | [`budget`] | error propagation and budgets, Cramér–Rao bounds (also of the fused estimate) | eq. 11, 25, 27 |
+//! | design time | [`placement`] | sensor placement: where the sensors go and which way they point, against the information bound | — |
+//! | design time | [`rectification`] | the DC residual of each strategy and the threshold Ω\* between them, analysed and simulated | eq. 8, §3.1 |
+//! | simulation | [`sim`] | trajectories, sensor error models, seeded parallel Monte Carlo | §4 |
+//! | — | [`prelude`] | the traits of the run time, to bring into scope | — |
 //!
 //! Units are SI throughout: m, s, m/s², rad/s, rad/s². Degrees and g appear only in
 //! constructors whose names say so. `docs/` in the repository holds the model and its notation

@@ -19,12 +19,12 @@
 //!   [`Simulation::run`] collects a [`SimRun`] (struct-of-arrays).
 //! - [`MonteCarlo`] runs trials in parallel (rayon); trial `i` of base seed `s` draws only
 //!   from ChaCha8 streams derived from `(s, i)`, so results are bit-identical whatever the
-//!   thread count ([`montecarlo`] module docs); [`MeanSquare`] accumulates RMS errors across
+//!   thread count ([`MonteCarlo`]); [`MeanSquare`] accumulates RMS errors across
 //!   trials in a fixed merge order.
 //!
 //! The model behind every reading is the measurement model (*) of `docs/model.md` through
 //! [`crate::model::readings_into`], with the specific force at the (non-translating)
-//! reference point `f_ref = C_n^b [0, 0, g]ᵀ`; see [`sensors`] for the error equations.
+//! reference point `f_ref = C_n^b [0, 0, g]ᵀ`; see [`SensorModel`] for the error equations.
 //!
 //! # Example: the paper's high-dynamic case, 8 trials
 //!

@@ -190,7 +190,7 @@ impl GyroErrorModel {
     /// `σ = N √(f_s / 2)`. Give it to [`GyroErrorModel::with_noise_std`].
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `gyro.noise_density` (negative or not finite)
+    /// [`SimError::Parameter`] naming `gyro.noise_density` (negative or not finite)
     /// or `rate_hz` (not positive or not finite).
     pub fn noise_std_from_density(density: f64, rate_hz: f64) -> Result<f64, SimError> {
         let n = check_non_negative("gyro.noise_density", density)?;

@@ -141,7 +141,7 @@ pub enum CriterionArg {
     E,
 }
 
-/// Options of `leverarm design`.
+/// Options of `leverarm place`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
     /// Number of sensors N, in [1, 1000] (with --fixed: how many to add).

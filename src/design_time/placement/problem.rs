@@ -350,7 +350,7 @@ impl PlacementProblem {
     /// [`PlacementError::Parameter`] naming the field: `noise_std` (finite, positive),
     /// `starts` (at least 1), `count` (at least 1 sensor to add), `sensors` (at least 6, and
     /// with failures tolerated at least 6 + k; at most the number of candidates),
-    /// `tolerate_failures` (at most N − 6, and at most [`MAX_FAILURE_CASES`] cases), `axes`
+    /// `tolerate_failures` (at most N − 6, and at most [`MAX_FAILURE_CASES`](super::MAX_FAILURE_CASES) cases), `axes`
     /// (finite, non-zero), `wdot`/`force`/`omega` (non-negative; `force` zero gyro-free,
     /// `omega` zero unless fused); in the fused mode `mode.rate` (finite, every component
     /// within ±[`FusedMode::MAX_RATE`]), `mode.gyro.covariance` and `mode.gyro.range` (as
@@ -375,7 +375,7 @@ impl PlacementProblem {
     /// # Errors
     /// The errors of [`PlacementProblem::validate`]; [`PlacementError::Shape`] when the layout
     /// does not have N sensors; [`PlacementError::Solve`] when it (or a failure case) is not
-    /// identifiable (fused: [`SolveError::RateNotIdentifiable`] when a saturated gyro channel
+    /// identifiable (fused: [`SolveError::RateNotIdentifiable`](crate::error::SolveError::RateNotIdentifiable) when a saturated gyro channel
     /// leaves a direction of ω that the array does not see).
     pub fn evaluate<A: AccelArray + ?Sized>(
         &self,

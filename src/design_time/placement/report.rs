@@ -127,10 +127,10 @@ pub struct PlacementResult {
     /// Its estimator design with every sensor (fused: the gyro-aided linear part,
     /// [`FusedDesign::linear`]).
     pub design: Design,
-    /// Its error budget ([`PlacementProblem::budget`]) of [`PlacementResult::design`].
+    /// Its error budget ([`PlacementProblem::budget`](super::PlacementProblem::budget)) of [`PlacementResult::design`].
     pub budget: ErrorBudget,
     /// Fused mode: the fused design of the layout with the mode's gyro (default
-    /// [`FusedOptions`]); `None` in the other modes.
+    /// [`FusedOptions`](crate::design::FusedOptions)); `None` in the other modes.
     pub fused_design: Option<FusedDesign>,
     /// Fused mode: its bound at the mode's rate ([`FusedBudget::new`]: the Cramér–Rao bound of
     /// θ = (ω, ω̇, f) beside the gyro-aided design, the gain); the reported criterion comes

@@ -242,7 +242,7 @@ struct Params<T: RealField + Copy> {
     dt: T,
 }
 
-/// The paper's improved centripetal method (section 3): see the [module docs](self).
+/// The paper's improved centripetal method (section 3): see the [module docs](super).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrequencyThreshold<T: RealField + Copy> {
     config: FrequencyThresholdConfig,

@@ -14,9 +14,9 @@
 //! | [`FrequencyThreshold`] ([`FrequencyThresholdConfig`]) | §3: low-pass below Ω\*, mechanical + low-pass above | the smaller of the two (up to the hysteresis band) |
 //!
 //! with `Σ = ⟨ω ωᵀ⟩`, `m = ⟨ω⟩` and the gyro error `Δω = ω_g − ω` (a constant bias).
-//! [`threshold`] derives the angular-frequency threshold Ω\* where the two residuals are
-//! equal, in closed form and numerically (the paper's lost section 3.1; `docs/threshold.md`
-//! has the derivation), and [`rectification`] evaluates each strategy's DC residual
+//! [`closed_form_threshold`] gives the angular-frequency threshold Ω\* where the two residuals
+//! are equal (the paper's lost section 3.1; `docs/threshold.md` has the derivation); at design
+//! time [`crate::rectification`] finds it numerically and evaluates each strategy's DC residual
 //! analytically and by simulation.
 //!
 //! # Design

@@ -13,7 +13,7 @@ use nalgebra::{RealField, Vector3};
 ///
 /// It removes the oscillating part of the centripetal term but not its DC, the rectification
 /// residual `⟨W(ω)⟩ r = (Σ − tr Σ I) r` (eq. 8 for the vibration of eq. 5; see
-/// [`super::low_pass_dc_residual`]). It needs no lever arm and no gyro; the lever arm enters
+/// [`crate::rectification::low_pass_dc_residual`]). It needs no lever arm and no gyro; the lever arm enters
 /// only the analysis of its residual. Built from a [`LowPassConfig`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LowPass<T: RealField + Copy> {
@@ -80,7 +80,7 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for LowPass<T> {
 ///
 /// Exact with a perfect gyro; with a gyro error `Δω` it leaves
 /// `(W(ω) − W(ω_g)) r`, whose DC is `−(m Δωᵀ + Δω mᵀ − 2(m·Δω) I + W(Δω)) r`
-/// ([`super::mechanical_dc_residual`]) and whose AC (`∝ ω(t) Δω`) is not filtered. Stateless.
+/// ([`crate::rectification::mechanical_dc_residual`]) and whose AC (`∝ ω(t) Δω`) is not filtered. Stateless.
 /// Built from a [`MechanicalConfig`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mechanical<T: RealField + Copy> {
@@ -133,7 +133,7 @@ impl<T: RealField + Copy> CentripetalStrategy<T> for Mechanical<T> {
 /// above the threshold): `f̂ = LPF(f_P − ω_g × (ω_g × r))`.
 ///
 /// The filter removes the AC of the gyro-error term; its DC remains
-/// ([`super::mechanical_dc_residual`]). Built from a [`MechanicalLowPassConfig`].
+/// ([`crate::rectification::mechanical_dc_residual`]). Built from a [`MechanicalLowPassConfig`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MechanicalLowPass<T: RealField + Copy> {
     lever_arm: Vector3<T>,

@@ -104,7 +104,7 @@ impl<T: RealField + Copy> VibrationShape<T> {
     /// Newton's method from the closed form ([`ResidualCoefficients::threshold`], never below
     /// the root), safeguarded by bisection. `None` when `a = 0` (low-pass leaves nothing);
     /// `Some(0)` when `b⃗ = c⃗ = 0`. With [`Self::exact`] this is
-    /// [`ThresholdProblem::numeric`] (the exact moments of eq. 6 scale exactly with Ω).
+    /// [`ThresholdProblem::numeric`](crate::rectification::ThresholdProblem::numeric) (the exact moments of eq. 6 scale exactly with Ω).
     pub fn exact_norm_threshold(
         &self,
         lever_arm: &Vector3<T>,

@@ -1,20 +1,19 @@
-//! Angular acceleration from accelerometers: the [`AngularAccelSolver`] trait, the general
-//! weighted-least-squares design ([`Design`], faer, feature `design`), its run-time estimators
-//! ([`Estimator`] on the heap, [`FixedEstimator`] of a fixed sensor count for firmware), the
-//! paper's closed forms (eq. 24, 26) and the gyro-differentiation baseline (eq. 9); and fused
-//! maximum-likelihood estimation of ω, ω̇ and f from the array and the gyro (`docs/fused.md`):
-//! the design [`FusedDesign`] (feature `design`) and its run-time [`FusedEstimator`] (heap)
-//! and [`FixedFusedEstimator`] (no heap), both [`FusedSolver`]s.
+//! Angular acceleration from accelerometers at run time: the [`AngularAccelSolver`] trait and
+//! the solvers behind it — the designed linear [`Estimator`], one type for every sensor count
+//! ([`Count`]: [`FixedEstimator`] for firmware, no heap; [`DynEstimator`] on the heap), the
+//! paper's closed forms (eq. 24, 26) — and the fused maximum-likelihood [`FusedEstimator`] of
+//! ω, ω̇ and f from the array and the gyro (`docs/fused.md`), a [`FusedSolver`].
+//!
+//! The estimators are made at design time ([`crate::design::Design`],
+//! [`crate::design::FusedDesign`], feature `design`), which factors the layout once and hands
+//! out plain gains; applying them is small fixed-size algebra that allocates nothing and cannot
+//! fail, in `f64` or `f32`, with or without `std`.
 //!
 //! The fused estimator keeps its own types rather than a third [`Mode`]: every type that
-//! carries a `Mode` ([`Design`], [`Estimator`], [`FixedEstimator`], [`Observability`],
-//! budgets) is a linear estimator, for which a fused mode would be a state to reject
-//! everywhere. Through [`AngularAccelSolver`] it reports [`Mode::GyroAided`] when it reads the
-//! gyro and [`Mode::GyroFree`] when it has none, which is what that trait's mode says.
-//!
-//! Design time and run time are separate types: a [`Design`] factors the layout once and
-//! hands out a plain gain matrix; applying it is a matrix–vector product that allocates
-//! nothing and cannot fail, in `f64` or `f32`, with or without `std`.
+//! carries a `Mode` (the designs, [`Estimator`], the observability, the budgets) is a linear
+//! estimator, for which a fused mode would be a state to reject everywhere. Through
+//! [`AngularAccelSolver`] it reports [`Mode::GyroAided`] when it reads the gyro and
+//! [`Mode::GyroFree`] when it has none, which is what that trait's mode says.
 //!
 //! ```
 //! # #[cfg(feature = "design")] {

@@ -165,7 +165,7 @@ pub trait FusedSolver {
     ) -> FusedEstimate<Self::Scalar>;
 }
 
-/// One sample for the [`Process`] of a fused estimator: the array readings (m/s²) and one
+/// One sample for the [`Process`](crate::process::Process) of a fused estimator: the array readings (m/s²) and one
 /// reading per gyro triad (rad/s).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FusedInput<'a, T: RealField + Copy> {
@@ -181,7 +181,7 @@ impl<T: RealField + Copy> Finite for FusedInput<'_, T> {
     }
 }
 
-/// The caller-owned state of a fused estimator run as a [`Process`]: the last observable
+/// The caller-owned state of a fused estimator run as a [`Process`](crate::process::Process): the last observable
 /// estimate of ω (the warm start and the sign reference of the next sample).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FusedState<T: RealField + Copy> {
