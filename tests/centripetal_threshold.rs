@@ -579,7 +579,7 @@ fn run_noisy(
 }
 
 /// Switches over 100 periods at the frequency where the strategy's own estimate sits on its
-/// threshold (found by one calibration run: Ω* of the estimated shape does not depend on Ω,
+/// threshold (found by one trial run: Ω* of the estimated shape does not depend on Ω,
 /// Ω̂ is proportional to it).
 fn switches_at_threshold(hysteresis: f64, hold_periods: u32) -> u64 {
     let fs = 20.0;
