@@ -1,22 +1,17 @@
-//! The multi-start search: the starts, the stages of one continuous start, the exchange of
-//! discrete choices, Fedorov's exchange for candidate lists, and the final check of the best
-//! layouts against [`crate::design::Design`].
+//! One continuous start: the stages of smoothing and regularisation, L-BFGS alternating
+//! with exchanges of the discrete choices, the gyro-free finish, and the continuous exchange
+//! that refines the best results.
 
-use super::manifold;
-use super::objective::{Gradient, Kind, Nuisance, RANK_TOLERANCE, Row, Spec, Stage, evaluate};
-use super::optimize::{Control, Lbfgs, lbfgs};
-use super::prepare::{Prepared, Search};
-use super::rng::SplitMix64;
-use super::space::{AxisFreedom, Point, Space, same_sensor};
-use super::truth::reported;
-use super::{
-    PlacementError, PlacementProblem, PlacementResult, Progress, RunOptions, RunStats, Start, Stop,
-};
-use crate::array::{Accelerometer, Layout, Preset};
-use crate::budget::ErrorBudget;
+use super::super::manifold;
+use super::super::objective::{Gradient, Kind, Nuisance, RANK_TOLERANCE, Spec, Stage, evaluate};
+use super::super::optimize::{Control, Lbfgs, lbfgs};
+use super::super::prepare::Prepared;
+use super::super::rng::SplitMix64;
+use super::super::space::{AxisFreedom, Point, Space};
+use super::{Seed, has_duplicate};
+use crate::array::Preset;
 use crate::solve::Mode;
 use nalgebra::Vector3;
-use std::time::Instant;
 
 /// The regularisation schedule of the gyro-free nuisance (τ, in units of the signal).
 const TAUS: [f64; 10] = [0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1e3, 3e3, 1e4];
@@ -41,127 +36,6 @@ const RANK_GAP: f64 = 1e-4;
 /// from the exact one by at most `(τ s_min)⁻² ≤ 1e-8` relative.
 const FULL_RANK_TAU: f64 = 1e8;
 
-/// How many of the best starts' results are refined by continuous exchange.
-const REFINED: usize = 2;
-
-/// A finite list of candidate units (single sensors or triads).
-#[derive(Debug, Clone)]
-pub(crate) struct Pool {
-    /// The rows of each unit.
-    pub units: Vec<Vec<Row>>,
-    /// The body-frame sensors of each unit.
-    pub sensors: Vec<Vec<Accelerometer>>,
-    /// Units to choose.
-    pub count: usize,
-}
-
-impl Pool {
-    pub(crate) fn new(
-        prep: &Prepared,
-        candidates: &[Accelerometer],
-        set: Option<&[Vector3<f64>]>,
-        triads: bool,
-        fixed_rows: &[Row],
-    ) -> Result<Self, PlacementError> {
-        let env = &prep.envelope;
-        let std_of = |c: &Accelerometer| c.noise_std().unwrap_or(prep.noise);
-        let sensor =
-            |c: &Accelerometer, axis: Vector3<f64>| -> Result<Accelerometer, PlacementError> {
-                let s = Accelerometer::new(env.to_body(c.position()), env.rotation() * axis)?;
-                Ok(match c.noise_std() {
-                    Some(n) => s.with_noise_std(n)?,
-                    None => s,
-                })
-            };
-        let mut groups: Vec<Vec<(Accelerometer, f64)>> = Vec::new();
-        if set.is_none() && !triads {
-            for c in candidates {
-                groups.push(vec![(sensor(c, c.axis().into_inner())?, std_of(c))]);
-            }
-        } else {
-            // distinct positions, each with the set's axes or a triad
-            let tol = 1e-12 * env.radius();
-            let mut positions: Vec<&Accelerometer> = Vec::new();
-            for c in candidates {
-                if !positions
-                    .iter()
-                    .any(|p| (p.position() - c.position()).amax() <= tol)
-                {
-                    positions.push(c);
-                }
-            }
-            let triad = [Vector3::x(), Vector3::y(), Vector3::z()];
-            for c in positions {
-                if triads {
-                    let g = triad
-                        .iter()
-                        .map(|a| Ok((sensor(c, *a)?, std_of(c))))
-                        .collect::<Result<Vec<_>, PlacementError>>()?;
-                    groups.push(g);
-                } else {
-                    for a in set.expect("a set of axes") {
-                        groups.push(vec![(sensor(c, *a)?, std_of(c))]);
-                    }
-                }
-            }
-        }
-        let mut units = Vec::new();
-        let mut sensors = Vec::new();
-        for g in groups {
-            let rows: Vec<Row> = g.iter().map(|(s, std)| prep.row_of(s, *std)).collect();
-            if rows
-                .iter()
-                .any(|r| fixed_rows.iter().any(|f| same_sensor(f, r)))
-            {
-                continue;
-            }
-            units.push(rows);
-            sensors.push(g.into_iter().map(|(s, _)| s).collect());
-        }
-        if units.is_empty() {
-            return Err(PlacementError::Unsatisfiable {
-                field: "envelope",
-                reason: "every candidate repeats a fixed sensor",
-            });
-        }
-        Ok(Self {
-            units,
-            sensors,
-            count: 0,
-        })
-    }
-
-    fn rows(&self, fixed: &[Row], selection: &[usize]) -> Vec<Row> {
-        let mut rows = fixed.to_vec();
-        for &u in selection {
-            rows.extend_from_slice(&self.units[u]);
-        }
-        rows
-    }
-}
-
-/// Where a start begins.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Seed {
-    Random(usize),
-    Preset(Preset),
-}
-
-/// What one start ended on.
-#[derive(Debug, Clone)]
-enum Solution {
-    Point(Point),
-    Selection(Vec<usize>),
-}
-
-#[derive(Debug, Clone)]
-struct Found {
-    solution: Solution,
-    /// The exact criterion (positive form, placement's units).
-    value: f64,
-    start: Start,
-}
-
 /// The (p, ρ) of the smoothing stages.
 fn ramp(spec: &Spec) -> Vec<(f64, f64)> {
     let e: &[f64] = if spec.kind == Kind::E {
@@ -177,12 +51,6 @@ fn ramp(spec: &Spec) -> Vec<(f64, f64)> {
     (0..e.len().max(r.len()))
         .map(|i| (e[i.min(e.len() - 1)], r[i.min(r.len() - 1)]))
         .collect()
-}
-
-fn has_duplicate(rows: &[Row]) -> bool {
-    rows.iter()
-        .enumerate()
-        .any(|(j, b)| rows[..j].iter().any(|a| same_sensor(a, b)))
 }
 
 /// Improve the discrete choices of `pt` one unit at a time (best single change first) until
@@ -411,7 +279,7 @@ fn final_stage(spec: &Spec, full_rank: bool) -> Stage {
 /// Refine a start's result by [`reinsert`] when the exact criterion is smooth around it
 /// (gyro-aided, or gyro-free with a nuisance of full rank); the new exact value if it
 /// improved.
-fn refine(
+pub(super) fn refine(
     prep: &Prepared,
     space: &Space,
     pt: &mut Point,
@@ -471,8 +339,8 @@ fn refine(
 }
 
 /// The point of a preset fitted to the envelope, with random units for the rest.
-fn preset_point(space: &Space, preset: Preset, rng: &mut SplitMix64) -> Option<Point> {
-    use super::envelope::PositionMap;
+pub(super) fn preset_point(space: &Space, preset: Preset, rng: &mut SplitMix64) -> Option<Point> {
+    use super::super::envelope::PositionMap;
     let l = match &space.map {
         PositionMap::Box { half } => {
             let h = half.min();
@@ -534,7 +402,7 @@ fn preset_point(space: &Space, preset: Preset, rng: &mut SplitMix64) -> Option<P
 }
 
 /// The presets worth starting from in `mode`.
-fn presets(mode: Mode) -> &'static [Preset] {
+pub(super) fn presets(mode: Mode) -> &'static [Preset] {
     match mode {
         Mode::GyroFree => &[Preset::Config1, Preset::Tetrahedron],
         Mode::GyroAided => &[Preset::Config1, Preset::Config2, Preset::Tetrahedron],
@@ -542,7 +410,7 @@ fn presets(mode: Mode) -> &'static [Preset] {
 }
 
 /// The extra units a preset start leaves to chance.
-fn preset_extra(space: &Space, preset: Preset) -> usize {
+pub(super) fn preset_extra(space: &Space, preset: Preset) -> usize {
     let units = match (preset, &space.axes) {
         (Preset::Tetrahedron, AxisFreedom::Triad) => 4,
         (Preset::Tetrahedron, _) => 12,
@@ -617,7 +485,7 @@ fn gyro_free_finish(
 }
 
 /// One continuous start; the point it ends on and the exact criterion there.
-fn continuous(
+pub(super) fn continuous(
     prep: &Prepared,
     space: &Space,
     seed: Seed,
@@ -680,273 +548,4 @@ fn continuous(
     let rows = space.rows(&pt);
     let v = evaluate(&rows, spec, &Stage::EXACT, None)?;
     Some((pt, v))
-}
-
-/// The selection's key: identifiable first, then the exact criterion; unidentifiable
-/// gyro-free selections are ranked by the regularised criterion, so that exchanges lead
-/// towards identifiable ones.
-fn selection_key(prep: &Prepared, pool: &Pool, fixed: &[Row], sel: &[usize]) -> (u8, f64) {
-    let rows = pool.rows(fixed, sel);
-    if has_duplicate(&rows) {
-        return (3, 0.0);
-    }
-    if let Some(v) = evaluate(&rows, &prep.spec, &Stage::EXACT, None) {
-        return (0, v);
-    }
-    if prep.mode == Mode::GyroFree {
-        let stage = Stage {
-            nuisance: Nuisance::Regularized(1e3),
-            ..Stage::EXACT
-        };
-        if let Some(v) = evaluate(&rows, &prep.spec, &stage, None) {
-            return (1, v);
-        }
-    }
-    (2, 0.0)
-}
-
-fn better(a: (u8, f64), b: (u8, f64)) -> bool {
-    a.0 < b.0 || (a.0 == b.0 && a.1 < b.1 * (1.0 - 1e-12))
-}
-
-/// Fedorov's exchange from a random selection: for each selected unit in turn, the best
-/// swap with an unselected one, until a full pass changes nothing.
-fn fedorov(
-    prep: &Prepared,
-    pool: &Pool,
-    index: usize,
-    base_seed: u64,
-    control: &Control<'_>,
-) -> Option<(Vec<usize>, f64)> {
-    let fixed = fixed_rows(prep);
-    let mut rng = SplitMix64::for_start(base_seed, index as u64);
-    let n = pool.units.len();
-    // a random selection: a partial Fisher–Yates shuffle
-    let mut all: Vec<usize> = (0..n).collect();
-    for i in 0..pool.count {
-        let j = i + rng.below(n - i);
-        all.swap(i, j);
-    }
-    let mut sel: Vec<usize> = all[..pool.count].to_vec();
-    let mut current = selection_key(prep, pool, &fixed, &sel);
-    loop {
-        let mut changed = false;
-        for slot in 0..pool.count {
-            let mut best: Option<((u8, f64), usize)> = None;
-            for j in 0..n {
-                if sel.contains(&j) {
-                    continue;
-                }
-                let mut trial = sel.clone();
-                trial[slot] = j;
-                control.count();
-                let key = selection_key(prep, pool, &fixed, &trial);
-                if better(key, best.map_or(current, |b| b.0)) {
-                    best = Some((key, j));
-                }
-            }
-            if let Some((key, j)) = best {
-                sel[slot] = j;
-                current = key;
-                changed = true;
-            }
-            if control.should_stop() {
-                break;
-            }
-        }
-        if !changed || control.should_stop() {
-            break;
-        }
-    }
-    (current.0 == 0).then_some((sel, current.1))
-}
-
-fn fixed_rows(prep: &Prepared) -> Vec<Row> {
-    let noise = crate::design::AccelNoise::Default(prep.noise);
-    let stds = noise.stds(&prep.fixed[..]).unwrap_or_default();
-    prep.fixed
-        .iter()
-        .zip(stds)
-        .map(|(s, std)| prep.row_of(s, std))
-        .collect()
-}
-
-/// The body-frame sensors of a solution: fixed first, then the added ones. Added sensors
-/// that coincide with another sensor (which a layout rejects; it happens when two of them
-/// reach the same corner with the same axis) are moved towards the centre by a few parts
-/// per million of R, which changes the criterion by as little.
-fn sensors_of(prep: &Prepared, found: &Found) -> Result<Vec<Accelerometer>, PlacementError> {
-    let mut out = prep.fixed.clone();
-    match (&found.solution, &prep.search) {
-        (Solution::Point(pt), Search::Continuous(space)) => {
-            let rows = space.rows(pt);
-            let nf = space.fixed.len();
-            let mut placed: Vec<Row> = rows[..nf].to_vec();
-            for r in &rows[nf..] {
-                let mut r = *r;
-                let mut shrink = 1.0;
-                while placed.iter().any(|q| same_sensor(q, &r)) {
-                    shrink -= 2e-6;
-                    r.p.x *= shrink;
-                    r.p.y *= shrink;
-                    if !matches!(space.map, super::envelope::PositionMap::Planes { .. }) {
-                        r.p.z *= shrink;
-                    }
-                }
-                placed.push(r);
-                out.push(Accelerometer::new(
-                    prep.body_position(&r.p),
-                    prep.body_axis(&r.u),
-                )?);
-            }
-        }
-        (Solution::Selection(sel), Search::Discrete(pool)) => {
-            for &u in sel {
-                out.extend(pool.sensors[u].iter().cloned());
-            }
-        }
-        _ => unreachable!("a solution of its own search"),
-    }
-    Ok(out)
-}
-
-fn seeds(prep: &Prepared, random: usize, presets_on: bool) -> Vec<Seed> {
-    let mut out = Vec::new();
-    if let (true, Search::Continuous(space)) = (presets_on, &prep.search) {
-        for &p in presets(prep.mode) {
-            let mut rng = SplitMix64::new(0);
-            if preset_point(space, p, &mut rng).is_some() {
-                out.push(Seed::Preset(p));
-            }
-        }
-    }
-    out.extend((0..random).map(Seed::Random));
-    out
-}
-
-/// The search of [`PlacementProblem::run_with`]: every start in turn, the best ones refined,
-/// and the first of them (best first) that the library's own designs accept.
-pub(crate) fn run(
-    prep: &Prepared,
-    problem: &PlacementProblem,
-    mut options: RunOptions<'_>,
-) -> Result<PlacementResult, PlacementError> {
-    let t0 = Instant::now();
-    let control = Control::new(options.max_time.map(|d| t0 + d), options.cancel);
-    let seeds = seeds(prep, problem.starts, problem.preset_starts);
-    let mut found: Vec<Found> = Vec::new();
-    let mut starts_run = 0;
-    let report = |starts_done: usize, best: Option<f64>| Progress {
-        starts_done,
-        starts_total: seeds.len(),
-        best_criterion: best.map(|v| reported(&prep.criterion, v * prep.scale())),
-        best_ratio: best.map(|v| v / prep.bounds.criterion),
-        elapsed: t0.elapsed(),
-    };
-    for &seed in &seeds {
-        if control.should_stop() {
-            break;
-        }
-        starts_run += 1;
-        found.extend(start_one(prep, seed, problem.seed, &control));
-        if let Some(cb) = options.progress.as_mut() {
-            let best = found.iter().map(|f| f.value).fold(f64::INFINITY, f64::min);
-            cb(&report(starts_run, best.is_finite().then_some(best)));
-        }
-    }
-    let feasible = found.len();
-    found.sort_by(|a, b| a.value.total_cmp(&b.value));
-    if let Search::Continuous(space) = &prep.search {
-        let refined = refine_best(prep, space, &mut found, problem.seed, &control);
-        if let (true, Some(cb)) = (refined, options.progress.as_mut()) {
-            cb(&report(starts_run, found.first().map(|f| f.value)));
-        }
-    }
-    let stop = control.stop().unwrap_or(Stop::Completed);
-    for f in &found {
-        let sensors = sensors_of(prep, f)?;
-        let Ok(layout) = Layout::new(sensors) else {
-            continue;
-        };
-        let Ok(truth) = prep.truth(layout.sensors()) else {
-            continue;
-        };
-        let budget = ErrorBudget::new(&truth.design, &prep.budget)?;
-        let (fused_design, fused) = truth.fused.unzip();
-        return Ok(PlacementResult {
-            layout,
-            design: truth.design,
-            budget,
-            fused_design,
-            fused,
-            evaluation: truth.evaluation,
-            start: f.start,
-            stats: RunStats {
-                starts_run,
-                starts_feasible: feasible,
-                evaluations: control.evaluations(),
-                elapsed: t0.elapsed(),
-                stop,
-            },
-        });
-    }
-    Err(PlacementError::NoFeasibleLayout {
-        starts: starts_run,
-        stop,
-    })
-}
-
-/// One start: the optimiser of the search space from `seed`, and what it found.
-fn start_one(prep: &Prepared, seed: Seed, problem_seed: u64, control: &Control) -> Option<Found> {
-    let (solution, value) = match &prep.search {
-        Search::Continuous(space) => continuous(prep, space, seed, problem_seed, control)
-            .map(|(pt, v)| (Solution::Point(pt), v)),
-        Search::Discrete(pool) => {
-            let Seed::Random(i) = seed else {
-                unreachable!("candidate searches start at random")
-            };
-            fedorov(prep, pool, i, problem_seed, control).map(|(s, v)| (Solution::Selection(s), v))
-        }
-    }?;
-    let start = match seed {
-        Seed::Random(index) => Start::Random { index },
-        Seed::Preset(preset) => Start::Preset {
-            preset,
-            extra: match &prep.search {
-                Search::Continuous(space) => preset_extra(space, preset),
-                Search::Discrete(_) => 0,
-            },
-        },
-    };
-    Some(Found {
-        solution,
-        value,
-        start,
-    })
-}
-
-/// Refine the best results (sorted, best first) by continuous exchange, and sort them again;
-/// `true` when any was refined (the search was not stopped first).
-fn refine_best(
-    prep: &Prepared,
-    space: &Space,
-    found: &mut [Found],
-    problem_seed: u64,
-    control: &Control,
-) -> bool {
-    let mut refined = false;
-    for (i, f) in found.iter_mut().take(REFINED).enumerate() {
-        if control.should_stop() {
-            break;
-        }
-        refined = true;
-        if let Solution::Point(pt) = &mut f.solution
-            && let Some(v) = refine(prep, space, pt, i as u64, problem_seed, control)
-            && v < f.value
-        {
-            f.value = v;
-        }
-    }
-    found.sort_by(|a, b| a.value.total_cmp(&b.value));
-    refined
 }
