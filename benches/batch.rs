@@ -1,5 +1,5 @@
-//! Batch ω̇ over 10⁶ samples against the stream floor, measured in the same run (issue 11,
-//! target 1: a batch at ≥ 0.9× the floor).
+//! Batch ω̇ over 10⁶ samples against the stream floor, measured in the same run (the
+//! target: a batch at ≥ 0.9× the floor, `docs/performance.md`).
 //!
 //! Groups `batch_{f64|f32}_N{6|12}_{gyro_free|gyro_aided}`, each over one seeded buffer of
 //! 10⁶ samples (readings ±50 m/s², rates ±10 rad/s) held in both layouts:
@@ -16,8 +16,8 @@
 //! * `batch_rows`: `FixedEstimator::angular_acceleration_batch`; `heap_batch_rows`:
 //!   `Estimator::angular_acceleration_batch`; `estimate_rows` (gyro-aided):
 //!   `FixedEstimator::estimate_batch` (ω̇ and f).
-//! * `per_sample_structs`: what `Estimator::estimate_batch` was before issue 11, a loop of
-//!   `Estimator::estimate` into one `Estimate` (with an `Option` force) per sample;
+//! * `per_sample_structs`: the per-sample API in a loop, `Estimator::estimate` into one
+//!   `Estimate` (with an `Option` force) per sample;
 //!   `fixed_per_sample`: a loop of `FixedEstimator::angular_acceleration` into
 //!   `[Vector3<T>]`.
 //!
@@ -33,9 +33,10 @@
 
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
-use leverarm::Mode;
 use leverarm::array::{Accelerometer, Layout, config1};
-use leverarm::solve::{AccelNoise, Design, Estimate, Estimator, FixedEstimator};
+use leverarm::design::{AccelNoise, Design};
+use leverarm::solve::{DynEstimator, Mode};
+use leverarm::solve::{Estimate, FixedEstimator};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -72,7 +73,7 @@ fn layout(n: usize, mode: Mode) -> Layout {
     Layout::new(sensors).expect("continuous draws never coincide")
 }
 
-fn estimator(n: usize, mode: Mode) -> Estimator<f64> {
+fn estimator(n: usize, mode: Mode) -> DynEstimator<f64> {
     Design::new(&layout(n, mode), &NOISE, mode, &Default::default())
         .expect("identifiable")
         .into_estimator()
@@ -244,10 +245,10 @@ fn fixed_per_sample<T: RealField + Copy, const N: usize>(
     }
 }
 
-/// The pre-issue-11 `Estimator::estimate_batch`: one `Estimate` per sample.
+/// The per-sample API in a loop: one `Estimate` per sample.
 #[inline(never)]
 fn per_sample_structs<T: RealField + Copy>(
-    est: &Estimator<T>,
+    est: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
     out: &mut [Estimate<T>],
@@ -268,7 +269,7 @@ fn type_name<T: 'static>() -> &'static str {
 
 fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
     g: &mut BenchmarkGroup<'_, WallTime>,
-    heap: &Estimator<T>,
+    heap: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
 ) {
@@ -356,7 +357,7 @@ fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
 
 fn bench_columns<T: RealField + Copy + 'static, const N: usize>(
     g: &mut BenchmarkGroup<'_, WallTime>,
-    heap: &Estimator<T>,
+    heap: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
 ) {

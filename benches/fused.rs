@@ -1,4 +1,4 @@
-//! Per-sample cost of fused maximum-likelihood estimation (issue 9; `docs/fused.md`).
+//! Per-sample cost of fused maximum-likelihood estimation (`docs/fused.md`).
 //!
 //! * `fused_per_sample/{form}/{f64|f32}/N={12,24}`: one fused solve (ω, ω̇, f from the array
 //!   and one gyro triad), looped over 1024 pre-drawn noisy samples (throughput = samples, so
@@ -15,10 +15,8 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::{Accelerometer, Layout, tetrahedron};
-use leverarm::solve::{
-    AccelNoise, FixedFusedEstimator, FusedDesign, FusedEstimator, FusedOptions, FusedSolver,
-    GyroTriad,
-};
+use leverarm::design::{AccelNoise, FusedDesign, FusedOptions, GyroTriad};
+use leverarm::solve::{DynFusedEstimator, FixedFusedEstimator};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -81,9 +79,9 @@ fn type_name<T: 'static>() -> &'static str {
 /// The estimators of one layout in one scalar type: fused with the gyro, gyro-free, and the
 /// gyro-aided baseline.
 struct Estimators<T: RealField + Copy> {
-    fused: FusedEstimator<T>,
-    free: FusedEstimator<T>,
-    aided: leverarm::solve::Estimator<T>,
+    fused: DynFusedEstimator<T>,
+    free: DynFusedEstimator<T>,
+    aided: leverarm::solve::DynEstimator<T>,
 }
 
 /// One layout's samples in one scalar type: readings (row-major), gyro readings, true rates.

@@ -1,4 +1,4 @@
-//! Run-time and design-time costs of the angular-acceleration estimators (issue 2, §6).
+//! Run-time and design-time costs of the angular-acceleration estimators.
 //!
 //! * `estimate_per_sample/{mode}/{f64|f32}/N={6,12,96}`: `Estimator::estimate` on one sample,
 //!   looped over 1024 pre-drawn samples (throughput = samples, so criterion's time per
@@ -8,16 +8,17 @@
 //!   on random generic layouts (N = 6 gyro-free is configuration 1: a generic 6-sensor layout
 //!   is gyro-aided only), beside `design/thin_qr_Nx12/N={1000,10000}`, the same-run baseline:
 //!   one faer Householder QR (R only) of a seeded N × 12 matrix, the least a gyro-free design
-//!   of N sensors computes (issue 11, target 2: N = 1000 in ≤ 1 ms); `…_weighted/N=1000` are
+//!   of N sensors computes (the target: N = 1000 in ≤ 1 ms, `docs/performance.md`); `…_weighted/N=1000` are
 //!   the same designs with per-sensor σ spread over three decades.
 //!
 //! Inputs are seeded (ChaCha8, fixed seeds): positions 0.02–0.5 m, random unit axes, noise
 //! std 1e-3 m/s², readings ±50 m/s², rates ±10 rad/s.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use leverarm::Mode;
 use leverarm::array::{Accelerometer, Layout, config1};
-use leverarm::solve::{AccelNoise, Design, Estimator};
+use leverarm::design::{AccelNoise, Design};
+use leverarm::solve::DynEstimator;
+use leverarm::solve::Mode;
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -57,7 +58,7 @@ fn layout_for(n: usize, mode: Mode) -> Layout {
     }
 }
 
-fn estimator(n: usize, mode: Mode) -> Estimator<f64> {
+fn estimator(n: usize, mode: Mode) -> DynEstimator<f64> {
     Design::new(&layout_for(n, mode), &NOISE, mode, &Default::default())
         .expect("identifiable")
         .into_estimator()
@@ -85,7 +86,7 @@ fn type_name<T: 'static>() -> &'static str {
 
 fn bench_per_sample_for<T: RealField + Copy + 'static>(
     c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    est: &Estimator<T>,
+    est: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
 ) {

@@ -1,4 +1,4 @@
-//! Regression tests of the design's numerics (issue 7, §3): the estimator must not depend on
+//! The design's numerics: the estimator must not depend on
 //! a common scale of the noise stds or of the positions, must be the BLUE when the stds are
 //! spread over many decades, `Design::analyse` and `Design::new` must agree at the edge of
 //! the rank tolerance, and sensing axes of any length must normalise.
@@ -10,16 +10,17 @@
 //!
 //! Tolerances are `ROUNDING · ε · (κ + N)` with κ the reported condition number (of the
 //! equilibrated geometry) and `ROUNDING` = 64; the worst ratio observed is below 1 (errors of
-//! a few ε). Before the fixes of issue 7 the errors were of order one.
+//! a few ε); a real defect gives errors of order one.
 
 mod common;
 
-use common::{EPS, Genericity, dd, draw, generic_layout, hcat};
-use leverarm::Mode;
+use common::{EPS, Genericity, dd, dmatrix, draw, generic_layout, hcat};
 use leverarm::array::{AccelArray, Accelerometer, Layout, config1, config2, tetrahedron};
 use leverarm::budget::{self, BudgetInputs, ErrorBudget};
+use leverarm::design::{AccelNoise, Design, DesignOptions};
 use leverarm::model::Regressor;
-use leverarm::solve::{AccelNoise, Config1ClosedForm, Design, DesignOptions};
+use leverarm::solve::Config1ClosedForm;
+use leverarm::solve::Mode;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -92,7 +93,7 @@ fn a_common_scale_of_every_sigma_changes_neither_gains_nor_estimate() {
         for layout in layouts(mode) {
             let stds = unequal_stds(layout.len());
             let base = design(&layout, &stds, mode);
-            let k = base.estimator().wdot_gain();
+            let k = dmatrix(&base.estimator().wdot_gain());
             let a = leverarm::model::readings(&layout, &f, &w, &wd);
             let e = base.estimator().estimate(&a, &w);
             let tol = tolerance(&base);
@@ -100,7 +101,7 @@ fn a_common_scale_of_every_sigma_changes_neither_gains_nor_estimate() {
                 let scaled: Vec<f64> = stds.iter().map(|x| x * s).collect();
                 let d = design(&layout, &scaled, mode);
                 let what = format!("{mode}, N = {}, σ × {s:e}", layout.len());
-                let gain = rel(&d.estimator().wdot_gain(), &k);
+                let gain = rel(&dmatrix(&d.estimator().wdot_gain()), &k);
                 assert!(gain <= tol, "{what}: gains differ by {gain:e} > {tol:e}");
                 let es = d.estimator().estimate(&a, &w);
                 let err = (es.angular_acceleration - e.angular_acceleration).norm() / wd.norm();
@@ -145,7 +146,7 @@ fn positions_of_any_size_design_the_same_estimator() {
         for layout in layouts(mode) {
             let stds = unequal_stds(layout.len());
             let base = design(&layout, &stds, mode);
-            let k = base.estimator().wdot_gain();
+            let k = dmatrix(&base.estimator().wdot_gain());
             let tol = tolerance(&base);
             for s in [1e200, 1e-200, 1e150, 1e-150] {
                 // at 1e-200 m every pair of same-axis sensors is within SAME_POSITION_TOL
@@ -155,7 +156,7 @@ fn positions_of_any_size_design_the_same_estimator() {
                 };
                 let d = design(&sl, &stds, mode);
                 let what = format!("{mode}, N = {}, l × {s:e}", layout.len());
-                let gain = rel(&(d.estimator().wdot_gain() * s), &k);
+                let gain = rel(&(dmatrix(&d.estimator().wdot_gain()) * s), &k);
                 assert!(gain <= tol, "{what}: K·s differs by {gain:e}");
                 let kappa = d.observability().condition_number;
                 assert!((kappa / base.observability().condition_number - 1.0).abs() <= tol);
@@ -191,7 +192,10 @@ fn check_blue(d: &Design, k_ref: &DMatrix<f64>, cov_ref: &Matrix3<f64>, what: &s
     let stds = d.noise_std();
     let tol = tolerance(d);
     let sig = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(stds));
-    let g = rel(&(d.estimator().wdot_gain() * &sig), &(k_ref * &sig));
+    let g = rel(
+        &(dmatrix(&d.estimator().wdot_gain()) * &sig),
+        &(k_ref * &sig),
+    );
     assert!(
         g <= tol,
         "{what}: whitened gain off the BLUE by {g:e} (tol {tol:e})"
@@ -241,7 +245,7 @@ fn far_noisier_sensors_in_the_paper_configurations_keep_the_blue() {
     ];
     for (layout, mode) in cases {
         let equal = design(&layout, &[1e-3; 6], mode);
-        let k_ref = equal.estimator().wdot_gain();
+        let k_ref = dmatrix(&equal.estimator().wdot_gain());
         for noisy in [vec![0], vec![0, 3], vec![2, 5]] {
             for factor in [1e3, 1e6, 1e9] {
                 let mut stds = vec![1e-3; 6];
@@ -257,7 +261,10 @@ fn far_noisier_sensors_in_the_paper_configurations_keep_the_blue() {
                 };
                 check_blue(&d, &k_ref, &cov_ref, &what);
                 let tol = tolerance(&d);
-                assert!(rel(&d.estimator().wdot_gain(), &k_ref) <= tol, "{what}: K");
+                assert!(
+                    rel(&dmatrix(&d.estimator().wdot_gain()), &k_ref) <= tol,
+                    "{what}: K"
+                );
                 let (f, w, wd) = motion();
                 let a = leverarm::model::readings(&layout, &f, &w, &wd);
                 let e = d.estimator().angular_acceleration(&a, &w);
@@ -272,7 +279,7 @@ fn far_noisier_sensors_in_the_paper_configurations_keep_the_blue() {
                         let mut a = [0.0; 6];
                         a[j] = 1.0;
                         let c = closed.angular_acceleration(&a);
-                        let k = d.estimator().wdot_gain();
+                        let k = dmatrix(&d.estimator().wdot_gain());
                         let g = Vector3::new(k[(0, j)], k[(1, j)], k[(2, j)]);
                         assert!((g - c).norm() <= tol * c.norm().max(1.0));
                     }
@@ -296,9 +303,9 @@ fn joint_edge_layout(h: f64) -> Layout {
     Layout::new(sensors).unwrap()
 }
 
-/// Before issue 7, `analyse` called 41 of these 400 layouts identifiable gyro-aided (ω̇ and
-/// f each observable) while `new` refused them with "only 3 of 3 directions are observable"
-/// (the joint `[F T]` below rank 6).
+/// Near the rank tolerance ω̇ and f can each be observable while the joint `[F T]` is below
+/// rank 6: `analyse` and `new` must give the same answer for every one of these 400 layouts
+/// (identifiability includes the joint rank).
 #[test]
 fn analyse_and_new_agree_at_the_rank_tolerance() {
     let noise = AccelNoise::Default(1e-3);

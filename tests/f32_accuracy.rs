@@ -33,6 +33,7 @@ use leverarm::centripetal::{
     BuildCentripetal, FrequencyThresholdConfig, MechanicalConfig, MechanicalLowPassConfig,
 };
 use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
+use leverarm::design::AccelNoise;
 use leverarm::filter::LowPassSpec;
 use leverarm::model::centripetal_vector;
 use leverarm::prelude::*;
@@ -40,7 +41,7 @@ use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, SimRun, Simulation,
     TriadModel, Trial,
 };
-use leverarm::solve::{AccelNoise, Estimator, Mode};
+use leverarm::solve::{DynEstimator, Mode};
 use leverarm::stream::Stream;
 use leverarm::tangential::{ArraySolved, DifferentiatedConfig};
 use nalgebra::Vector3;
@@ -126,7 +127,7 @@ where
 }
 
 /// `M_k` of the array source (module docs).
-fn array_magnitude<'a>(run: &'a SimRun, est: &'a Estimator<f64>) -> impl Fn(usize) -> f64 + 'a {
+fn array_magnitude<'a>(run: &'a SimRun, est: &'a DynEstimator<f64>) -> impl Fn(usize) -> f64 + 'a {
     let k = est.wdot_gain();
     let norms: Vec<f64> = (0..k.ncols()).map(|i| k.column(i).norm()).collect();
     let kc = est.wdot_centripetal_gain().norm();
@@ -181,7 +182,7 @@ fn f32_stays_within_its_rounding_bound_over_the_paper_scenarios() {
     ] {
         let n = layout.len();
         let c = (n + 16) as f64;
-        let est = leverarm::solve::Design::new(
+        let est = leverarm::design::Design::new(
             &layout,
             &AccelNoise::default(),
             mode,

@@ -6,10 +6,11 @@ use crate::error::CliError;
 use crate::layouts::LayoutSource;
 use crate::options::{ACCEL_STD, GYRO_RANGE, GYRO_STD};
 use leverarm::array::Layout;
-use leverarm::solve::{
+use leverarm::design::{
     AccelNoise, Design, DesignOptions, FusedDesign, FusedOptions, GyroTriad, Observability,
 };
-use leverarm::{Mode, SolveError};
+use leverarm::error::SolveError;
+use leverarm::solve::Mode;
 
 /// The estimator mode as a command-line value (`gyro-free`, `gyro-aided`, `fused`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
@@ -58,7 +59,7 @@ impl GyroArgs {
     /// Refuse gyro options in a mode that does not use them (`mode` is not fused).
     ///
     /// # Errors
-    /// [`CliError::Option`] naming the first such option.
+    /// [`CliError::option`] naming the first such option.
     pub fn check_unused(&self, mode: ModeArg) -> Result<(), CliError> {
         if mode == ModeArg::Fused {
             return Ok(());
@@ -77,7 +78,7 @@ impl GyroArgs {
     /// none with `--without-gyro`.
     ///
     /// # Errors
-    /// [`CliError::Option`] when neither `--gyro-noise` nor `--without-gyro` is given.
+    /// [`CliError::option`] when neither `--gyro-noise` nor `--without-gyro` is given.
     pub fn triads(&self) -> Result<Vec<GyroTriad>, CliError> {
         if self.without_gyro {
             return Ok(Vec::new());

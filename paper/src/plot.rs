@@ -187,14 +187,14 @@ pub const GREY: RGBColor = RGBColor(120, 120, 120);
 /// Draw `panels` on a `grid` (rows, columns) under `title` in an SVG of `size` pixels.
 ///
 /// # Errors
-/// [`PaperError::Compute`] if plotters fails (it does not for finite data).
+/// [`PaperError::compute`] if plotters fails (it does not for finite data).
 pub fn render(
     title: &str,
     size: (u32, u32),
     grid: (usize, usize),
     panels: &[Panel],
 ) -> Result<String, PaperError> {
-    let fail = |e: String| PaperError::Compute(format!("cannot draw `{title}`: {e}"));
+    let fail = |e: String| PaperError::compute(format!("cannot draw `{title}`: {e}"));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
@@ -301,6 +301,10 @@ fn tick(v: &f64) -> String {
     }
 }
 
+/// One panel drawn into `area`: the chart, its mesh, every series with its legend entry,
+/// the legend. Longer than the rest, and kept whole: the chart's type (a `ChartContext` over
+/// the two coordinate types) would make each piece a function with the same five generic
+/// bounds, for no gain in reading.
 fn draw_in<DB, X, Y>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,

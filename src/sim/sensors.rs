@@ -190,7 +190,7 @@ impl GyroErrorModel {
     /// `σ = N √(f_s / 2)`. Give it to [`GyroErrorModel::with_noise_std`].
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming `gyro.noise_density` (negative or not finite)
+    /// [`SimError::Parameter`] naming `gyro.noise_density` (negative or not finite)
     /// or `rate_hz` (not positive or not finite).
     pub fn noise_std_from_density(density: f64, rate_hz: f64) -> Result<f64, SimError> {
         let n = check_non_negative("gyro.noise_density", density)?;
@@ -369,7 +369,7 @@ impl SensorModel {
 
     /// The constant errors of `trial`: biases and scale factors of every sensor and the
     /// gyro's total constant error. Each group comes from its own random sub-stream (see
-    /// [`crate::sim::montecarlo`]) and always draws the same count of standard normals
+    /// [`crate::sim::MonteCarlo`]) and always draws the same count of standard normals
     /// whatever the stds, so e.g. array sensor `i` gets the same standard-normal draw for its
     /// bias under any layout of at least `i + 1` sensors (common random numbers).
     pub fn draw_errors(&self, trial: &Trial) -> SensorErrors {

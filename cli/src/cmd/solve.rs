@@ -18,7 +18,7 @@
 //! not observable (no gyro channel in range and the array unable to resolve it). `sign` says
 //! what fixed the sign of ω, which the array alone cannot: `gyro`, `saturated-gyro`,
 //! `previous` or `unresolved` (the estimate may be −ω). Numbers are written in shortest
-//! round-trip form ([`crate::num::Num`]) through [`CsvOut`].
+//! round-trip form ([`leverarm_tools::Num`]) through [`CsvOut`].
 //!
 //! The estimator is designed once; every row is then parsed into reused buffers and applied
 //! with [`leverarm::solve::Estimator::estimate`] or, fused, the
@@ -33,9 +33,9 @@ use crate::csv_in::CsvReader;
 use crate::design::{DesignArgs, GyroArgs, ModeArg, fused_design, reading_columns};
 use crate::layouts::LayoutArgs;
 use crate::output::{CsvOut, Input, Output};
-use leverarm::Mode;
 use leverarm::prelude::Process;
-use leverarm::solve::{Estimator, FusedEstimator, FusedInput, FusedState, SignSource};
+use leverarm::solve::{DynEstimator, DynFusedEstimator, Mode};
+use leverarm::solve::{FusedInput, FusedState, SignSource};
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -125,7 +125,7 @@ fn reading_and_time_columns<R: std::io::Read>(
     Ok((accel, time))
 }
 
-fn run_linear(args: &Args, estimator: &Estimator<f64>) -> Result<(), CliError> {
+fn run_linear(args: &Args, estimator: &DynEstimator<f64>) -> Result<(), CliError> {
     let mode = estimator.mode();
 
     let mut csv = CsvReader::open(&args.input)?;
@@ -191,7 +191,7 @@ fn sign_word(s: SignSource) -> &'static str {
     }
 }
 
-fn run_fused(args: &Args, estimator: &FusedEstimator<f64>) -> Result<(), CliError> {
+fn run_fused(args: &Args, estimator: &DynFusedEstimator<f64>) -> Result<(), CliError> {
     let mut csv = CsvReader::open(&args.input)?;
     let (accel, time) = reading_and_time_columns(&csv, estimator.sensors())?;
     let gyro = match estimator.gyros() {
