@@ -243,6 +243,44 @@ impl ShapeError {
     }
 }
 
+/// A run-time correction ([`crate::correction`]) could not be built from the numbers given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CorrectionError {
+    /// The lists are empty, differ in length, or do not have the fixed count.
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+    /// One accelerometer's scale or bias is not usable.
+    #[error("sensor {}: {error}", SensorName(*index))]
+    Sensor {
+        /// 0-based index of the sensor at fault.
+        index: usize,
+        /// What is wrong with it.
+        #[source]
+        error: ParameterError,
+    },
+    /// One gyro triad's gain, bias, weight or range is not usable.
+    #[error("gyro g{}: {error}", index + 1)]
+    Gyro {
+        /// 0-based index of the triad at fault.
+        index: usize,
+        /// What is wrong with it.
+        #[source]
+        error: ParameterError,
+    },
+    /// Some gyro triads give their `noise_std` and this one does not, so the triads cannot be
+    /// weighted against each other.
+    #[error("gyro g{}: no noise_std, while other gyros give theirs (give all or none)", index + 1)]
+    GyroNoiseMissing {
+        /// 0-based index of the triad at fault.
+        index: usize,
+    },
+    /// The gyro gains together do not determine the body rate (their information is
+    /// singular).
+    #[error("the gyro gains together do not determine the body rate (singular information)")]
+    Unobservable,
+}
+
 /// A layout of accelerometers could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

@@ -161,7 +161,9 @@ pub mod sim;
 #[cfg(feature = "design")]
 pub use design_time::{budget, calibration, design, placement, rectification};
 pub use physics::{array, kinematics, model, motion};
-pub use run_time::{centripetal, compensate, filter, process, solve, stream, tangential};
+pub use run_time::{
+    centripetal, compensate, correction, filter, process, solve, stream, tangential,
+};
 
 pub mod error;
 mod math;

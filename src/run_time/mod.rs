@@ -3,6 +3,7 @@
 
 pub mod centripetal;
 pub mod compensate;
+pub mod correction;
 pub mod filter;
 pub mod process;
 pub mod solve;

@@ -17,7 +17,7 @@ use nalgebra::{Const, Dim};
 /// Sealed: these two are all there is.
 pub trait Count: Dim + sealed::Storage {
     /// One `X` per input as the per-sample methods take them: `[X; N]` or `[X]`.
-    type Slice<X>: ?Sized + AsRef<[X]>;
+    type Slice<X>: ?Sized + AsRef<[X]> + AsMut<[X]>;
 
     /// `s` as a [`Count::Slice`], or `None` when its length is not the count.
     fn slice<X>(s: &[X]) -> Option<&Self::Slice<X>>;
