@@ -11,7 +11,8 @@
 
 use leverarm::array::{Accelerometer, GyroTriad, Layout};
 use leverarm::calibration::{
-    Calibration, CalibrationError, CalibrationLog, CalibrationOptions, RestIntervals, calibrate,
+    Calibration, CalibrationError, CalibrationLog, CalibrationOptions, RestIntervals, assess,
+    calibrate,
 };
 use leverarm::sim::Trial;
 use leverarm::sim::calibration::{ArrayErrors, ArrayTruth, CalibrationSession};
@@ -396,4 +397,56 @@ fn the_caller_can_stop_it() {
     })
     .unwrap_err();
     assert_eq!(e, CalibrationError::Stopped);
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn a_calibration_holds_on_a_log_it_was_not_fitted_to() {
+    let nominal = board(true);
+    let truth = ArrayTruth::perturbed(&nominal, &ArrayErrors::default(), Trial::new(3, 0)).unwrap();
+    let session = CalibrationSession::default();
+    let fitted = session
+        .simulate(&nominal, &truth, Trial::new(3, 0))
+        .unwrap();
+    let options = CalibrationOptions::default();
+    let cal = calibrate(&nominal, &fitted, &options, &mut |_| true).unwrap();
+    // on its own log, the calibrated layout's assessment is the report's "after" (the same
+    // parameters, rounded through the layout, and noise weights re-estimated from them)
+    let same = assess(&cal.layout, &fitted, &options).unwrap();
+    let close = |a: &[f64], b: &[f64], tol: f64| {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol * y.abs())
+    };
+    let r = &cal.report.residuals;
+    assert!(
+        close(&same.rest_rms, &r.rest_after, 0.1),
+        "{:?} {:?}",
+        same.rest_rms,
+        r.rest_after
+    );
+    assert!(
+        close(&same.motion_rms, &r.motion_after, 0.1),
+        "{:?} {:?}",
+        same.motion_rms,
+        r.motion_after
+    );
+    assert!(close(&same.closure, &cal.report.closure.after, 0.05));
+
+    // another log of the same array: new noise, new motion
+    let other = session
+        .simulate(&nominal, &truth, Trial::new(4, 0))
+        .unwrap();
+    let before = assess(&nominal, &other, &options).unwrap();
+    let after = assess(&cal.layout, &other, &options).unwrap();
+    let floor = median(&after.accel_noise_at_rest);
+    let (rest_before, rest_after) = (median(&before.rest_rms), median(&after.rest_rms));
+    assert!(rest_before > 3.0 * floor, "{rest_before} vs noise {floor}");
+    assert!(rest_after < 1.15 * floor, "{rest_after} vs noise {floor}");
+    assert!(median(&after.motion_rms) < 0.5 * median(&before.motion_rms));
+    assert!(median(&after.closure) < 0.5 * median(&before.closure));
+    assert_eq!(after.samples.total, other.len());
 }

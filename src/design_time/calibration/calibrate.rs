@@ -61,7 +61,7 @@ impl Default for CalibrationOptions {
 }
 
 impl CalibrationOptions {
-    fn validate(&self) -> Result<(), ParameterError> {
+    pub(super) fn validate(&self) -> Result<(), ParameterError> {
         Requirement::Positive.check("gravity", self.gravity)?;
         Requirement::Positive.check("max_transition", self.max_transition)?;
         self.tolerances.validate()
@@ -69,7 +69,7 @@ impl CalibrationOptions {
 }
 
 /// Build the problem: rest windows, moving samples, noise at rest.
-fn problem<'a>(
+pub(super) fn problem<'a>(
     layout: &Layout,
     log: &'a CalibrationLog,
     options: &CalibrationOptions,
@@ -295,7 +295,7 @@ fn noise_report(pr: &Problem) -> Noise {
     }
 }
 
-fn count_clipped(pr: &Problem) -> usize {
+pub(super) fn count_clipped(pr: &Problem) -> usize {
     let mut n = 0;
     for s in 0..pr.log.len() {
         n += pr
@@ -374,7 +374,7 @@ fn assemble(
             bias_std: cov[(o + 3, o + 3)].max(0.0).sqrt(),
         };
         let mut a = Accelerometer::new(p.r[i], u)
-            .and_then(|a| a.with_noise_std(pr.sigma_rest[i]))
+            .and_then(|a| a.with_noise_std(pr.sigma_rest[i] / s))
             .and_then(|a| a.with_calibration(s, p.b[i]))
             .and_then(|a| a.with_uncertainty(uncertainty))
             .map_err(|e| invalid(format!("a{}: {e}", i + 1)))?;

@@ -31,6 +31,7 @@
 //! # Ok::<(), leverarm::calibration::CalibrationError>(())
 //! ```
 
+mod assess;
 mod calibrate;
 mod closure;
 mod covariance;
@@ -49,6 +50,7 @@ mod solver;
 mod subspace;
 mod sufficiency;
 
+pub use assess::{Assessment, assess};
 pub use calibrate::{CalibrationOptions, EXCITING_RATE, STANDARD_GRAVITY, calibrate};
 pub use error::CalibrationError;
 pub use log::CalibrationLog;
