@@ -26,6 +26,25 @@ impl fmt::Display for SensorName {
     }
 }
 
+/// A member of a layout, named as in its files and columns: accelerometer `a1` … or gyro
+/// triad `g1` ….
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LayoutMember {
+    /// Accelerometer, 0-based.
+    Accelerometer(usize),
+    /// Gyro triad, 0-based.
+    Gyro(usize),
+}
+
+impl fmt::Display for LayoutMember {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LayoutMember::Accelerometer(i) => write!(f, "sensor {}", SensorName(*i)),
+            LayoutMember::Gyro(j) => write!(f, "gyro g{}", j + 1),
+        }
+    }
+}
+
 /// What a parameter must satisfy (the middle of a [`ParameterError`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -310,8 +329,8 @@ pub enum LayoutError {
     /// all: they come together.
     #[error("{sensor}: {given} is given without {missing} (the σ of a calibration come together)")]
     Incomplete {
-        /// The sensor or triad, by its column name.
-        sensor: String,
+        /// The sensor or triad.
+        sensor: LayoutMember,
         /// A field that is given.
         given: &'static str,
         /// The field that is missing.

@@ -2,7 +2,7 @@
 //! never bypass [`Layout::new`].
 
 use super::{AccelUncertainty, Accelerometer, GyroTriad, GyroUncertainty, Layout};
-use crate::error::{LayoutError, ParameterError, SensorName};
+use crate::error::{LayoutError, LayoutMember, ParameterError};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -71,7 +71,7 @@ fn to_rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
 
 /// The σ fields of one sensor: all given, or none.
 fn complete<T: Copy>(
-    sensor: String,
+    sensor: LayoutMember,
     fields: &[(&'static str, Option<T>)],
 ) -> Result<Option<Vec<T>>, LayoutError> {
     let given = fields.iter().find(|f| f.1.is_some());
@@ -89,9 +89,8 @@ fn complete<T: Copy>(
 
 impl RawAccelerometer {
     fn sensor(self, index: usize) -> Result<Accelerometer, LayoutError> {
-        let name = format!("sensor {}", SensorName(index));
         let sigmas = complete(
-            name,
+            LayoutMember::Accelerometer(index),
             &[
                 ("position_std", self.position_std.map(|_| 0.0)),
                 ("axis_std", self.axis_std),
@@ -151,7 +150,7 @@ impl RawAccelerometer {
 impl RawGyro {
     fn triad(self, index: usize) -> Result<GyroTriad, LayoutError> {
         complete(
-            format!("gyro g{}", index + 1),
+            LayoutMember::Gyro(index),
             &[
                 ("gain_std", self.gain_std.map(|_| 0.0)),
                 ("bias_std", self.bias_std.map(|_| 0.0)),

@@ -273,9 +273,9 @@ impl<T: RealField + Copy, G: Count> GyroCombination<T, G> {
         let mut b = Vector3::zeros();
         let mut clipped = false;
         for (j, (t, g)) in triads.iter().zip(readings).enumerate() {
-            for k in 0..3 {
+            for (k, ((row, reading), bias)) in t.gain.iter().zip(g).zip(&t.bias).enumerate() {
                 if in_range(j, k) {
-                    b += Vector3::from(t.gain[k]) * ((g[k] - t.bias[k]) * t.weight);
+                    b += Vector3::from(*row) * ((*reading - *bias) * t.weight);
                 } else {
                     clipped = true;
                 }

@@ -93,10 +93,10 @@ fn stacked(
     let mut rows = Vec::new();
     let mut rhs = Vec::new();
     for (j, t) in triads.iter().enumerate() {
-        for k in 0..3 {
+        for (k, row) in t.gain.iter().enumerate() {
             if keep(j, k) {
                 let w = t.weight.sqrt();
-                rows.extend(t.gain[k].iter().map(|v| v * w));
+                rows.extend(row.iter().map(|v| v * w));
                 rhs.push((g[j][k] - t.bias[k]) * w);
             }
         }
