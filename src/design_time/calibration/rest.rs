@@ -405,10 +405,12 @@ mod tests {
         let log = log();
         let r = rest_intervals(&log, &RestIntervals::default()).unwrap();
         assert_eq!(r.intervals.len(), 2, "{:?}", r.intervals);
+        // the centred 0.5 s window sees the motion 25 samples early and late, and the
+        // 0.25 s margin trims 25 more at each end of a run
         let (a, b) = r.intervals[0];
-        assert!(a <= 30 && (470..500).contains(&b), "{a}..{b}");
+        assert!(a <= 30 && (445..=455).contains(&b), "{a}..{b}");
         let (a, b) = r.intervals[1];
-        assert!((600..640).contains(&a) && b >= 1070, "{a}..{b}");
+        assert!((645..=655).contains(&a) && b >= 1070, "{a}..{b}");
         let w = rest_windows(&log, &r, 1.0);
         assert!(w.iter().all(|w| w.count() <= 100 && w.count() >= 2));
         let covered: usize = w.iter().map(RestWindow::count).sum();
