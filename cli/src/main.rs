@@ -34,6 +34,7 @@
 //! Every error is printed as a single line `error: <message>` on stderr (bounded: echoed input
 //! is cut), and no output file is left behind.
 
+mod array_input;
 mod cmd;
 mod csv_in;
 mod design;
@@ -74,6 +75,9 @@ pub enum Command {
     Solve(cmd::solve::Args),
     /// Print the error budget of a layout as one JSON object.
     Budget(cmd::budget::Args),
+    /// Calibrate an array from its own log: positions, axes, scales, biases and gyro gains
+    /// with their Cramér–Rao σ; writes the calibrated layout (and a report).
+    Calibrate(cmd::calibrate::Args),
     /// Compensate the lever-arm effect of a triad sample by sample: the specific force at the
     /// reference point, ω̇, levelling and the centripetal mode, from a CSV of gyro and triad
     /// (and array) readings.
@@ -95,6 +99,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Layout(args) => cmd::layout::run(args),
         Command::Solve(args) => cmd::solve::run(args),
         Command::Budget(args) => cmd::budget::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Compensate(args) => cmd::compensate::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Place(args) => cmd::place::run(args),

@@ -28,6 +28,7 @@
 //! column and the output appears only when the whole input has been processed.
 
 use crate::CliError;
+use crate::array_input::{correct, corrections};
 use crate::csv_in::CsvReader;
 use crate::design::{DesignArgs, ModeArg, reading_columns};
 use crate::layouts::{LayoutArgs, LayoutSource};
@@ -39,6 +40,7 @@ use leverarm::centripetal::{
     MechanicalConfig, MechanicalLowPassConfig,
 };
 use leverarm::compensate::{CompensatorSample, LeverArmCompensator, SampleStatus};
+use leverarm::correction::DynAccelCorrection;
 use leverarm::error::ParameterError;
 use leverarm::error::SolveError;
 use leverarm::filter::LowPassSpec;
@@ -234,7 +236,8 @@ fn option(option: &'static str, e: impl std::fmt::Display) -> CliError {
 enum Source {
     None,
     Differentiate,
-    Array(Box<DynEstimator<f64>>),
+    /// The array's estimator, and the correction of its readings (a calibrated layout).
+    Array(Box<DynEstimator<f64>>, Option<DynAccelCorrection<f64>>),
 }
 
 impl Args {
@@ -402,7 +405,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         TangentialArg::Array => {
             let source = args.layout.source()?;
             let layout = crate::layouts::load_layout(&source)?;
-            Source::Array(Box::new(args.estimator(&layout, &source)?))
+            let estimator = args.estimator(&layout, &source)?;
+            Source::Array(Box::new(estimator), corrections(&layout))
         }
     };
     match args.centripetal {
@@ -458,11 +462,13 @@ fn with_source<C: BuildCentripetal<f64>>(
         LeverArmCompensator::new(stream, c, s).map_err(parameter_error)
     }
     match source {
-        Source::None => run_stream(args, &build(stream, strategy, LowPassOnlyConfig)?),
-        Source::Differentiate => run_stream(args, &build(stream, strategy, DifferentiatedConfig)?),
-        Source::Array(est) => {
+        Source::None => run_stream(args, &build(stream, strategy, LowPassOnlyConfig)?, None),
+        Source::Differentiate => {
+            run_stream(args, &build(stream, strategy, DifferentiatedConfig)?, None)
+        }
+        Source::Array(est, correction) => {
             let array = ArraySolved::new(*est).map_err(|e| option("--layout", e))?;
-            run_stream(args, &build(stream, strategy, array)?)
+            run_stream(args, &build(stream, strategy, array)?, correction)
         }
     }
 }
@@ -485,8 +491,13 @@ fn out_of_bounds(bounds: &SampleBounds, sample: &CompensatorSample<'_, f64>) -> 
     }
 }
 
-/// Read, compensate and write every row.
-fn run_stream<C, S>(args: &Args, comp: &LeverArmCompensator<f64, C, S>) -> Result<(), CliError>
+/// Read, compensate and write every row, the array readings corrected first for a
+/// calibrated layout's scales and biases.
+fn run_stream<C, S>(
+    args: &Args,
+    comp: &LeverArmCompensator<f64, C, S>,
+    correction: Option<DynAccelCorrection<f64>>,
+) -> Result<(), CliError>
 where
     C: CentripetalStrategy<f64>,
     S: TangentialSource<f64>,
@@ -542,6 +553,7 @@ where
                 ),
             ));
         }
+        correct(&correction, &mut row[7..]);
         let sample = CompensatorSample::new(w, f, &row[7..]);
         // every cell is finite (the reader checks); beyond the stream's bounds a sample
         // would be dropped: refuse it instead, naming the line

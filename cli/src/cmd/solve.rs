@@ -2,8 +2,11 @@
 //! readings.
 //!
 //! Input columns, found by name in the header (other columns are ignored, order is free):
-//! `t` (optional, copied through), `wx,wy,wz` (rad/s, gyro-aided and fused with a gyro),
-//! `a1` … `aN` (m/s², the readings of the layout's sensors in layout order). Output columns:
+//! `t` (optional, copied through), `wx,wy,wz` (rad/s, gyro-aided and fused with a gyro) or,
+//! for a layout with gyro triads, their columns `g1x,g1y,g1z, …` (each in its chip's axes:
+//! the calibrated triads are combined, clipped channels left out), `a1` … `aN` (m/s², the
+//! readings of the layout's sensors in layout order; a calibrated layout's scales and biases
+//! are undone before the estimator sees them). Output columns:
 //! `t` (when the input has it), then
 //!
 //! | mode | columns |
@@ -28,11 +31,13 @@
 //! come).
 
 use crate::CliError;
+use crate::array_input::{AccelInput, RateInput};
 use crate::csv_in::Columns;
 use crate::csv_in::CsvReader;
-use crate::design::{DesignArgs, GyroArgs, ModeArg, fused_design, reading_columns};
+use crate::design::{DesignArgs, GyroArgs, ModeArg, fused_design};
 use crate::layouts::LayoutArgs;
 use crate::output::{CsvOut, Input, Output};
+use leverarm::array::Layout;
 use leverarm::prelude::Process;
 use leverarm::solve::{DynEstimator, DynFusedEstimator, Mode};
 use leverarm::solve::{FusedInput, FusedState, SignSource};
@@ -51,8 +56,8 @@ pub struct Args {
     /// The gyro of --mode fused.
     #[command(flatten)]
     pub gyro: GyroArgs,
-    /// Input CSV with a header row: t (optional), wx,wy,wz (gyro-aided, fused with a gyro),
-    /// a1..aN.
+    /// Input CSV with a header row: t (optional), wx,wy,wz (gyro-aided, fused with a gyro;
+    /// or g1x,g1y,g1z,... for a layout with gyro triads), a1..aN.
     #[arg(long, value_name = "CSV")]
     pub input: PathBuf,
     /// Output CSV (default: stdout). A file is written atomically: it appears only on
@@ -106,33 +111,39 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     match args.design.mode {
         ModeArg::Fused => {
             let design = fused_design(&args.design, &args.gyro, &layout, &source)?;
-            run_fused(args, design.estimator())
+            run_fused(args, &layout, design.estimator())
         }
         _ => run_linear(
             args,
+            &layout,
             &args.design.design(&layout, &source)?.into_estimator(),
         ),
     }
 }
 
-/// The columns of the input that every mode reads: the readings and the optional time.
+/// The columns of the input that every mode reads: the (corrected) readings and the
+/// optional time.
 fn reading_and_time_columns<R: std::io::Read>(
     csv: &CsvReader<R>,
-    sensors: usize,
-) -> Result<(Columns, Option<Columns>), CliError> {
-    let accel = csv.columns(&reading_columns(sensors))?;
+    layout: &Layout,
+) -> Result<(AccelInput, Option<Columns>), CliError> {
+    let accel = AccelInput::open(csv, layout)?;
     let time = csv.optional_columns(&["t"])?;
     Ok((accel, time))
 }
 
-fn run_linear(args: &Args, estimator: &DynEstimator<f64>) -> Result<(), CliError> {
+fn run_linear(args: &Args, layout: &Layout, estimator: &DynEstimator<f64>) -> Result<(), CliError> {
     let mode = estimator.mode();
 
     let mut csv = CsvReader::open(&args.input)?;
-    let (accel, time) = reading_and_time_columns(&csv, estimator.sensors())?;
-    let gyro = match mode {
+    let (accel, time) = reading_and_time_columns(&csv, layout)?;
+    let mut gyro = match mode {
         Mode::GyroFree => None,
-        _ => Some(csv.columns(&["wx", "wy", "wz"])?),
+        _ => Some(RateInput::open(
+            &csv,
+            layout,
+            args.layout.layout.as_deref(),
+        )?),
     };
 
     let out = output(args)?;
@@ -147,18 +158,18 @@ fn run_linear(args: &Args, estimator: &DynEstimator<f64>) -> Result<(), CliError
     let mut out = CsvOut::new(out, &header)?;
 
     let mut a = vec![0.0; accel.len()];
-    let mut w = [0.0; 3];
+    let mut w = Vector3::zeros();
     let mut t = [0.0; 1];
     let mut row = [0.0; 7];
     while csv.next_record()? {
-        csv.parse(&accel, &mut a)?;
-        if let Some(g) = &gyro {
-            csv.parse(g, &mut w)?;
+        accel.read(&csv, &mut a)?;
+        if let Some(g) = &mut gyro {
+            w = g.read(&csv, &args.input)?;
         }
         if let Some(c) = &time {
             csv.parse(c, &mut t)?;
         }
-        let est = estimator.estimate(&a, &Vector3::from(w));
+        let est = estimator.estimate(&a, &w);
         let mut k = 0;
         let mut push = |v: f64| {
             row[k] = v;
@@ -191,12 +202,20 @@ fn sign_word(s: SignSource) -> &'static str {
     }
 }
 
-fn run_fused(args: &Args, estimator: &DynFusedEstimator<f64>) -> Result<(), CliError> {
+fn run_fused(
+    args: &Args,
+    layout: &Layout,
+    estimator: &DynFusedEstimator<f64>,
+) -> Result<(), CliError> {
     let mut csv = CsvReader::open(&args.input)?;
-    let (accel, time) = reading_and_time_columns(&csv, estimator.sensors())?;
-    let gyro = match estimator.gyros() {
+    let (accel, time) = reading_and_time_columns(&csv, layout)?;
+    let mut gyro = match estimator.gyros() {
         0 => None,
-        _ => Some(csv.columns(&["wx", "wy", "wz"])?),
+        _ => Some(RateInput::open(
+            &csv,
+            layout,
+            args.layout.layout.as_deref(),
+        )?),
     };
 
     let out = output(args)?;
@@ -209,19 +228,19 @@ fn run_fused(args: &Args, estimator: &DynFusedEstimator<f64>) -> Result<(), CliE
     let mut out = CsvOut::new(out, &header)?;
 
     let mut a = vec![0.0; accel.len()];
-    let mut w = [0.0; 3];
+    let mut w = Vector3::zeros();
     let mut t = [0.0; 1];
     let mut row = [0.0; 10];
     let mut state = FusedState::default();
     while csv.next_record()? {
-        csv.parse(&accel, &mut a)?;
-        if let Some(g) = &gyro {
-            csv.parse(g, &mut w)?;
+        accel.read(&csv, &mut a)?;
+        if let Some(g) = &mut gyro {
+            w = g.read(&csv, &args.input)?;
         }
         if let Some(c) = &time {
             csv.parse(c, &mut t)?;
         }
-        let rate = [Vector3::from(w)];
+        let rate = [w];
         let gyro_readings = if gyro.is_some() { &rate[..] } else { &[] };
         let e = estimator.step(
             &mut state,
