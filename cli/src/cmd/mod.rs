@@ -3,6 +3,7 @@
 //! output live in the crate's other modules.
 
 pub mod budget;
+pub mod calibrate;
 pub mod compensate;
 pub mod layout;
 pub mod place;

@@ -19,6 +19,7 @@ use crate::design::{GyroArgs, ModeArg};
 use crate::json::{arr3, rows};
 use crate::layouts::{LayoutSource, load_layout};
 use crate::options::{ACCEL_STD, ARM, RATE, parse_finite};
+use crate::output::same_target;
 use crate::output::{Input, Output};
 use crate::picture::layout_svg;
 use crate::text::quote;
@@ -512,24 +513,6 @@ impl Args {
             });
         }
         inputs
-    }
-}
-
-/// Whether two output paths name the same file (existing or not): same directory, same name.
-fn same_target(a: &Path, b: &Path) -> bool {
-    let resolve = |p: &Path| {
-        let dir = match p.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        std::fs::canonicalize(dir)
-            .ok()
-            .zip(p.file_name())
-            .map(|(d, n)| d.join(n))
-    };
-    match (resolve(a), resolve(b)) {
-        (Some(x), Some(y)) => x == y,
-        _ => a == b,
     }
 }
 
