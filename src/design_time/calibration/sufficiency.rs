@@ -208,6 +208,133 @@ fn apply(s: &Mat<f64>, v: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// A held direction found, before its remedy: the direction (scaled units), its words and
+/// its σ in SI units.
+struct Found {
+    direction: Vec<f64>,
+    words: Option<String>,
+    sigma: f64,
+}
+
+/// `v` less its projection on each of the orthonormal `basis` vectors.
+fn orthogonal_part(v: &[f64], basis: &[Vec<f64>]) -> Vec<f64> {
+    let mut w = v.to_vec();
+    for b in basis {
+        let d = dot(b, &w);
+        w.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
+    }
+    w
+}
+
+/// `v` projected on the span of the orthonormal `basis` vectors.
+fn projection(v: &[f64], basis: &[Vec<f64>]) -> Vec<f64> {
+    let mut out = vec![0.0; v.len()];
+    for h in basis {
+        let d = dot(h, v);
+        out.iter_mut().zip(h).for_each(|(o, x)| *o += d * x);
+    }
+    out
+}
+
+/// The common shifts of one axis cluster along x, y or z that lie mostly in the held space
+/// (`held`, orthonormal) and are independent of those named before: each with its words and
+/// the σ it would have alone (`sd`: the information in scaled units). Also returns the
+/// orthonormal basis of what was named.
+fn named_cluster_shifts(
+    p: &Params,
+    sp: &Split,
+    held: &[Vec<f64>],
+    sd: &Mat<f64>,
+) -> (Vec<Found>, Vec<Vec<f64>>) {
+    let dim = sp.held.nrows();
+    let gauges = gauge_basis(p);
+    let gauges = Mat::from_fn(dim, gauges.ncols(), |r, c| gauges[(r, c)] / sp.units[r])
+        .qr()
+        .compute_thin_Q();
+    let gauges: Vec<Vec<f64>> = (0..gauges.ncols())
+        .map(|c| (0..dim).map(|r| gauges[(r, c)]).collect())
+        .collect();
+    let (mut named, mut basis) = (Vec::new(), Vec::<Vec<f64>>::new());
+    for cluster in axis_clusters(p) {
+        let (axis, _) = p.k[cluster[0]].normalize().iamax_full();
+        for (a, name) in AXES.iter().enumerate() {
+            let mut v = vec![0.0; dim];
+            for &i in &cluster {
+                let o = Params::accel_base(i) + 4 + a;
+                v[o] = 1.0 / sp.units[o];
+            }
+            let h = projection(&v, held);
+            let vg = orthogonal_part(&v, &gauges);
+            let norm2 = dot(&vg, &vg);
+            if dot(&h, &h) < 0.8 * norm2 {
+                continue;
+            }
+            let w = orthogonal_part(&h, &basis);
+            let wn = dot(&w, &w).sqrt();
+            if wn < 0.3 * norm2.sqrt() || basis.len() >= held.len() {
+                continue;
+            }
+            basis.push(w.iter().map(|x| x / wn).collect());
+            // σ of the shift (m) if it alone were free: 1/√(vᵀ S v) with v per metre
+            let sigma_m = 1.0 / dot(&v, &apply(sd, &v)).max(1e-300).sqrt();
+            let words = format!(
+                "a common shift along {name} of the sensors sensing along ±{} ({}), relative to \
+                 the others: σ at least {:.2} mm",
+                AXES[axis],
+                sensor_list('a', &cluster),
+                sigma_m * 1e3
+            );
+            named.push(Found {
+                direction: h,
+                words: Some(words),
+                sigma: sigma_m / sp.units[Params::accel_base(cluster[0]) + 4],
+            });
+        }
+    }
+    (named, basis)
+}
+
+/// What the named directions leave of the held space, by its own eigen-directions.
+fn remaining_directions(sp: &Split, held: &[Vec<f64>], named: &[Vec<f64>]) -> Vec<Found> {
+    let mut rest = Vec::new();
+    for (c, h) in held.iter().enumerate() {
+        let w = orthogonal_part(h, named);
+        let wn = dot(&w, &w).sqrt();
+        if wn > 0.5 && named.len() + rest.len() < held.len() {
+            rest.push(Found {
+                direction: w.iter().map(|x| x / wn).collect(),
+                words: None,
+                sigma: 1.0 / sp.held_info[c].max(1e-300).sqrt(),
+            });
+        }
+    }
+    rest
+}
+
+/// The candidate motions that would determine direction `h` (information at least 1 in
+/// scaled units, from `sd` plus the candidate's), in words, and whether any would.
+fn remedy(h: &[f64], sd: &Mat<f64>, cands: &[Candidate], scaled: &[Mat<f64>]) -> (String, bool) {
+    let n2 = dot(h, h);
+    let base = dot(h, &apply(sd, h)) / n2;
+    let helps: Vec<&str> = cands
+        .iter()
+        .zip(scaled)
+        .filter(|(_, sc)| base + dot(h, &apply(sc, h)) / n2 >= 1.0)
+        .map(|(cand, _)| cand.words.as_str())
+        .collect();
+    if helps.is_empty() {
+        (
+            "no motion tried determines it (turning or accelerating about x, y or z, or \
+             more poses at rest): the specific force absorbs it; a reference for it (a \
+             measured position, or sensors pointing other ways) would"
+                .into(),
+            false,
+        )
+    } else {
+        (helps.join("; or "), true)
+    }
+}
+
 /// The held directions of `sp`, described, with the candidate motions that would
 /// determine them. A shift common to the sensors whose axes are parallel is named as such
 /// when the held directions contain it (the specific force absorbs it: those sensors see
@@ -219,149 +346,35 @@ pub(crate) fn describe_held(
     s: &Mat<f64>,
     sp: &Split,
 ) -> Vec<HeldDirection> {
-    let nh = sp.held.ncols();
+    let (dim, nh) = (sp.held.nrows(), sp.held.ncols());
     if nh == 0 {
         return Vec::new();
     }
-    let dim = sp.held.nrows();
     let sd = scaled_information(s, &sp.units);
     let held: Vec<Vec<f64>> = (0..nh)
         .map(|c| (0..dim).map(|r| sp.held[(r, c)]).collect())
         .collect();
-    let in_held = |v: &[f64]| -> Vec<f64> {
-        let mut out = vec![0.0; dim];
-        for h in &held {
-            let d = dot(h, v);
-            for (o, x) in out.iter_mut().zip(h) {
-                *o += d * x;
-            }
-        }
-        out
-    };
-    // named directions: a common shift of one cluster along x, y or z, kept when mostly
-    // held and independent of those named before
-    let mut named: Vec<(Vec<f64>, String, f64)> = Vec::new();
-    let mut basis: Vec<Vec<f64>> = Vec::new();
-    let gauges = gauge_basis(p);
-    let gauges = Mat::from_fn(dim, gauges.ncols(), |r, c| gauges[(r, c)] / sp.units[r])
-        .qr()
-        .compute_thin_Q();
-    let without_gauges = |v: &[f64]| -> Vec<f64> {
-        let mut out = v.to_vec();
-        for c in 0..gauges.ncols() {
-            let d: f64 = (0..dim).map(|r| gauges[(r, c)] * v[r]).sum();
-            for (r, o) in out.iter_mut().enumerate() {
-                *o -= d * gauges[(r, c)];
-            }
-        }
-        out
-    };
-    for cluster in axis_clusters(p) {
-        let u = p.k[cluster[0]].normalize();
-        let (axis, _) = u.iamax_full();
-        for (a, name) in AXES.iter().enumerate() {
-            let mut v = vec![0.0; dim];
-            for &i in &cluster {
-                let o = Params::accel_base(i) + 4 + a;
-                v[o] = 1.0 / sp.units[o];
-            }
-            let h = in_held(&v);
-            let vg = without_gauges(&v);
-            let norm2 = dot(&vg, &vg);
-            if dot(&h, &h) < 0.8 * norm2 {
-                continue;
-            }
-            let mut w = h.clone();
-            for b in &basis {
-                let d = dot(b, &w);
-                w.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-            }
-            let wn = dot(&w, &w).sqrt();
-            if wn < 0.3 * norm2.sqrt() || basis.len() >= nh {
-                continue;
-            }
-            basis.push(w.iter().map(|x| x / wn).collect());
-            // σ of the shift (m) if it alone were free: 1/√(vᵀ S v) with v per metre
-            let info = dot(&v, &apply(&sd, &v));
-            let sigma_m = 1.0 / info.max(1e-300).sqrt();
-            let words = format!(
-                "a common shift along {name} of the sensors sensing along ±{} ({}), relative to \
-                 the others: σ at least {:.2} mm",
-                AXES[axis],
-                sensor_list('a', &cluster),
-                sigma_m * 1e3
-            );
-            named.push((
-                h,
-                words,
-                sigma_m / sp.units[Params::accel_base(cluster[0]) + 4],
-            ));
-        }
-    }
-    // what the named ones leave of the held space, by its own eigen-directions
-    let mut rest: Vec<(Vec<f64>, f64)> = Vec::new();
-    for (c, h) in held.iter().enumerate() {
-        let mut w = h.clone();
-        for b in &basis {
-            let d = dot(b, &w);
-            w.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-        }
-        let wn = dot(&w, &w).sqrt();
-        if wn > 0.5 && basis.len() + rest.len() < nh {
-            rest.push((
-                w.iter().map(|x| x / wn).collect(),
-                1.0 / sp.held_info[c].max(1e-300).sqrt(),
-            ));
-        }
-    }
+    let (mut found, basis) = named_cluster_shifts(p, sp, &held, &sd);
+    found.extend(remaining_directions(sp, &held, &basis));
     let cands = candidates(p, pr);
     let scaled: Vec<Mat<f64>> = cands
         .iter()
         .map(|c| scaled_information(&c.info, &sp.units))
         .collect();
-    let remedy = |h: &[f64]| -> (String, bool) {
-        let n2 = dot(h, h);
-        let base = dot(h, &apply(&sd, h)) / n2;
-        let helps: Vec<&str> = cands
-            .iter()
-            .zip(&scaled)
-            .filter(|(_, sc)| base + dot(h, &apply(sc, h)) / n2 >= 1.0)
-            .map(|(cand, _)| cand.words.as_str())
-            .collect();
-        if helps.is_empty() {
-            (
-                "no motion tried determines it (turning or accelerating about x, y or z, or \
-                 more poses at rest): the specific force absorbs it; a reference for it (a \
-                 measured position, or sensors pointing other ways) would"
-                    .into(),
-                false,
-            )
-        } else {
-            (helps.join("; or "), true)
-        }
-    };
-    let mut out: Vec<HeldDirection> = named
-        .iter()
-        .map(|(h, words, sigma)| {
-            let (remedy, motion_would_fix) = remedy(h);
+    found
+        .into_iter()
+        .map(|f| {
+            let (remedy, motion_would_fix) = remedy(&f.direction, &sd, &cands, &scaled);
             HeldDirection {
-                sigma: *sigma,
-                description: words.clone(),
+                sigma: f.sigma,
+                description: f
+                    .words
+                    .unwrap_or_else(|| describe(p, &f.direction, &sp.units)),
                 remedy,
                 motion_would_fix,
             }
         })
-        .collect();
-    out.extend(rest.iter().map(|(h, sigma)| {
-        let (remedy, motion_would_fix) = remedy(h);
-        HeldDirection {
-            sigma: *sigma,
-            description: describe(p, h, &sp.units),
-            remedy,
-            motion_would_fix,
-        }
-    }));
-    out
+        .collect()
 }
 
 /// The σ of every parameter of a kind from a covariance, each with its sensor's name.
