@@ -148,6 +148,31 @@ fn calibrates_and_every_command_reads_the_result() {
         &["budget", "--layout", "cal.json", "--mode", "gyro-aided"],
     ));
 
+    // sensors placed around the calibrated board keep its calibration and its gyros
+    let args = [
+        "place",
+        "--sensors",
+        "2",
+        "--fixed",
+        "cal.json",
+        "--envelope",
+        "ball:0.05",
+        "--mode",
+        "gyro-aided",
+        "--seed",
+        "1",
+        "--starts",
+        "1",
+        "--output",
+        "placed.json",
+    ];
+    ok(&leverarm(dir.path(), &args));
+    let placed: Layout =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("placed.json")).unwrap())
+            .unwrap();
+    assert_eq!(placed.gyros(), cal.gyros());
+    assert_eq!(&placed.sensors()[..cal.sensors().len()], cal.sensors());
+
     // at rest the nominal layout reads the biases as angular acceleration; calibrated, the
     // array reads noise
     let solve = |layout: &str| {

@@ -454,22 +454,22 @@ impl Args {
         e.map_err(|e| placement_error(e, None))
     }
 
-    /// The problem the options describe.
-    fn problem(&self) -> Result<(PlacementProblem, usize), CliError> {
+    /// The problem the options describe, and the fixed layout (`--fixed`, whose gyro triads
+    /// the written layout keeps).
+    fn problem(&self) -> Result<(PlacementProblem, Option<Layout>), CliError> {
         self.check_fused_options()?;
         let (sensors, fixed) = match &self.fixed {
             Some(path) => {
                 let layout: Layout = load_layout(&LayoutSource::File(path.clone()))?;
-                let n = layout.len();
                 (
                     SensorSpec::Add {
                         fixed: layout.sensors().to_vec(),
                         count: self.sensors,
                     },
-                    n,
+                    Some(layout),
                 )
             }
-            None => (SensorSpec::Count(self.sensors), 0),
+            None => (SensorSpec::Count(self.sensors), None),
         };
         let axes = match self.axes {
             AxesArg::Any => Axes::Any,
@@ -583,14 +583,16 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         e => placement_error(e, args.fixed.as_deref()),
     })?;
 
-    let summary = Summary::of(args, fixed, &result);
+    let summary = Summary::of(args, fixed.as_ref().map_or(0, Layout::len), &result);
     let json = pretty(&summary)?;
     if !summary.ratio.is_finite() || !summary.criterion_value.is_finite() {
         return Err(CliError::compute(
             "design: the criterion of the result is not finite; nothing was written".to_owned(),
         ));
     }
-    let layout_json = pretty(&result.layout)?;
+    // the fixed board's gyro triads stay with it
+    let gyros = fixed.map(|f| f.gyros().to_vec()).unwrap_or_default();
+    let layout_json = pretty(&result.layout.clone().with_gyros(gyros))?;
     layout_out.emit(format_args!("{layout_json}\n"))?;
     if let Some(out) = &mut svg_out {
         let picture = layout_svg(&result.layout, &problem.envelope);
