@@ -15,6 +15,16 @@
 //! triad reading (eq. 3: two `atan2` and a square root), the cost that
 //! `CompensatorOutput::level` adds on demand; `…/array_config1+level` is a step followed by
 //! levelling its output.
+//!
+//! Group `compensate_conical_{f64|f32}`: the threshold switch in the motion it is for, beside
+//! the strategy it runs there. A 2 Hz conical vibration, ω = (0.3 sin 4πt, 0.3 cos 4πt, 0.01)
+//! rad/s at 200 Hz (ω̇ its derivative, no gyro error), the triad at r = (1, 0.2, −0.1) m and
+//! configuration 1 (l = 5 cm, gyro-free) from the forward model, order-2 low-pass at 0.5 Hz,
+//! gyro error bound 0.2 °/s: `mechanical_low_pass_order2/array_config1` and
+//! `frequency_threshold_order2/array_config1` (which decides mechanical + low-pass here). A
+//! cache-resident buffer of 4096 samples runs through one state per iteration, the samples
+//! read straight from it (no `black_box` per sample: the loop a caller writes), so
+//! `iterations × 4096` samples pass through one state.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::config1;
@@ -89,6 +99,51 @@ fn cast<T: RealField + Copy + SupersetOf<f64>>(b: &Buffer<f64>) -> Buffer<T> {
         force: b.force.iter().map(|v| v.cast()).collect(),
         array: b.array.iter().map(|&a| nalgebra::convert(a)).collect(),
     }
+}
+
+/// The conical vibration of the `compensate_conical_…` group (module docs), noise-free.
+fn conical_buffer() -> Buffer<f64> {
+    let layout = config1(0.05).expect("valid arm");
+    let g = Vector3::new(0.0, 0.0, 9.80665);
+    let w4 = 4.0 * core::f64::consts::PI;
+    let mut b = Buffer {
+        gyro: Vec::with_capacity(SAMPLES),
+        force: Vec::with_capacity(SAMPLES),
+        array: Vec::with_capacity(SAMPLES * N),
+    };
+    let mut row = vec![0.0; N];
+    for k in 0..SAMPLES {
+        let t = k as f64 / FS;
+        let (s, c) = (w4 * t).sin_cos();
+        let w = Vector3::new(0.3 * s, 0.3 * c, 0.01);
+        let wd = Vector3::new(0.3 * w4 * c, -0.3 * w4 * s, 0.0);
+        b.gyro.push(w);
+        b.force.push(transfer_to_point(&g, &w, &wd, &lever_arm()));
+        readings_into(&layout, &g, &w, &wd, &mut row);
+        b.array.extend_from_slice(&row);
+    }
+    b
+}
+
+/// Run the whole buffer through `c` with the samples read straight from it (no `black_box`
+/// per sample), summing the outputs.
+fn run_plain<T, C, S>(
+    c: &LeverArmCompensator<T, C, S>,
+    state: &mut leverarm::compensate::StateOf<T, C, S>,
+    b: &Buffer<T>,
+) -> Vector3<T>
+where
+    T: RealField + Copy,
+    C: CentripetalStrategy<T>,
+    S: TangentialSource<T>,
+{
+    let n = c.array_len();
+    let mut acc = Vector3::zeros();
+    for (k, (w, f)) in b.gyro.iter().zip(&b.force).enumerate() {
+        let a = &b.array[k * n..(k + 1) * n];
+        acc += c.step(state, CompensatorSample::new(*w, *f, a)).force;
+    }
+    acc
 }
 
 /// Run the whole buffer through `c`, summing the outputs so nothing is optimised away.
@@ -233,7 +288,40 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
     g.finish();
 }
 
+/// The `compensate_conical_…` group (module docs).
+fn bench_conical<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &str) {
+    let buf = cast::<T>(&conical_buffer());
+    let layout = config1(0.05).expect("valid arm");
+    let est = DynEstimator::<f64>::gyro_free(&layout, &AccelNoise::default()).expect("gyro-free");
+    let array = ArraySolved::new(est.cast::<T>()).expect("sensors");
+    let stream = Stream::new(lever_arm().cast::<T>(), FS).expect("valid stream");
+    let lpf2 = LowPassSpec::new(2, 0.5).expect("valid filter");
+    let mut g = c.benchmark_group(format!("compensate_conical_{name}"));
+    g.throughput(Throughput::Elements(SAMPLES as u64));
+    let mech = LeverArmCompensator::new(stream, MechanicalLowPassConfig::new(lpf2), array.clone())
+        .expect("consistent configuration");
+    g.bench_function(
+        BenchmarkId::new("mechanical_low_pass_order2", "array_config1"),
+        |bch| {
+            let mut st = mech.init();
+            bch.iter(|| run_plain(&mech, &mut st, &buf))
+        },
+    );
+    let cfg = FrequencyThresholdConfig::from_degrees(lpf2, 0.2);
+    let thr = LeverArmCompensator::new(stream, cfg, array).expect("consistent configuration");
+    g.bench_function(
+        BenchmarkId::new("frequency_threshold_order2", "array_config1"),
+        |bch| {
+            let mut st = thr.init();
+            bch.iter(|| run_plain(&thr, &mut st, &buf))
+        },
+    );
+    g.finish();
+}
+
 fn benches(c: &mut Criterion) {
+    bench_conical::<f64>(c, "f64");
+    bench_conical::<f32>(c, "f32");
     bench_type::<f64>(c, "f64");
     bench_type::<f32>(c, "f32");
 }

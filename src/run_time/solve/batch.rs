@@ -18,8 +18,9 @@
 //! for both layouts, both scalar types and both estimators (tested). On the default x86-64
 //! target (SSE2) that is 4 samples per iteration in `f32`, 2 in `f64`; in rows the sensors
 //! of 4 (2) samples are gathered with scalar loads and shuffles, in columns they are one
-//! vector load each. See `docs/performance.md` for the instructions and the ratios to the
-//! stream floor.
+//! vector load each. With `std` the loops run inside the run-time dispatch of `simd.rs` (AVX2
+//! where the processor has it), the same bits on every instruction set. See
+//! `docs/performance.md` for the instructions and the ratios to the stream floor.
 
 use super::Mode;
 use super::kernel;
@@ -588,7 +589,7 @@ const BLOCK: usize = 4;
 mod tests {
     use crate::array::{Accelerometer, Layout, config1, config2, tetrahedron};
     use crate::design::{AccelNoise, Design, DesignOptions};
-    use crate::solve::{DynEstimator, FixedEstimator, Mode};
+    use crate::solve::{BatchSimd, DynEstimator, FixedEstimator, Mode, batch_simd, set_batch_simd};
     use nalgebra::{RealField, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -788,6 +789,18 @@ mod tests {
 
     #[test]
     fn batches_are_the_per_sample_estimates_bit_for_bit() {
+        // the instruction set the processor has, then the baseline a processor without AVX2
+        // runs (the setting is process-wide; both give the same bits, so other tests running
+        // meanwhile are unaffected)
+        for simd in [BatchSimd::Detected, BatchSimd::Baseline] {
+            set_batch_simd(simd);
+            assert_eq!(batch_simd(), simd);
+            every_batch_against_the_per_sample_calls();
+        }
+        set_batch_simd(BatchSimd::Detected);
+    }
+
+    fn every_batch_against_the_per_sample_calls() {
         let mut rng = ChaCha8Rng::seed_from_u64(0xba7c4);
         for mode in [Mode::GyroFree, Mode::GyroAided] {
             for layout in [config1(0.05).unwrap(), config2(0.05).unwrap()] {

@@ -45,6 +45,7 @@ pub(crate) mod sealed {
     #[cfg(feature = "std")]
     use super::super::batch::with_fixed_size;
     use super::super::batch::{GainSlices, Job};
+    use super::super::simd::dispatch;
     use core::fmt::Debug;
     use nalgebra::RealField;
 
@@ -83,7 +84,8 @@ pub(crate) mod sealed {
         }
         #[inline(always)]
         fn run_batch<T: RealField + Copy>(gains: &GainSlices<'_, T>, job: Job<'_, T>) {
-            job.fixed(&gains.fixed::<N>().expect("N columns of gains"));
+            let gains = gains.fixed::<N>().expect("N columns of gains");
+            dispatch(|| job.fixed(&gains));
         }
     }
 
@@ -106,7 +108,10 @@ pub(crate) mod sealed {
         fn run_batch<T: RealField + Copy>(gains: &GainSlices<'_, T>, job: Job<'_, T>) {
             with_fixed_size!(
                 gains.wdot.len(),
-                |K| job.fixed(&gains.fixed::<K>().expect("K columns of gains")),
+                |K| {
+                    let gains = gains.fixed::<K>().expect("K columns of gains");
+                    dispatch(|| job.fixed(&gains))
+                },
                 { job.general(gains) }
             );
         }

@@ -47,6 +47,7 @@ mod count;
 mod estimator;
 mod fused;
 mod kernel;
+mod simd;
 
 pub use closed_form::{Config1ClosedForm, Config2ClosedForm};
 pub use count::Count;
@@ -61,6 +62,9 @@ pub use fused::{
 };
 #[cfg(feature = "design")]
 pub(crate) use fused::{FusedCore, PROJECTOR_ROWS};
+pub use simd::BatchSimd;
+#[cfg(feature = "std")]
+pub use simd::{batch_simd, set_batch_simd};
 
 use core::fmt;
 use nalgebra::{RealField, Vector3};
