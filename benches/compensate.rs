@@ -24,7 +24,9 @@
 //! `frequency_threshold_order2/array_config1` (which decides mechanical + low-pass here). A
 //! cache-resident buffer of 4096 samples runs through one state per iteration, the samples
 //! read straight from it (no `black_box` per sample: the loop a caller writes), so
-//! `iterations × 4096` samples pass through one state.
+//! `iterations × 4096` samples pass through one state. `paired/…` runs the two alternately,
+//! pass by pass, each timed on its own, and prints the median ratio of the threshold's time
+//! to mechanical + low-pass's over criterion's batches: the ratio under the same load.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::config1;
@@ -47,6 +49,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use simba::scalar::SupersetOf;
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 /// Samples per buffer.
 const SAMPLES: usize = 4096;
@@ -316,7 +319,37 @@ fn bench_conical<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name:
             bch.iter(|| run_plain(&thr, &mut st, &buf))
         },
     );
+    // the two interleaved pass by pass, so that the load of a shared machine hits both alike
+    let mut ratios = Vec::new();
+    g.bench_function(
+        BenchmarkId::new("paired", "threshold_then_mechanical_low_pass"),
+        |bch| {
+            let (mut st_m, mut st_t) = (mech.init(), thr.init());
+            bch.iter_custom(|iters| {
+                let (mut tm, mut tt) = (Duration::ZERO, Duration::ZERO);
+                for _ in 0..iters {
+                    let t0 = Instant::now();
+                    black_box(run_plain(&thr, &mut st_t, &buf));
+                    let t1 = Instant::now();
+                    black_box(run_plain(&mech, &mut st_m, &buf));
+                    tt += t1 - t0;
+                    tm += t1.elapsed();
+                }
+                ratios.push(tt.as_secs_f64() / tm.as_secs_f64());
+                tt + tm
+            })
+        },
+    );
     g.finish();
+    ratios.sort_by(f64::total_cmp);
+    if let (Some(lo), Some(hi)) = (ratios.first(), ratios.last()) {
+        println!(
+            "compensate_conical_{name}/paired: threshold ÷ mechanical + low-pass, median {:.3} \
+             (min {lo:.3}, max {hi:.3}, {} batches of passes)",
+            ratios[ratios.len() / 2],
+            ratios.len()
+        );
+    }
 }
 
 fn benches(c: &mut Criterion) {

@@ -228,6 +228,10 @@ impl<T: RealField + Copy> BuildCentripetal<T> for FrequencyThresholdConfig {
 struct Params<T: RealField + Copy> {
     /// `Δω_v`: the eight sign vertices of the gyro error bound.
     hypotheses: [Vector3<T>; 8],
+    /// The lever arm `r` the decision is for, and per hypothesis what the mechanical
+    /// residual computes that does not depend on the motion ([`OwnTerms`]).
+    lever_arm: Vector3<T>,
+    own_terms: [OwnTerms<T>; 8],
     /// `(1 + h)⁴` and `(1 − h)⁴`, on squared residual norms.
     up: T,
     down: T,
@@ -327,24 +331,74 @@ impl<T: RealField + Copy> FrequencyThresholdState<T> {
 
 /// `(Σ − tr Σ I) r` with `Σ = C + m mᵀ`: the DC residual of low-pass filtering for a motion
 /// with rate mean `m` and covariance `C`.
+#[cfg(test)]
 fn low_pass_residual<T: RealField + Copy>(
     covariance: &Matrix3<T>,
     mean: &Vector3<T>,
     r: &Vector3<T>,
 ) -> Vector3<T> {
-    covariance * r - r * covariance.trace() + mean * mean.dot(r) - r * mean.norm_squared()
+    low_pass_residual_with(&covariance_terms(covariance, r), mean, r)
+}
+
+/// `C r − tr C r`, the terms of the low-pass residual that do not depend on the mean.
+fn covariance_terms<T: RealField + Copy>(covariance: &Matrix3<T>, r: &Vector3<T>) -> Vector3<T> {
+    covariance * r - r * covariance.trace()
+}
+
+/// The low-pass residual with its covariance terms `c` ([`covariance_terms`]) given: the
+/// same operations in the same order as evaluating the whole formula.
+#[inline(always)]
+fn low_pass_residual_with<T: RealField + Copy>(
+    c: &Vector3<T>,
+    mean: &Vector3<T>,
+    r: &Vector3<T>,
+) -> Vector3<T> {
+    c + mean * mean.dot(r) - r * mean.norm_squared()
 }
 
 /// `−(m Δωᵀ + Δω mᵀ − 2 (m·Δω) I + Δω Δωᵀ − |Δω|² I) r`: the DC residual of mechanical
 /// compensation with gyro error `Δω` for a motion with rate mean `m`.
+#[cfg(test)]
 fn mechanical_residual<T: RealField + Copy>(
     mean: &Vector3<T>,
     gyro_error: &Vector3<T>,
     r: &Vector3<T>,
 ) -> Vector3<T> {
+    mechanical_residual_with(mean, gyro_error, r, &own_terms(gyro_error, r))
+}
+
+/// What the mechanical residual computes from the gyro error `Δω` and `r` alone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OwnTerms<T: RealField + Copy> {
+    /// `Δω·r`.
+    dot: T,
+    /// `Δω (Δω·r)`.
+    along: Vector3<T>,
+    /// `|Δω|² r`.
+    square: Vector3<T>,
+}
+
+fn own_terms<T: RealField + Copy>(gyro_error: &Vector3<T>, r: &Vector3<T>) -> OwnTerms<T> {
+    let d = gyro_error;
+    OwnTerms {
+        dot: d.dot(r),
+        along: d * d.dot(r),
+        square: r * d.norm_squared(),
+    }
+}
+
+/// The mechanical residual with its motion-free terms `own` ([`own_terms`]) given: the same
+/// operations in the same order as evaluating the whole formula.
+#[inline(always)]
+fn mechanical_residual_with<T: RealField + Copy>(
+    mean: &Vector3<T>,
+    gyro_error: &Vector3<T>,
+    r: &Vector3<T>,
+    own: &OwnTerms<T>,
+) -> Vector3<T> {
     let (m, d) = (mean, gyro_error);
     let two = T::one() + T::one();
-    -(m * d.dot(r) + d * m.dot(r) - r * (two * m.dot(d)) + d * d.dot(r) - r * d.norm_squared())
+    -(m * own.dot + d * m.dot(r) - r * (two * m.dot(d)) + own.along - own.square)
 }
 
 /// `2 σ_n² r`: what white gyro noise of variance `σ_n²` per axis adds to the mechanical
@@ -355,24 +409,36 @@ fn noise_residual<T: RealField + Copy>(noise_var: T, r: &Vector3<T>) -> Vector3<
 
 /// Whether mechanical + low-pass is preferred for the estimate `e` in mode `mode`, with the
 /// hysteresis of the module docs.
+///
+/// The residuals are the formulas of the module docs term for term in their order, with
+/// what does not depend on the hypothesis (`C r − tr C r`, the noise term) computed once
+/// per decision and what does not depend on the motion once per strategy, and the
+/// hypotheses tested in turn, stopping at the first that settles the answer.
 fn prefer_mechanical<T: RealField + Copy>(
     p: &Params<T>,
     e: &VibrationEstimate<T>,
-    r: &Vector3<T>,
     mode: CentripetalMode,
 ) -> bool {
-    // squared norms (|e_L|², |e_M|²) per hypothesis
+    let r = &p.lever_arm;
     let noise = noise_residual(e.noise_variance, r);
-    let norms = p.hypotheses.map(|dw| {
+    let covariance = covariance_terms(&e.rate_covariance, r);
+    // squared norms (|e_L|², |e_M|²) of hypothesis v
+    let norms = |v: usize| {
+        let dw = &p.hypotheses[v];
         let m = e.mean_rate - dw;
-        (
-            low_pass_residual(&e.rate_covariance, &m, r).norm_squared(),
-            (mechanical_residual(&m, &dw, r) + noise).norm_squared(),
-        )
-    });
+        let low_pass = low_pass_residual_with(&covariance, &m, r);
+        let mechanical = mechanical_residual_with(&m, dw, r, &p.own_terms[v]) + noise;
+        (low_pass.norm_squared(), mechanical.norm_squared())
+    };
     match mode {
-        CentripetalMode::LowPass => norms.iter().all(|(l, m)| *l > p.up * *m),
-        _ => !norms.iter().any(|(l, m)| *l < p.down * *m),
+        CentripetalMode::LowPass => (0..8).all(|v| {
+            let (l, m) = norms(v);
+            l > p.up * m
+        }),
+        _ => !(0..8).any(|v| {
+            let (l, m) = norms(v);
+            l < p.down * m
+        }),
     }
 }
 
@@ -413,8 +479,11 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
         let v = sign_vertices(&bound);
         let max_period: T = nalgebra::convert(config.max_period * filter.sample_rate());
         let max_period_samples = (to_f64(max_period) as u64).saturating_add(1);
+        let hypotheses = [v[0], v[1], v[2], v[3], -v[0], -v[1], -v[2], -v[3]];
         let params = Params {
-            hypotheses: [v[0], v[1], v[2], v[3], -v[0], -v[1], -v[2], -v[3]],
+            hypotheses,
+            lever_arm,
+            own_terms: hypotheses.map(|dw| own_terms(&dw, &lever_arm)),
             up: fourth(one + h),
             down: fourth(one - h),
             noise_var: config.gyro_noise_std.map(|s| nalgebra::convert(s * s)),
@@ -496,7 +565,7 @@ impl<T: RealField + Copy> FrequencyThreshold<T> {
                         if s.since_switch < self.config.hold_periods {
                             return;
                         }
-                        if prefer_mechanical(&self.params, e, &self.lever_arm, s.mode) {
+                        if prefer_mechanical(&self.params, e, s.mode) {
                             CentripetalMode::MechanicalLowPass
                         } else {
                             CentripetalMode::LowPass

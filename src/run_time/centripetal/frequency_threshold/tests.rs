@@ -110,10 +110,6 @@ fn the_threshold_is_where_the_decision_changes() {
     // and the decision at the estimate agrees with the side of Ω*
     let e = st.estimate().unwrap();
     assert!(e.angular_frequency > got);
-    assert!(prefer_mechanical(
-        &s.params,
-        e,
-        &Vector3::x(),
-        CentripetalMode::LowPass
-    ));
+    assert_eq!(s.params.lever_arm, Vector3::x());
+    assert!(prefer_mechanical(&s.params, e, CentripetalMode::LowPass));
 }

@@ -232,7 +232,12 @@ impl<T: RealField + Copy> Tracker<T> {
         let k = self.samples;
         self.samples = k + 1;
         let d = w - self.reference;
-        let xa = d[self.axis];
+        // a select rather than an index, so that `d` stays in registers
+        let xa = match self.axis {
+            0 => d.x,
+            1 => d.y,
+            _ => d.z,
+        };
         if k == 0 {
             self.hist = [xa; 3];
         }
@@ -267,6 +272,8 @@ impl<T: RealField + Copy> Tracker<T> {
 
     /// An armed upward zero crossing of the trigger signal (`py ≤ 0 < y`) between samples
     /// `k − 1` and `k` (not yet in the sums).
+    #[cold]
+    #[inline(never)]
     fn cross(&mut self, k: u64, d: &Vector3<T>, py: T, y: T) {
         self.period.merge(&self.since);
         self.since = Sums::zero();
@@ -282,6 +289,8 @@ impl<T: RealField + Copy> Tracker<T> {
     }
 
     /// The trigger fired: the latest crossing is a period boundary.
+    #[cold]
+    #[inline(never)]
     fn boundary(&mut self, p: &Params<T>, k: u64) -> Event {
         let Some(end) = self.pending.take() else {
             return Event::Quiet;
@@ -427,7 +436,11 @@ impl<T: RealField + Copy> Tracker<T> {
         self.reference += delta;
         self.since.recentre(delta);
         self.period.recentre(delta);
-        self.boot.recentre(delta);
+        // while an estimate is trusted the bootstrap sums are dead: losing the estimate
+        // clears them before anything reads them ([`Self::distrust`])
+        if self.next_refresh != u64::MAX {
+            self.boot.recentre(delta);
+        }
         self.prev -= delta;
         self.level -= delta[self.axis];
         for h in &mut self.hist {
@@ -462,6 +475,8 @@ impl<T: RealField + Copy> Tracker<T> {
     }
 
     /// A scheduled event is due; `true` when periodicity was lost.
+    #[cold]
+    #[inline(never)]
     fn timer(&mut self, p: &Params<T>) -> bool {
         let now = self.samples;
         let mut lost = false;
