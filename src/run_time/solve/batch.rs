@@ -187,42 +187,28 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         (self.mode == Mode::GyroAided).then_some(self.wdot_centripetal)
     }
 
-    /// The ω̇ gains as lanes `[k_x, k_y, k_z, 0]` ([`kernel::Lanes`]).
-    #[inline(always)]
-    fn wdot_lanes(&self) -> [kernel::Lanes<T, 4>; N] {
-        let z = T::zero();
-        self.wdot.map(|[x, y, w]| [x, y, w, z])
-    }
-
     /// ω̇ of every sample, rows. Shapes checked by the caller: `readings` `N` per sample,
-    /// `omegas` one per sample gyro-aided, `out` one per sample. Each sample is one pass of
-    /// [`kernel::accumulate_lanes`] over the sensors, its x, y, z in the lanes of one vector
-    /// (the per-sample kernel's operations, lane by lane).
+    /// `omegas` one per sample gyro-aided, `out` one per sample.
     #[inline(always)]
     pub(super) fn wdot_rows(&self, readings: &[T], omegas: &[Vector3<T>], out: &mut [Vector3<T>]) {
         let (samples, _) = readings.as_chunks::<N>();
-        let gain = self.wdot_lanes();
-        let z = T::zero();
+        let gain = self.wdot.as_flattened();
         match self.centripetal() {
             None => {
+                let zero = Vector3::zeros();
                 for (a, o) in samples.iter().zip(out.iter_mut()) {
-                    let [x, y, w, _] = kernel::accumulate_lanes([z; 4], &gain, a);
-                    *o = Vector3::new(x, y, w);
+                    *o = kernel::angular_acceleration(gain, None, a, &zero);
                 }
             }
             Some(kc) => {
                 for ((a, w), o) in samples.iter().zip(omegas).zip(out.iter_mut()) {
-                    let init = kc * crate::model::centripetal_vector(w);
-                    let [x, y, w, _] =
-                        kernel::accumulate_lanes([init.x, init.y, init.z, z], &gain, a);
-                    *o = Vector3::new(x, y, w);
+                    *o = kernel::angular_acceleration(gain, Some(kc), a, w);
                 }
             }
         }
     }
 
-    /// ω̇ and f of every sample of a gyro-aided estimator, rows: as [`Self::wdot_rows`] with
-    /// eight lanes, ω̇ in the first four and f in the last four.
+    /// ω̇ and f of every sample of a gyro-aided estimator, rows.
     #[inline(always)]
     pub(super) fn estimate_rows(
         &self,
@@ -232,23 +218,20 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         force: &mut [Vector3<T>],
     ) {
         let (samples, _) = readings.as_chunks::<N>();
-        let z = T::zero();
-        let gain: [kernel::Lanes<T, 8>; N] = core::array::from_fn(|i| {
-            let ([a, b, c], [d, e, f]) = (self.wdot[i], self.force[i]);
-            [a, b, c, z, d, e, f, z]
-        });
         for (((a, w), wd), f) in samples
             .iter()
             .zip(omegas)
             .zip(wdot.iter_mut())
             .zip(force.iter_mut())
         {
-            let c = crate::model::centripetal_vector(w);
-            let (i, j) = (self.wdot_centripetal * c, self.force_centripetal * c);
-            let [a0, a1, a2, _, b0, b1, b2, _] =
-                kernel::accumulate_lanes([i.x, i.y, i.z, z, j.x, j.y, j.z, z], &gain, a);
-            *wd = Vector3::new(a0, a1, a2);
-            *f = Vector3::new(b0, b1, b2);
+            (*wd, *f) = kernel::aided_estimate(
+                self.wdot.as_flattened(),
+                self.force.as_flattened(),
+                self.wdot_centripetal,
+                self.force_centripetal,
+                a,
+                w,
+            );
         }
     }
 

@@ -125,26 +125,3 @@ pub(super) fn aided_estimate_by<T: RealField + Copy>(
     }
     (wd, f)
 }
-
-/// A sensor's gains as SIMD lanes: `[k_x, k_y, k_z, 0]` (ω̇ only) or
-/// `[k_x, k_y, k_z, 0, k_fx, k_fy, k_fz, 0]` (ω̇ and f), so that one vector operation per
-/// sensor advances every output of a sample.
-pub(super) type Lanes<T, const L: usize> = [T; L];
-
-/// `init + Σ_i k_i A_i` lane by lane over the gain lanes `gain` and the readings `A_i`,
-/// accumulated in reading order: in every lane the operations of [`accumulate`] (and of
-/// [`aided_estimate`] for eight lanes) in the same order, so the same bits.
-#[inline(always)]
-pub(super) fn accumulate_lanes<T: RealField + Copy, const L: usize, const N: usize>(
-    init: Lanes<T, L>,
-    gain: &[Lanes<T, L>; N],
-    readings: &[T; N],
-) -> Lanes<T, L> {
-    let mut acc = init;
-    for (k, &a) in gain.iter().zip(readings) {
-        for (s, &g) in acc.iter_mut().zip(k) {
-            *s += g * a;
-        }
-    }
-    acc
-}
