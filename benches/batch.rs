@@ -46,7 +46,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 const SAMPLES: usize = 1_000_000;
-const NOISE: AccelNoise = AccelNoise::Default(1e-3);
+const NOISE: AccelNoise = AccelNoise::Uniform(1e-3);
 
 fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     loop {

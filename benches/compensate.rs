@@ -176,7 +176,7 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
     let lpf = LowPassSpec::new(4, 0.5).expect("valid filter");
     let layout = config1(0.05).expect("valid arm");
     let est = DynEstimator::<f64>::gyro_free(&layout, &AccelNoise::default()).expect("gyro-free");
-    let array = ArraySolved::new(est.cast::<T>()).expect("sensors");
+    let array = ArraySolved::new(est.cast::<T>());
 
     let mut g = c.benchmark_group(format!("compensate_step_{name}"));
     g.throughput(Throughput::Elements(SAMPLES as u64));

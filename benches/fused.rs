@@ -144,7 +144,7 @@ fn per_sample(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500));
     for n in [12, 24] {
         let layout = layout(n);
-        let noise = AccelNoise::Default(SIGMA_A);
+        let noise = AccelNoise::Uniform(SIGMA_A);
         let gyro = GyroTriad::new(SIGMA_G).expect("positive");
         let d = FusedDesign::new(&layout, &noise, &[gyro], &FusedOptions::default())
             .expect("identifiable");

@@ -26,7 +26,7 @@ use rand_distr::StandardNormal;
 use std::hint::black_box;
 use std::time::Duration;
 
-const NOISE: AccelNoise = AccelNoise::Default(1e-3);
+const NOISE: AccelNoise = AccelNoise::Uniform(1e-3);
 
 fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     loop {

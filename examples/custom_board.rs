@@ -15,8 +15,8 @@
 use leverarm::array::{AccelArray, Accelerometer};
 use leverarm::budget::{BudgetInputs, ErrorBudget};
 use leverarm::design::{AccelNoise, Design, DesignOptions};
+use leverarm::nalgebra::{Rotation3, Vector3};
 use leverarm::solve::Mode;
-use nalgebra::{Rotation3, Vector3};
 
 /// Which axes of a chip are populated.
 #[derive(Debug, Clone, Copy)]
@@ -106,7 +106,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             part: Part::ThreeAxis,
         },
     ];
-    let noise = AccelNoise::default_from_g(1e-4);
+    let noise = AccelNoise::uniform_from_g(1e-4);
     let options = DesignOptions::default();
     for offset in [Vector3::zeros(), Vector3::new(0.0, 0.0, 0.02)] {
         let board = Board::new(&footprints, offset, 2e-3)?;

@@ -6,11 +6,11 @@
 use leverarm::array::{Layout, tetrahedron, triad};
 use leverarm::budget::{BudgetInputs, ErrorBudget};
 use leverarm::design::{AccelNoise, Design, DesignOptions};
+use leverarm::nalgebra::{Rotation3, Vector3};
 use leverarm::solve::Mode;
-use nalgebra::{Rotation3, Vector3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let noise = AccelNoise::Default(2e-3); // m/s², white, per sample
+    let noise = AccelNoise::Uniform(2e-3); // m/s², white, per sample
     let options = DesignOptions::default();
 
     // Four triads on a square in the xy plane: coplanar, so not gyro-free.

@@ -15,10 +15,10 @@ use leverarm::compensate::{CompensatorSample, LeverArmCompensator};
 use leverarm::error::{ParameterError, Requirement};
 use leverarm::filter::{ButterworthLowPass, LowPassSpec, LowPassState};
 use leverarm::kinematics::centripetal;
+use leverarm::nalgebra::{RealField, Vector3};
 use leverarm::prelude::*;
 use leverarm::stream::Stream;
 use leverarm::tangential::DifferentiatedConfig;
-use nalgebra::{RealField, Vector3};
 use std::fmt;
 
 /// The mode the strategy reports: its own type, not the crate's.

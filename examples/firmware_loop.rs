@@ -2,22 +2,22 @@
 //! f64), ship it as a few hundred bytes, and run the compensator per sample in f32 with
 //! nothing but the `no_std` run-time core on the device side.
 //!
-//! Run with `cargo run --example firmware_loop --features serde,sim`.
+//! Run with `cargo run --example firmware_loop --features sim`.
 //!
 //! In a real firmware the `device` module is its own crate, depending on
-//! `leverarm = { version = "0.2", default-features = false, features = ["serde"] }` and
-//! `postcard = { version = "1", default-features = false }`, and built for the target, e.g.
-//! `cargo build --release --target thumbv7em-none-eabihf`; the image bytes are embedded with
-//! `include_bytes!` or written to flash. Everything in `device` compiles there: it uses no
-//! heap and no `std`.
+//! `leverarm = { version = "0.2", default-features = false }`, and built for the target, e.g.
+//! `cargo build --release --target thumbv7em-none-eabihf`; the image bytes
+//! (`FixedEstimator::to_image` on the desktop: a header, the gains, a CRC-32) are embedded
+//! with `include_bytes!` or written to flash. Everything in `device` compiles there: it uses
+//! no heap and no `std`.
 
 use leverarm::array::config1;
 use leverarm::design::{AccelNoise, Design};
+use leverarm::nalgebra::Vector3;
 use leverarm::sim::{
     AccelErrorModel, GyroErrorModel, Sampling, Scenario, SensorModel, Simulation, TriadModel, Trial,
 };
 use leverarm::solve::FixedEstimator;
-use nalgebra::Vector3;
 
 /// What runs on the microcontroller: `no_std`, f32, allocation-free.
 mod device {
@@ -30,7 +30,7 @@ mod device {
     use leverarm::solve::FixedEstimator;
     use leverarm::stream::Stream;
     use leverarm::tangential::ArraySolved;
-    use nalgebra::Vector3;
+    use leverarm::{Error, nalgebra::Vector3};
 
     /// The compensator type, named once (a firmware keeps it in a static or a task struct).
     pub type Compensator =
@@ -43,41 +43,20 @@ mod device {
         started: bool,
     }
 
-    /// Why the firmware cannot start (checked once, at boot).
-    #[derive(Debug)]
-    pub enum BootError {
-        /// The estimator image does not decode or does not validate.
-        Image(postcard::Error),
-        /// A configuration value is out of range.
-        Parameter(leverarm::error::ParameterError),
-        /// The estimator reads no sensors.
-        Shape(leverarm::error::ShapeError),
-    }
-
-    impl core::fmt::Display for BootError {
-        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-            match self {
-                BootError::Image(e) => write!(f, "estimator image: {e}"),
-                BootError::Parameter(e) => write!(f, "configuration: {e}"),
-                BootError::Shape(e) => write!(f, "estimator: {e}"),
-            }
-        }
-    }
-
     impl Firmware {
         /// Boot: load the estimator from its image and build the compensator for the triad at
         /// `lever_arm` (m) sampled at `rate` (Hz).
-        pub fn boot(image: &[u8], lever_arm: Vector3<f32>, rate: f64) -> Result<Self, BootError> {
-            let estimator: FixedEstimator<f32, 6> =
-                postcard::from_bytes(image).map_err(BootError::Image)?;
-            let stream = Stream::new(lever_arm, rate).map_err(BootError::Parameter)?;
-            let low_pass = LowPassSpec::new(2, 0.5).map_err(BootError::Parameter)?;
+        /// Every check is here, and every error is a `leverarm::Error` naming what is wrong
+        /// (a corrupted image, a wrong sensor count, a rate out of range).
+        pub fn boot(image: &[u8], lever_arm: Vector3<f32>, rate: f64) -> Result<Self, Error> {
+            let estimator = FixedEstimator::<f32, 6>::from_image(image)?;
+            let stream = Stream::new(lever_arm, rate)?;
+            let low_pass = LowPassSpec::new(2, 0.5)?;
             let compensator = LeverArmCompensator::new(
                 stream,
                 FrequencyThresholdConfig::from_degrees(low_pass, 0.2),
-                ArraySolved::new(estimator).map_err(BootError::Shape)?,
-            )
-            .map_err(BootError::Parameter)?;
+                ArraySolved::new(estimator),
+            )?;
             let state = compensator.init();
             Ok(Self {
                 compensator,
@@ -107,7 +86,7 @@ mod device {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // ---- desktop: design, check, serialise -------------------------------------------------
     let layout = config1(0.05)?;
-    let design = Design::gyro_free(&layout, &AccelNoise::default_from_g(1e-4))?;
+    let design = Design::gyro_free(&layout, &AccelNoise::uniform_from_g(1e-4))?;
     println!(
         "designed {} (κ = {:.2}), ω̇ std {:.4} rad/s² per axis",
         design.mode(),
@@ -115,13 +94,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         design.wdot_covariance()[(0, 0)].sqrt()
     );
     let fixed: FixedEstimator<f32, 6> = design.estimator().cast::<f32>().to_fixed()?;
-    let image = postcard::to_allocvec(&fixed)?;
-    println!("estimator image: {} bytes (postcard)", image.len());
+    let image = fixed.to_image();
+    println!(
+        "estimator image: {} bytes (header, gains, CRC-32)",
+        image.len()
+    );
 
     // ---- device: boot from the image, run per sample -----------------------------------------
     let r = Vector3::new(1.0, 0.0, 0.0);
-    let mut fw =
-        device::Firmware::boot(&image, r.cast(), 100.0).map_err(|e| format!("boot failed: {e}"))?;
+    let mut fw = device::Firmware::boot(&image, r.cast(), 100.0)?;
+    // a corrupted image does not boot, and says why
+    let mut corrupted = image.clone();
+    corrupted[40] ^= 0x10;
+    match device::Firmware::boot(&corrupted, r.cast(), 100.0) {
+        Err(e) => println!("a corrupted image is refused: {e}"),
+        Ok(_) => return Err("a corrupted image booted".into()),
+    }
 
     // the sensors: the paper's vibration (10°, 2 Hz) with its sensor errors, simulated
     let sensors = SensorModel::new(

@@ -7,13 +7,13 @@ use leverarm::array::{config1, config2};
 use leverarm::budget::{BudgetInputs, ErrorBudget};
 use leverarm::design::{AccelNoise, Design, DesignOptions};
 use leverarm::model::readings;
+use leverarm::nalgebra::Vector3;
 use leverarm::solve::Mode;
 use leverarm::solve::{Config1ClosedForm, Config2ClosedForm};
-use nalgebra::Vector3;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let l = 0.05; // inner lever arm, m (paper 4.2)
-    let noise = AccelNoise::default_from_g(1e-4); // paper 4.2: 1e-4 g
+    let noise = AccelNoise::uniform_from_g(1e-4); // paper 4.2: 1e-4 g
     let gyro_error = Vector3::repeat(0.2_f64.to_radians()); // paper 4.1: 0.2 °/s per axis
     let omega = Vector3::repeat(325_f64.to_radians()); // 4.2.2 at 650 s
 

@@ -15,10 +15,10 @@
 
 use leverarm::array::{Accelerometer, Layout, Preset};
 use leverarm::design::GyroTriad;
+use leverarm::nalgebra::Vector3;
 use leverarm::placement::{
     Criterion, Envelope, PlacementMode, PlacementProblem, PlacementResult, SensorSpec, Shape,
 };
-use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;

@@ -297,6 +297,18 @@ pub enum SolveError {
         #[source]
         error: ParameterError,
     },
+    /// The noise model takes each sensor's own std ([`AccelNoise::FromLayout`]) and this
+    /// sensor has none.
+    ///
+    /// [`AccelNoise::FromLayout`]: crate::design::AccelNoise::FromLayout
+    #[error(
+        "sensor {} has no noise_std (the noise model takes each sensor's own)",
+        SensorName(*index)
+    )]
+    MissingNoise {
+        /// 0-based index of the sensor at fault.
+        index: usize,
+    },
     /// The layout cannot give the estimate of this mode: some direction of ω̇ is not
     /// observable, or (gyro-aided) of f, or `[F T]` is short of rank 6 jointly. Carries the
     /// [`Observability`](crate::design::Observability) that [`Design::analyse`] reports for

@@ -76,7 +76,7 @@
 //!
 //! let l = 0.05; // inner lever arm, m
 //! let layout = config1(l)?;
-//! let design = Design::gyro_free(&layout, &AccelNoise::Default(1e-3))?;
+//! let design = Design::gyro_free(&layout, &AccelNoise::Uniform(1e-3))?;
 //!
 //! // truth: gravity at the reference point, spinning and accelerating
 //! let (f, w, wd) = (Vector3::new(0.0, 0.0, 9.8), Vector3::new(0.5, -1.0, 2.0), Vector3::new(3.0, 0.0, -1.0));
@@ -109,7 +109,7 @@
 //!     })
 //!     .collect::<Result<Vec<_>, _>>()?;
 //! let ring = Layout::new(sensors)?;
-//! let obs = Design::analyse(&ring, &AccelNoise::Default(1e-3), Mode::GyroAided, &DesignOptions::default())?;
+//! let obs = Design::analyse(&ring, &AccelNoise::Uniform(1e-3), Mode::GyroAided, &DesignOptions::default())?;
 //! assert!(!obs.is_identifiable());
 //! assert_eq!(obs.observable_rank, 2); // ω̇x and ω̇y only
 //! assert!(obs.unobservable_directions[0].z.abs() > 0.999_999);
@@ -166,11 +166,19 @@ pub use run_time::{centripetal, compensate, filter, process, solve, stream, tang
 pub mod error;
 mod math;
 mod numeric;
+mod umbrella;
+
+pub use umbrella::Error;
+
+/// The linear algebra of every signature: the crate's own nalgebra (0.35), so that a user
+/// needs no nalgebra dependency of a matching version (`use leverarm::nalgebra::Vector3;`).
+pub use nalgebra;
 
 /// The traits a user of the run time needs in scope: `use leverarm::prelude::*;`.
 pub mod prelude {
     pub use crate::array::AccelArray;
     pub use crate::centripetal::{BuildCentripetal, CentripetalStrategy};
+    pub use crate::motion::AngularMotion;
     pub use crate::process::Process;
     pub use crate::solve::AngularAccelSolver;
     pub use crate::tangential::{BuildTangential, TangentialSource};

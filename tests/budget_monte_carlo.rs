@@ -560,7 +560,7 @@ fn differentiation_noise_is_two_q_over_dt_squared() {
 fn error_budget_stds_are_the_sampled_ones() {
     let layout = config1(0.05).unwrap();
     let sigma = AccelNoise::PAPER_DEFAULT_STD;
-    let d = Design::gyro_free(&layout, &AccelNoise::Default(sigma)).unwrap();
+    let d = Design::gyro_free(&layout, &AccelNoise::Uniform(sigma)).unwrap();
     let r = Vector3::new(1.0, 0.5, -0.3);
     let b = ErrorBudget::new(
         &d,

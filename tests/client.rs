@@ -1,7 +1,7 @@
 //! The crate as a client crate sees it: only `leverarm::` paths of the modules in the crate
 //! docs' table of contents (and `nalgebra`), nothing private. A user's own layout (three
-//! triads on a plate), designed gyro-aided and shipped as a fixed-size `f32` estimator through
-//! postcard; a user's own centripetal strategy (mechanical compensation with a dead band); both
+//! triads on a plate), designed gyro-aided and shipped as a fixed-size `f32` estimator in its
+//! firmware image; a user's own centripetal strategy (mechanical compensation with a dead band); both
 //! run in the library's compensator, on the truth of a spinning, accelerating body.
 
 use leverarm::array::{AccelArray, Accelerometer, Layout};
@@ -11,11 +11,11 @@ use leverarm::design::{AccelNoise, Design};
 use leverarm::error::{ParameterError, Requirement};
 use leverarm::kinematics::{centripetal, transfer_to_point};
 use leverarm::model::readings;
+use leverarm::nalgebra::Vector3;
 use leverarm::process::Process;
 use leverarm::solve::{FixedEstimator, Mode};
 use leverarm::stream::Stream;
 use leverarm::tangential::ArraySolved;
-use nalgebra::Vector3;
 
 /// Three triads on a plate: at (±10, 0, 0) cm and (0, 10, 0) cm, body-aligned.
 fn plate() -> Layout {
@@ -76,7 +76,6 @@ impl CentripetalStrategy<f32> for DeadBandStrategy {
     fn mode(&self, active: &bool) -> &'static str {
         if *active { "mechanical" } else { "dead band" }
     }
-    fn settle(&self, _: &mut bool, _: &Vector3<f32>) {}
 }
 
 #[test]
@@ -84,13 +83,13 @@ fn a_custom_layout_a_fixed_f32_estimator_and_a_custom_strategy() {
     let layout = plate();
     assert_eq!(layout.len(), 9);
     // design time, f64: gyro-aided (three triads in one plane do not see ω̇ gyro-free)
-    let noise = AccelNoise::Default(1e-3);
+    let noise = AccelNoise::Uniform(1e-3);
     assert!(Design::gyro_free(&layout, &noise).is_err());
     let design = Design::gyro_aided(&layout, &noise).unwrap();
-    // the firmware image: the same gains, nine sensors, f32, through postcard
+    // the firmware image: the same gains, nine sensors, f32, with a header and a CRC-32
     let fixed: FixedEstimator<f32, 9> = design.estimator().cast::<f32>().to_fixed().unwrap();
-    let image = postcard::to_allocvec(&fixed).unwrap();
-    let loaded: FixedEstimator<f32, 9> = postcard::from_bytes(&image).unwrap();
+    let image = fixed.to_image();
+    let loaded = FixedEstimator::<f32, 9>::from_image(&image).unwrap();
     assert_eq!(loaded, fixed);
     assert_eq!((loaded.mode(), loaded.sensors()), (Mode::GyroAided, 9));
 
@@ -115,7 +114,7 @@ fn a_custom_layout_a_fixed_f32_estimator_and_a_custom_strategy() {
     let comp = LeverArmCompensator::new(
         Stream::new(r.cast::<f32>(), 200.0).unwrap(),
         DeadBand { band: 0.05 },
-        ArraySolved::new(loaded).unwrap(),
+        ArraySolved::new(loaded),
     )
     .unwrap();
     let mut state = comp.init();
@@ -140,7 +139,7 @@ fn a_custom_layout_a_fixed_f32_estimator_and_a_custom_strategy() {
     let bad = LeverArmCompensator::new(
         Stream::new(r.cast::<f32>(), 200.0).unwrap(),
         DeadBand { band: -1.0 },
-        ArraySolved::new(fixed).unwrap(),
+        ArraySolved::new(fixed),
     );
     assert_eq!(bad.unwrap_err().field, "band");
 }

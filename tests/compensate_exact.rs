@@ -46,12 +46,12 @@ fn the_closed_forms_drive_the_compensator_exactly() {
     let l = 0.05;
     exact_with_mechanical(
         &config1(l).unwrap(),
-        ArraySolved::new(Config1ClosedForm::<f64>::new(l).unwrap()).unwrap(),
+        ArraySolved::new(Config1ClosedForm::<f64>::new(l).unwrap()),
         "config1 eq. 24",
     );
     exact_with_mechanical(
         &config2(l).unwrap(),
-        ArraySolved::new(Config2ClosedForm::<f64>::new(l).unwrap()).unwrap(),
+        ArraySolved::new(Config2ClosedForm::<f64>::new(l).unwrap()),
         "config2 eq. 26",
     );
 }

@@ -184,15 +184,10 @@ where
     let layout = config2(0.05).unwrap();
     let run = noisy(&layout, &busy(), 2.0, 1e-3);
     let est = Estimator::gyro_aided(&layout, &AccelNoise::default()).unwrap();
-    let c64 = LeverArmCompensator::new(
-        stream(),
-        config.clone(),
-        ArraySolved::new(est.clone()).unwrap(),
-    )
-    .unwrap();
+    let c64 =
+        LeverArmCompensator::new(stream(), config.clone(), ArraySolved::new(est.clone())).unwrap();
     let s32 = Stream::new(r().cast::<f32>(), FS).unwrap();
-    let c32 = LeverArmCompensator::new(s32, config, ArraySolved::new(est.cast::<f32>()).unwrap())
-        .unwrap();
+    let c32 = LeverArmCompensator::new(s32, config, ArraySolved::new(est.cast::<f32>())).unwrap();
     let (mut a, mut b) = (c64.init(), c32.init());
     let f0 = run.true_specific_force()[0];
     c64.settle(&mut a, &f0);
@@ -203,7 +198,11 @@ where
         let row32: Vec<f32> = run.array_row(k).iter().map(|&x| x as f32).collect();
         let o64 = c64.step(&mut a, CompensatorSample::new(*w, *f, run.array_row(k)));
         let o32 = c32.step(&mut b, CompensatorSample::new(w.cast(), f.cast(), &row32));
-        assert_eq!(o32.mode.to_string(), o64.mode.to_string(), "{name}: {k}");
+        assert_eq!(
+            format!("{:?}", o32.mode),
+            format!("{:?}", o64.mode),
+            "{name}: {k}"
+        );
         worst = worst.max((o32.force.cast::<f64>() - o64.force).norm());
     }
     println!("{name}: f32 − f64 up to {worst:.2e} m/s²");

@@ -121,7 +121,7 @@ fn samples(r: &Vector3<f64>) -> Vec<(Vector3<f64>, Vector3<f64>, Vec<f64>)> {
 
 fn array() -> ArraySolved<DynEstimator<f64>> {
     let layout = config1(0.05).unwrap();
-    ArraySolved::new(Estimator::gyro_free(&layout, &AccelNoise::default()).unwrap()).unwrap()
+    ArraySolved::new(Estimator::gyro_free(&layout, &AccelNoise::default()).unwrap())
 }
 
 #[test]

@@ -99,7 +99,7 @@ fn noises(n: usize, rng: &mut ChaCha8Rng) -> Vec<AccelNoise> {
             .collect::<Vec<_>>()
     };
     vec![
-        AccelNoise::Default(1e-3),
+        AccelNoise::Uniform(1e-3),
         AccelNoise::PerSensor(spread(1.0, rng)),
         AccelNoise::PerSensor(spread(9.0, rng)),
     ]

@@ -308,7 +308,7 @@ fn joint_edge_layout(h: f64) -> Layout {
 /// (identifiability includes the joint rank).
 #[test]
 fn analyse_and_new_agree_at_the_rank_tolerance() {
-    let noise = AccelNoise::Default(1e-3);
+    let noise = AccelNoise::Uniform(1e-3);
     let mut identifiable = 0;
     for k in 0..400 {
         let h = 10f64.powf(-11.0 + 3.0 * k as f64 / 400.0);

@@ -113,7 +113,7 @@ where
             )
         };
         max_m = max_m.max(m(k));
-        if o64.mode.to_string() != o32.mode.to_string() {
+        if format!("{:?}", o64.mode) != format!("{:?}", o32.mode) {
             disagreements += 1;
             continue;
         }
@@ -195,8 +195,8 @@ fn f32_stays_within_its_rounding_bound_over_the_paper_scenarios() {
             let m = array_magnitude(&run, &est);
             let arrays = || {
                 (
-                    ArraySolved::new(est.clone()).unwrap(),
-                    ArraySolved::new(est.cast::<f32>()).unwrap(),
+                    ArraySolved::new(est.clone()),
+                    ArraySolved::new(est.cast::<f32>()),
                 )
             };
             let mut cases = Vec::new();

@@ -23,7 +23,7 @@ fn design_errors_name_what_is_wrong() {
     // without a gyro a generic layout of fewer than 12 sensors cannot determine ω
     let mut rng = ChaCha8Rng::seed_from_u64(10);
     let layout = random_layout(&mut rng, 8, 0.1);
-    let e = FusedDesign::gyro_free(&layout, &AccelNoise::Default(SIGMA_A)).unwrap_err();
+    let e = FusedDesign::gyro_free(&layout, &AccelNoise::Uniform(SIGMA_A)).unwrap_err();
     assert!(
         matches!(e, SolveError::RateNotIdentifiable { rate_rank: 2 }),
         "{e}"
@@ -31,7 +31,7 @@ fn design_errors_name_what_is_wrong() {
     assert!(e.to_string().contains("rank 2 of 3"), "{e}");
     // fewer than 6 sensors: the linear part is not identifiable
     let small = random_layout(&mut rng, 5, 0.1);
-    let e = FusedDesign::with_gyro(&small, &AccelNoise::Default(SIGMA_A), gyro()).unwrap_err();
+    let e = FusedDesign::with_gyro(&small, &AccelNoise::Uniform(SIGMA_A), gyro()).unwrap_err();
     assert!(matches!(e, SolveError::NotIdentifiable { .. }), "{e}");
     // gyro parameters
     assert_eq!(GyroTriad::new(0.0).unwrap_err().field, "gyro noise_std");
@@ -145,7 +145,7 @@ fn compensated_force_errors(rate: f64, samples: usize) -> (f64, f64) {
     let aided = LeverArmCompensator::new(
         stream,
         MechanicalConfig,
-        ArraySolved::new(d.linear().estimator().clone()).unwrap(),
+        ArraySolved::new(d.linear().estimator().clone()),
     )
     .unwrap();
     let fused = LeverArmCompensator::new(

@@ -44,7 +44,7 @@ fn a_ball_of_six_reaches_the_bound_in_both_modes_and_beats_the_paper() {
             // from Design::new + budget::wdot_covariance on the result
             let d = Design::new(
                 &r.layout,
-                &AccelNoise::Default(SIGMA),
+                &AccelNoise::FromLayoutOr(SIGMA),
                 mode.estimator_mode(),
                 &DesignOptions::default(),
             )
@@ -136,7 +136,7 @@ fn the_information_bound_holds_for_random_layouts() {
         for mode in [Mode::GyroFree, Mode::GyroAided] {
             let Ok(d) = Design::new(
                 &sensors,
-                &AccelNoise::Default(SIGMA),
+                &AccelNoise::FromLayoutOr(SIGMA),
                 mode,
                 &DesignOptions::default(),
             ) else {
@@ -161,7 +161,7 @@ fn the_information_bound_holds_for_random_layouts() {
             let moved: Vec<Accelerometer> = sensors.iter().map(|s| s.translated(&shift)).collect();
             let dm = Design::new(
                 &moved,
-                &AccelNoise::Default(SIGMA),
+                &AccelNoise::FromLayoutOr(SIGMA),
                 mode,
                 &DesignOptions::default(),
             )

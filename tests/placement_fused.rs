@@ -50,7 +50,7 @@ fn the_fused_bound_holds_the_gyro_adds_nothing_about_wdot() {
                     .unwrap()
             })
             .collect();
-        let noise = AccelNoise::Default(SIGMA);
+        let noise = AccelNoise::FromLayoutOr(SIGMA);
         let Ok(d) = Design::new(&sensors, &noise, Mode::GyroAided, &DesignOptions::default())
         else {
             continue;
@@ -159,7 +159,7 @@ fn fused_at_high_rate_beats_the_gyro_aided_optimum() {
         r.evaluation.ratio
     );
     // the gyro-aided design's covariance at that rate, gyro noise included, is the fused one
-    let noise = AccelNoise::Default(SIGMA);
+    let noise = AccelNoise::FromLayoutOr(SIGMA);
     let fb = FusedBudget::new(
         &FusedDesign::with_gyro(&aided.layout, &noise, gyro()).unwrap(),
         &rate,
@@ -243,7 +243,7 @@ fn fused_tolerating_one_failure() {
     let f = r.evaluation.failures.as_ref().unwrap();
     assert_eq!((f.tolerated, f.cases), (1, 7));
     assert!(f.price >= 1.0 && r.evaluation.ratio >= 1.0 - 1e-9);
-    let noise = AccelNoise::Default(SIGMA);
+    let noise = AccelNoise::FromLayoutOr(SIGMA);
     let mut worst: f64 = 0.0;
     for i in 0..7 {
         let rest: Vec<Accelerometer> = r
@@ -272,7 +272,7 @@ fn a_saturated_gyro_leaves_the_rate_to_the_array() {
     let r = p.run().unwrap();
     let fb = r.fused.as_ref().unwrap();
     assert_eq!(fb.channels_in_range, vec![[false; 3]]);
-    let no_gyro = FusedDesign::gyro_free(&r.layout, &AccelNoise::Default(SIGMA)).unwrap();
+    let no_gyro = FusedDesign::gyro_free(&r.layout, &AccelNoise::FromLayoutOr(SIGMA)).unwrap();
     let crb = budget::fused_cramer_rao_bound(&no_gyro, &rate, &[]).unwrap();
     assert!((budget::theta_block(&crb, 1).trace() / r.evaluation.trace - 1.0).abs() < 1e-9);
     assert!(r.evaluation.ratio >= 1.0 - 1e-9);

@@ -45,7 +45,7 @@ fn tolerating_one_failure() {
                 .collect();
             let obs = Design::analyse(
                 &rest,
-                &AccelNoise::Default(SIGMA),
+                &AccelNoise::FromLayoutOr(SIGMA),
                 mode.estimator_mode(),
                 &DesignOptions::default(),
             )

@@ -140,7 +140,7 @@ proptest! {
 #[test]
 fn solvers_are_interchangeable_behind_the_trait() {
     let l = 0.05;
-    let noise = AccelNoise::Default(1e-3);
+    let noise = AccelNoise::Uniform(1e-3);
     let general1 = Estimator::gyro_free(&config1(l).unwrap(), &noise).unwrap();
     let general2 = Estimator::gyro_aided(&config2(l).unwrap(), &noise).unwrap();
     let c1 = Config1ClosedForm::<f64>::new(l).unwrap();

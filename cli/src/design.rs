@@ -124,7 +124,7 @@ impl DesignArgs {
     /// The noise model: `--accel-noise` (or 1e-4 g) for every sensor without its own
     /// `noise_std`; a sensor's own value wins.
     pub fn noise(&self) -> AccelNoise {
-        AccelNoise::Default(self.accel_noise.unwrap_or(AccelNoise::PAPER_DEFAULT_STD))
+        AccelNoise::FromLayoutOr(self.accel_noise.unwrap_or(AccelNoise::PAPER_DEFAULT_STD))
     }
 
     /// Design the estimator of `layout` (default rank tolerance); `source` names it in a

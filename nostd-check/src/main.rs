@@ -72,7 +72,7 @@ fn run() {
     let comp = LeverArmCompensator::new(
         stream,
         FrequencyThresholdConfig::from_degrees(low_pass, 0.2),
-        ArraySolved::new(estimator()).unwrap_or_else(|_| fail(32)),
+        ArraySolved::new(estimator()),
     )
     .unwrap_or_else(|_| fail(33));
     let mut state = comp.init();

@@ -6,7 +6,7 @@
 use crate::PaperError;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use leverarm::array::{Layout, config1, config2};
-use leverarm::budget::{bias_covariance, gyro_mean_square_error};
+use leverarm::budget::{bias_covariance, gyro_wdot_mean_square_over};
 use leverarm::design::{AccelNoise, Design};
 use leverarm::motion::AngularMotion;
 use leverarm::process::Process;
@@ -107,14 +107,14 @@ impl Arrays {
 
     /// The analytic mean square of the configuration-2 ω̇x error caused by the gyro, over
     /// the true rates `rates`, of the constant error `delta` and white noise `sigma_g`
-    /// ([`gyro_mean_square_error`], the gyro terms of eq. 27).
+    /// ([`gyro_wdot_mean_square_over`], the gyro terms of eq. 27).
     pub fn config2_gyro_mean_square(
         &self,
         rates: impl Iterator<Item = Vector3<f64>>,
         delta: &Vector3<f64>,
         sigma_g: f64,
     ) -> f64 {
-        gyro_mean_square_error(&self.design2, rates, delta, sigma_g).x
+        gyro_wdot_mean_square_over(&self.design2, rates, delta, sigma_g).x
     }
 }
 

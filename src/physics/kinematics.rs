@@ -29,6 +29,7 @@ use nalgebra::{Matrix3, RealField, Vector3};
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
 /// The centripetal term `ω × (ω × r)` of the lever-arm effect (paper eq. 2, first term).
+/// Body frame.
 ///
 /// `omega` in rad/s, `r` in m, result in m/s².
 #[inline]
@@ -36,7 +37,7 @@ pub fn centripetal<T: RealField + Copy>(omega: &Vector3<T>, r: &Vector3<T>) -> V
     omega.cross(&omega.cross(r))
 }
 
-/// The tangential term `ω̇ × r` of the lever-arm effect (paper eq. 2, second term).
+/// The tangential term `ω̇ × r` of the lever-arm effect (paper eq. 2, second term). Body frame.
 ///
 /// `omega_dot` in rad/s², `r` in m, result in m/s².
 #[inline]
@@ -44,7 +45,7 @@ pub fn tangential<T: RealField + Copy>(omega_dot: &Vector3<T>, r: &Vector3<T>) -
     omega_dot.cross(r)
 }
 
-/// The whole lever-arm disturbance `δf = ω × (ω × r) + ω̇ × r` (paper eq. 2).
+/// The whole lever-arm disturbance `δf = ω × (ω × r) + ω̇ × r` (paper eq. 2). Body frame.
 #[inline]
 pub fn lever_arm_acceleration<T: RealField + Copy>(
     omega: &Vector3<T>,
@@ -55,7 +56,7 @@ pub fn lever_arm_acceleration<T: RealField + Copy>(
 }
 
 /// Specific force at a point `P` at lever arm `r` from the reference point (paper eq. 1):
-/// `f_P = f_ref + ω × (ω × r) + ω̇ × r`.
+/// `f_P = f_ref + ω × (ω × r) + ω̇ × r`. Body frame.
 #[inline]
 pub fn transfer_to_point<T: RealField + Copy>(
     f_ref: &Vector3<T>,
@@ -67,7 +68,7 @@ pub fn transfer_to_point<T: RealField + Copy>(
 }
 
 /// Specific force at the reference point from the specific force `f_p` felt at lever arm `r`:
-/// the inverse of [`transfer_to_point`], `f_ref = f_P − ω × (ω × r) − ω̇ × r`.
+/// the inverse of [`transfer_to_point`], `f_ref = f_P − ω × (ω × r) − ω̇ × r`. Body frame.
 #[inline]
 pub fn transfer_to_reference<T: RealField + Copy>(
     f_p: &Vector3<T>,
@@ -80,12 +81,14 @@ pub fn transfer_to_reference<T: RealField + Copy>(
 
 /// The centripetal matrix `W(ω) = ω ωᵀ − |ω|² I`, so that `ω × (ω × r) = W(ω) r` (the
 /// matrix behind the measurement model (*), `docs/model.md`).
+/// Any frame; in the crate, the body frame.
 #[inline]
 pub fn centripetal_matrix<T: RealField + Copy>(omega: &Vector3<T>) -> Matrix3<T> {
     omega * omega.transpose() - Matrix3::identity() * omega.norm_squared()
 }
 
 /// The skew-symmetric cross-product matrix `[v]×`, so that `[v]× x = v × x`.
+/// Any frame; in the crate, the body frame.
 #[inline]
 pub fn skew<T: RealField + Copy>(v: &Vector3<T>) -> Matrix3<T> {
     v.cross_matrix()
@@ -137,7 +140,7 @@ pub struct Level<T> {
 }
 
 /// Levelling: roll and pitch from the specific force `f` felt at rest, with the body axes
-/// named as `axes` says (paper eq. 3; module docs).
+/// named as `axes` says (paper eq. 3; module docs). Body frame.
 ///
 /// `pitch = atan2(f_fwd, √(f_right² + f_up²))` (which is `asin(f_y / g)` when `|f| = g` in the
 /// paper's frame, eq. 3) and `roll = atan2(−f_right, f_up)`. The magnitude of `f` does not
@@ -191,7 +194,7 @@ pub fn attitude_error<T: RealField + Copy>(angle: T, delta_f: T, g: T) -> T {
 
 /// The exact roll and pitch error that a specific-force residual `delta_f` causes when
 /// levelling from `f` (body axes `axes`): `level(f + Δf) − level(f)` (the exact form behind
-/// eq. 4), with the roll difference wrapped into (−π, π].
+/// eq. 4), with the roll difference wrapped into (−π, π]. Body frame.
 #[inline]
 pub fn level_error<T: RealField + Copy>(
     f: &Vector3<T>,

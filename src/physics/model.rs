@@ -20,7 +20,7 @@ use nalgebra::DMatrix;
 use nalgebra::{RealField, SMatrix, SVector, Vector3};
 
 /// The centripetal vector `w(ω) = [W_xx, W_yy, W_zz, W_xy, W_xz, W_yz]` of
-/// `W(ω) = ω ωᵀ − |ω|² I`, so that `C_i · w = u_iᵀ W(ω) l_i`.
+/// `W(ω) = ω ωᵀ − |ω|² I`, so that `C_i · w = u_iᵀ W(ω) l_i`. Of ω in the body frame.
 #[inline]
 pub fn centripetal_vector<T: RealField + Copy>(omega: &Vector3<T>) -> SVector<T, 6> {
     let (x, y, z) = (omega.x, omega.y, omega.z);
@@ -34,7 +34,7 @@ pub fn centripetal_vector<T: RealField + Copy>(omega: &Vector3<T>) -> SVector<T,
     ])
 }
 
-/// The Jacobian `∂w/∂ω` (6×3) of [`centripetal_vector`].
+/// The Jacobian `∂w/∂ω` (6×3) of [`centripetal_vector`]. Of ω in the body frame.
 #[inline]
 pub fn centripetal_vector_jacobian<T: RealField + Copy>(omega: &Vector3<T>) -> SMatrix<T, 6, 3> {
     let (x, y, z) = (omega.x, omega.y, omega.z);
@@ -66,8 +66,9 @@ pub fn centripetal_vector_jacobian<T: RealField + Copy>(omega: &Vector3<T>) -> S
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RegressorRow {
     /// `F_i = u_iᵀ`, multiplies the specific force f at the reference point (dimensionless).
+    /// Body frame.
     pub force: Vector3<f64>,
-    /// `T_i = (l_i × u_i)ᵀ`, multiplies ω̇ (m).
+    /// `T_i = (l_i × u_i)ᵀ`, multiplies ω̇ (m). Body frame.
     pub tangential: Vector3<f64>,
     /// `C_i`, multiplies the centripetal vector `w(ω)` (m).
     pub centripetal: SVector<f64, 6>,
@@ -127,6 +128,7 @@ impl Regressor {
 
 /// The gyro Jacobian row `J_i = ∂(u_iᵀ W(ω) l_i)/∂ω
 /// = (ω·l_i) u_iᵀ + (ω·u_i) l_iᵀ − 2 (u_i·l_i) ωᵀ` (`docs/model.md`, error propagation).
+/// Body frame.
 pub fn gyro_jacobian_row(s: &Accelerometer, omega: &Vector3<f64>) -> Vector3<f64> {
     let u = s.axis().into_inner();
     let l = *s.position();

@@ -6,7 +6,7 @@
 //! does not translate, so the specific force there is gravity alone; motions that know their
 //! attitude also give it ([`AngularVibration::attitude`]).
 
-use crate::kinematics::Level;
+use crate::kinematics::{BodyAxes, Level};
 use nalgebra::{Matrix3, Vector3};
 
 /// A body angular motion with exact rate and angular acceleration.
@@ -22,9 +22,9 @@ pub trait AngularMotion {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ConstantAngularAcceleration {
-    /// ω₀, rad/s.
+    /// ω₀, rad/s. Body frame.
     pub initial_rate: Vector3<f64>,
-    /// α, rad/s².
+    /// α, rad/s². Body frame.
     pub acceleration: Vector3<f64>,
 }
 
@@ -70,6 +70,10 @@ pub struct AngularVibration {
 }
 
 impl AngularVibration {
+    /// The body axes its rate is in: the paper's (eq. 6), `x` right (the pitch axis), `y`
+    /// forward (the roll axis), `z` up.
+    pub const AXES: BodyAxes = BodyAxes::RightForwardUp;
+
     /// Vibration with amplitudes in degrees and frequency in Hz (Ω = 2π·`freq_hz`).
     pub fn from_degrees_hz(pitch_deg: f64, roll_deg: f64, freq_hz: f64) -> Self {
         Self {
@@ -104,6 +108,7 @@ impl AngularVibration {
     }
 
     /// The small-angle rate of eq. 7: `[θ_m Ω cos Ωt, −γ_m Ω sin Ωt, γ_m θ_m Ω cos² Ωt]`.
+    /// Body frame.
     pub fn rate_small_angle(&self, t: f64) -> Vector3<f64> {
         let w = self.angular_frequency;
         let (s, c) = crate::math::sin_cos(w * t);
@@ -117,6 +122,7 @@ impl AngularVibration {
     /// The DC of the squared rates in the small-angle approximation (eq. 8):
     /// `[θ_m²Ω²/2, γ_m²Ω²/2, 3 γ_m² θ_m² Ω²/8]` (rad²/s²), the diagonal of `Σ = ⟨ω ωᵀ⟩`
     /// for the rate of eq. 7. [`AngularVibration::rate_moments`] gives the exact values.
+    /// Body frame.
     pub fn eq8_squared_rate_dc(&self) -> Vector3<f64> {
         let w2 = self.angular_frequency * self.angular_frequency;
         let (tm2, gm2) = (
@@ -178,7 +184,7 @@ impl AngularMotion for AngularVibration {
 /// The time averages of a rate signal: `m = ⟨ω⟩` and `Σ = ⟨ω ωᵀ⟩`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RateMoments {
-    /// `m = ⟨ω⟩`, rad/s.
+    /// `m = ⟨ω⟩`, rad/s. Body frame.
     pub mean: Vector3<f64>,
     /// `Σ = ⟨ω ωᵀ⟩`, rad²/s².
     pub second_moment: Matrix3<f64>,

@@ -67,7 +67,7 @@
 //! let comp = LeverArmCompensator::new(
 //!     Stream::new(r, 100.0)?,
 //!     MechanicalConfig,
-//!     ArraySolved::new(Estimator::gyro_free(&layout, &AccelNoise::default())?)?,
+//!     ArraySolved::new(Estimator::gyro_free(&layout, &AccelNoise::default())?),
 //! )?;
 //! let mut state = comp.init();
 //!
@@ -95,9 +95,9 @@ use nalgebra::{RealField, Vector3};
 /// One input sample of a [`LeverArmCompensator`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompensatorSample<'a, T: RealField + Copy> {
-    /// Gyro rate ω_g, rad/s.
+    /// Gyro rate ω_g, rad/s. Body frame.
     pub gyro: Vector3<T>,
-    /// Specific force read by the triad at the lever arm, `f_P`, m/s².
+    /// Specific force read by the triad at the lever arm, `f_P`, m/s². Body frame.
     pub force: Vector3<T>,
     /// Accelerometer-array readings A_1 … A_N, m/s², in layout order; empty unless the
     /// tangential source needs them ([`LeverArmCompensator::array_len`]).
@@ -105,12 +105,12 @@ pub struct CompensatorSample<'a, T: RealField + Copy> {
 }
 
 impl<'a, T: RealField + Copy> CompensatorSample<'a, T> {
-    /// A sample with array readings.
+    /// A sample with array readings. Body frame.
     pub fn new(gyro: Vector3<T>, force: Vector3<T>, array: &'a [T]) -> Self {
         Self { gyro, force, array }
     }
 
-    /// A sample for a source that needs no array readings.
+    /// A sample for a source that needs no array readings. Body frame.
     pub fn without_array(gyro: Vector3<T>, force: Vector3<T>) -> Self {
         Self {
             gyro,
@@ -156,10 +156,10 @@ impl core::fmt::Display for SampleStatus {
 /// One output sample of a [`LeverArmCompensator`]; `M` is the strategy's mode type.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompensatorOutput<T: RealField + Copy, M> {
-    /// Estimate of the specific force at the reference point, m/s².
+    /// Estimate of the specific force at the reference point, m/s². Body frame.
     pub force: Vector3<T>,
     /// The ω̇ (rad/s²) whose tangential term `ω̇ × r` was subtracted; `None` when nothing was
-    /// (the low-pass-only source, or a source still warming up).
+    /// (the low-pass-only source, or a source still warming up). Body frame.
     pub angular_acceleration: Option<Vector3<T>>,
     /// The centripetal strategy's mode after this sample.
     pub mode: M,
@@ -219,7 +219,7 @@ impl<T: RealField + Copy, CS, TS> CompensatorState<T, CS, TS> {
     pub fn dropped(&self) -> u64 {
         self.dropped
     }
-    /// The last output's specific force, m/s² (what a dropped sample returns).
+    /// The last output's specific force, m/s² (what a dropped sample returns). Body frame.
     pub fn last_force(&self) -> Vector3<T> {
         self.force
     }
@@ -274,7 +274,7 @@ where
     pub fn stream(&self) -> &Stream<T> {
         &self.stream
     }
-    /// The lever arm `r`, m.
+    /// The lever arm `r`, m. Body frame.
     pub fn lever_arm(&self) -> &Vector3<T> {
         self.stream.lever_arm()
     }
@@ -296,7 +296,7 @@ where
     /// (m/s², e.g. the first sample's `f_P − ω × (ω × r)`), so that the output starts
     /// without the filters' start-up transient ([`CentripetalStrategy::settle`]); the last
     /// output becomes `force`. An inadmissible `force` (not finite or beyond the bounds) is
-    /// ignored.
+    /// ignored. Body frame.
     pub fn settle(&self, state: &mut StateOf<T, C, S>, force: &Vector3<T>) {
         if self.stream.bounds().admits_force(force.as_slice()) {
             self.centripetal.settle(&mut state.centripetal, force);

@@ -65,7 +65,7 @@ impl SampleBounds {
         })
     }
 
-    /// Whether every component of the gyro rate is within `±max_rate`.
+    /// Whether every component of the gyro rate is within `±max_rate`. Body frame.
     #[inline]
     pub fn admits_rate<T: RealField + Copy>(&self, omega: &Vector3<T>) -> bool {
         let b: T = nalgebra::convert(self.max_rate);
@@ -109,7 +109,7 @@ pub struct Stream<T: RealField + Copy> {
 
 impl<T: RealField + Copy> Stream<T> {
     /// A stream for the triad at `lever_arm` (m) sampled at `sample_rate` (Hz), with the
-    /// default [`SampleBounds`].
+    /// default [`SampleBounds`]. Body frame.
     ///
     /// # Errors
     /// A [`ParameterError`] naming `lever_arm` (every component finite and at most
@@ -131,7 +131,7 @@ impl<T: RealField + Copy> Stream<T> {
         self
     }
 
-    /// The lever arm `r`, m.
+    /// The lever arm `r`, m. Body frame.
     pub fn lever_arm(&self) -> &Vector3<T> {
         &self.lever_arm
     }

@@ -72,3 +72,8 @@ pub use trajectory::{
     AttitudeTracker, DEFAULT_MAX_STEP, Scenario, ScenarioMotion, Trajectory, attitude_from_euler,
     gravity_in_body, rotation_angle_between,
 };
+
+/// The body axes of the simulator's trajectories, attitudes and gravity
+/// ([`gravity_in_body`]'s navigation `[0, 0, g]` is up): the paper's, `x` right, `y` forward,
+/// `z` up. Level a simulated run with these axes.
+pub const BODY_AXES: crate::kinematics::BodyAxes = crate::kinematics::BodyAxes::RightForwardUp;

@@ -85,13 +85,14 @@ impl Sampling {
 /// The true state of the body at one sample (reference point `o_b`, body frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Truth {
-    /// Body rate ω, rad/s.
+    /// Body rate ω, rad/s. Body frame.
     pub rate: Vector3<f64>,
-    /// Angular acceleration ω̇, rad/s².
+    /// Angular acceleration ω̇, rad/s². Body frame.
     pub angular_acceleration: Vector3<f64>,
-    /// Specific force at the reference point, `f_ref = C_n^b [0, 0, g]ᵀ`, m/s².
+    /// Specific force at the reference point, `f_ref = C_n^b [0, 0, g]ᵀ`, m/s². Body frame.
     pub specific_force: Vector3<f64>,
     /// Attitude `C_b^n` (body to east-north-up).
+    /// From the body frame to the navigation frame (east-north-up; body axes [`crate::sim::BODY_AXES`]).
     pub attitude: UnitQuaternion<f64>,
 }
 
@@ -102,11 +103,12 @@ pub struct Sample<'a> {
     pub index: usize,
     /// Time `t_k`, s.
     pub t: f64,
-    /// Gyro reading (with its errors), rad/s.
+    /// Gyro reading (with its errors), rad/s. Body frame.
     pub gyro: Vector3<f64>,
     /// Array readings `A_1 … A_N` (with their errors), m/s², in layout order.
     pub array: &'a [f64],
     /// Triad reading at the outer lever arm (with its errors), m/s², if there is a triad.
+    /// Body frame.
     pub triad: Option<Vector3<f64>>,
     /// The truth at the reference point.
     pub truth: Truth,
@@ -450,7 +452,7 @@ impl SimRun {
         &self.t
     }
 
-    /// Gyro readings (with errors), rad/s.
+    /// Gyro readings (with errors), rad/s. Body frame.
     pub fn gyro(&self) -> &[Vector3<f64>] {
         &self.gyro
     }
@@ -470,26 +472,28 @@ impl SimRun {
     }
 
     /// Triad readings at the outer lever arm (with errors), m/s², if the run has a triad.
+    /// Body frame.
     pub fn triad(&self) -> Option<&[Vector3<f64>]> {
         (self.triad.len() == self.t.len() && !self.t.is_empty()).then_some(&self.triad[..])
     }
 
-    /// True body rates ω, rad/s.
+    /// True body rates ω, rad/s. Body frame.
     pub fn true_rate(&self) -> &[Vector3<f64>] {
         &self.true_rate
     }
 
-    /// True angular accelerations ω̇, rad/s².
+    /// True angular accelerations ω̇, rad/s². Body frame.
     pub fn true_angular_acceleration(&self) -> &[Vector3<f64>] {
         &self.true_angular_acceleration
     }
 
-    /// True specific force at the reference point, m/s².
+    /// True specific force at the reference point, m/s². Body frame.
     pub fn true_specific_force(&self) -> &[Vector3<f64>] {
         &self.true_specific_force
     }
 
     /// True attitudes `C_b^n`.
+    /// From the body frame to the navigation frame (east-north-up; body axes [`crate::sim::BODY_AXES`]).
     pub fn true_attitude(&self) -> &[UnitQuaternion<f64>] {
         &self.true_attitude
     }

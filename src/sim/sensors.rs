@@ -150,7 +150,7 @@ impl GyroErrorModel {
     }
 
     /// Constant error `constant_error` (rad/s, body axes) and white-noise std per sample and
-    /// axis `noise_std` (rad/s).
+    /// axis `noise_std` (rad/s). Body frame.
     ///
     /// # Errors
     /// [`SimError::Parameter`] naming `gyro.constant_error`,
@@ -163,7 +163,7 @@ impl GyroErrorModel {
         })
     }
 
-    /// As [`GyroErrorModel::new`] in °/s.
+    /// As [`GyroErrorModel::new`] in °/s. Body frame.
     ///
     /// # Errors
     /// As [`GyroErrorModel::new`].
@@ -208,7 +208,7 @@ impl GyroErrorModel {
         Ok(self)
     }
 
-    /// The fixed constant error Δω, rad/s.
+    /// The fixed constant error Δω, rad/s. Body frame.
     pub fn constant_error(&self) -> Vector3<f64> {
         self.constant_error
     }
@@ -245,7 +245,7 @@ impl TriadModel {
     /// body `x` as in the example of section 1 (`r_x = r`, `r_y = r_z = 0`).
     pub const PAPER_LEVER_ARM: Vector3<f64> = Vector3::new(1.0, 0.0, 0.0);
 
-    /// A triad at `lever_arm` (m) with error model `errors` on each of its three axes.
+    /// A triad at `lever_arm` (m) with error model `errors` on each of its three axes. Body frame.
     ///
     /// # Errors
     /// [`SimError::Parameter`] naming `triad.lever_arm`.
@@ -264,7 +264,7 @@ impl TriadModel {
         }
     }
 
-    /// The lever arm `r`, m.
+    /// The lever arm `r`, m. Body frame.
     pub fn lever_arm(&self) -> Vector3<f64> {
         self.lever_arm
     }
@@ -420,11 +420,11 @@ pub struct SensorErrors {
     pub array_bias: Vec<f64>,
     /// Scale-factor error `s_i` of each array sensor (dimensionless).
     pub array_scale_factor: Vec<f64>,
-    /// The gyro's total constant error `Δω + b_g`, rad/s.
+    /// The gyro's total constant error `Δω + b_g`, rad/s. Body frame.
     pub gyro_constant_error: Vector3<f64>,
-    /// Bias of each triad axis, m/s² (zero without a triad).
+    /// Bias of each triad axis, m/s² (zero without a triad). Body frame.
     pub triad_bias: Vector3<f64>,
-    /// Scale-factor error of each triad axis (zero without a triad).
+    /// Scale-factor error of each triad axis (zero without a triad). Body frame.
     pub triad_scale_factor: Vector3<f64>,
 }
 

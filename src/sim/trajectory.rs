@@ -60,6 +60,7 @@ impl<M: Trajectory + ?Sized> Trajectory for &M {
 
 /// `C_b^n` of the Euler angles of [`crate::kinematics`]: yaw ψ about `z`, then pitch θ about
 /// `x`, then roll γ about `y`, `C_b^n = R_z(ψ) R_x(θ) R_y(γ)`.
+/// From the body frame to the navigation frame (east-north-up; body axes [`crate::sim::BODY_AXES`]).
 ///
 /// At rest this attitude feels `C_n^b [0, 0, g]ᵀ = g [−sin γ cos θ, sin θ, cos γ cos θ]ᵀ`, the
 /// specific force of [`crate::kinematics::specific_force_at_rest`], and its body rate is the
@@ -79,6 +80,7 @@ pub fn gravity_in_body(q: &UnitQuaternion<f64>, g: f64) -> Vector3<f64> {
 
 /// The angle (rad, in [0, π]) of the rotation between two attitudes, `|log(a⁻¹ b)|`,
 /// computed as `2 atan2(|v|, |w|)` so that it stays accurate for tiny differences.
+/// Attitudes from the body frame to the navigation frame.
 pub fn rotation_angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
     let d = a.inverse() * b;
     let q = d.quaternion();
@@ -208,6 +210,7 @@ impl<'a, M: Trajectory + ?Sized> AttitudeTracker<'a, M> {
     }
 
     /// The attitude `C_b^n` at time `t` (s).
+    /// From the body frame to the navigation frame (east-north-up; body axes [`crate::sim::BODY_AXES`]).
     ///
     /// Integration runs forward from the last time asked for; a time before it restarts from
     /// `t = 0`. A negative or non-finite `t` leaves the state alone and returns the last
@@ -429,7 +432,7 @@ impl Trajectory for ScenarioMotion {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{BodyAxes, STANDARD_GRAVITY, specific_force_at_rest};
+    use crate::kinematics::{STANDARD_GRAVITY, specific_force_at_rest};
     use approx::assert_relative_eq;
 
     /// The body rate of the attitude from a central difference of `q`: `log(q(t−h)⁻¹ q(t+h))
@@ -471,7 +474,7 @@ mod tests {
             let q = vib.closed_form_attitude(t).unwrap();
             assert_relative_eq!(
                 gravity_in_body(&q, STANDARD_GRAVITY),
-                specific_force_at_rest(l.roll, l.pitch, STANDARD_GRAVITY, BodyAxes::RightForwardUp),
+                specific_force_at_rest(l.roll, l.pitch, STANDARD_GRAVITY, crate::sim::BODY_AXES),
                 epsilon = 1e-12
             );
         }

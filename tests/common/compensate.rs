@@ -113,7 +113,6 @@ pub fn array_source(layout: &Layout, gyro_aided: bool) -> ArraySolved<DynEstimat
     } else {
         Estimator::gyro_free(layout, &noise).unwrap()
     })
-    .unwrap()
 }
 
 /// The largest `|out.force − truth|` and `|ω̇ − truth|` over a run (from sample `from`).

@@ -83,7 +83,7 @@ pub fn mc_layouts() -> Vec<(&'static str, Layout)> {
 pub fn design(layout: &Layout, gyros: &[GyroTriad]) -> FusedDesign {
     FusedDesign::new(
         layout,
-        &AccelNoise::Default(SIGMA_A),
+        &AccelNoise::Uniform(SIGMA_A),
         gyros,
         &FusedOptions::default(),
     )

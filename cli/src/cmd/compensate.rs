@@ -440,11 +440,11 @@ fn parameter_error(e: ParameterError) -> CliError {
     option(flag, e)
 }
 
-fn with_source<C: BuildCentripetal<f64>>(
-    args: &Args,
-    strategy: C,
-    source: Source,
-) -> Result<(), CliError> {
+fn with_source<C>(args: &Args, strategy: C, source: Source) -> Result<(), CliError>
+where
+    C: BuildCentripetal<f64>,
+    <C::Strategy as CentripetalStrategy<f64>>::Mode: std::fmt::Display,
+{
     let stream = Stream::new(args.lever_arm, args.rate).map_err(parameter_error)?;
     fn build<C, S>(
         stream: Stream<f64>,
@@ -461,7 +461,7 @@ fn with_source<C: BuildCentripetal<f64>>(
         Source::None => run_stream(args, &build(stream, strategy, LowPassOnlyConfig)?),
         Source::Differentiate => run_stream(args, &build(stream, strategy, DifferentiatedConfig)?),
         Source::Array(est) => {
-            let array = ArraySolved::new(*est).map_err(|e| option("--layout", e))?;
+            let array = ArraySolved::new(*est);
             run_stream(args, &build(stream, strategy, array)?)
         }
     }
@@ -489,6 +489,7 @@ fn out_of_bounds(bounds: &SampleBounds, sample: &CompensatorSample<'_, f64>) -> 
 fn run_stream<C, S>(args: &Args, comp: &LeverArmCompensator<f64, C, S>) -> Result<(), CliError>
 where
     C: CentripetalStrategy<f64>,
+    C::Mode: std::fmt::Display,
     S: TangentialSource<f64>,
 {
     let n = comp.array_len();

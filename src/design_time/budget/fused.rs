@@ -18,11 +18,11 @@ pub type ThetaCovariance = SMatrix<f64, 9, 9>;
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[non_exhaustive]
 pub struct ThetaStd {
-    /// ω, rad/s.
+    /// ω, rad/s. Body frame.
     pub omega: Vector3<f64>,
-    /// ω̇, rad/s².
+    /// ω̇, rad/s². Body frame.
     pub angular_acceleration: Vector3<f64>,
-    /// f, m/s².
+    /// f, m/s². Body frame.
     pub force: Vector3<f64>,
 }
 
@@ -188,7 +188,7 @@ pub fn fused_cramer_rao_bound(
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[non_exhaustive]
 pub struct FusedBudget {
-    /// The rate evaluated at, rad/s.
+    /// The rate evaluated at, rad/s. Body frame.
     pub omega: Vector3<f64>,
     /// The gyro channels in range at that rate (one `[x, y, z]` per triad): a noise-free
     /// reading `|ω_j| < range`.
@@ -198,7 +198,7 @@ pub struct FusedBudget {
     /// Its standard deviations.
     pub crb_std: ThetaStd,
     /// The bound on ω from the array alone (no gyro), per axis, rad/s; `None` where the
-    /// array alone does not determine ω.
+    /// array alone does not determine ω. Body frame.
     pub array_only_omega_std: Option<Vector3<f64>>,
     /// The covariance of the gyro-aided design with every gyro channel (ω from the
     /// information-weighted gyro triads, `(f, ω̇)` by its weighted least squares with the
@@ -212,7 +212,7 @@ pub struct FusedBudget {
 
 impl FusedBudget {
     /// The budget of `design` at the rate `omega` (rad/s), with the gyro channels in range
-    /// that a noise-free reading of `omega` leaves in range.
+    /// that a noise-free reading of `omega` leaves in range. Body frame.
     ///
     /// # Errors
     /// As [`fused_cramer_rao_bound`].

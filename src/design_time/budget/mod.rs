@@ -86,7 +86,7 @@ pub fn force_covariance(design: &Design) -> Option<Matrix3<f64>> {
 }
 
 /// The ω̇ error that constant accelerometer biases `b` (m/s², one per sensor) cause:
-/// `K b` (eq. 25 for configuration 1, the first term of eq. 27 for configuration 2).
+/// `K b` (eq. 25 for configuration 1, the first term of eq. 27 for configuration 2). Body frame.
 ///
 /// # Errors
 /// [`SolveError::Shape`] or [`SolveError::Parameter`] as for
@@ -113,7 +113,7 @@ pub fn bias_covariance(design: &Design, bias_std: f64) -> Matrix3<f64> {
 }
 
 /// `∂ω̂̇/∂ω_gyro = −K J(ω)` at the rate `omega` (rad/s), 3×3 (s⁻¹); zero gyro-free, where
-/// the gyro is not used.
+/// the gyro is not used. Body frame.
 pub fn gyro_sensitivity(design: &Design, omega: &Vector3<f64>) -> Matrix3<f64> {
     if design.mode() == Mode::GyroFree {
         return Matrix3::zeros();
@@ -149,28 +149,37 @@ pub fn gyro_induced_error(
     out
 }
 
-/// The mean square per axis (rad²/s⁴) of the ω̇ error that the gyro causes over a
-/// trajectory's true rates `rates` (rad/s): `⟨g(ω)² + σ_g² |∂g/∂ω (ω + Δω)|²⟩`, with `g` the
-/// exact error of the constant gyro error `gyro_error` ([`gyro_induced_error`]) and the
-/// second term the gyro's white noise of std `gyro_noise_std` (rad/s per sample) through the
-/// sensitivity ([`gyro_sensitivity`]) at the measured rate, to first order in `σ_g` (the
-/// neglected term is `O(σ_g⁴)`). This is the gyro part of eq. 27 averaged over a run, e.g.
-/// configuration 2 over the paper's ramps or vibration; add the bias part
-/// ([`bias_covariance`]) for the whole budget. Zero gyro-free, and for no rates.
-pub fn gyro_mean_square_error(
+/// The mean square per axis (rad²/s⁴) of the ω̇ error that the gyro causes at one true rate
+/// `omega` (rad/s): `g(ω)² + σ_g² |∂g/∂ω (ω + Δω)|²`, with `g` the exact error of the
+/// constant gyro error `gyro_error` ([`gyro_induced_error`]) and the second term the gyro's
+/// white noise of std `gyro_noise_std` (rad/s per sample) through the sensitivity
+/// ([`gyro_sensitivity`]) at the measured rate, to first order in `σ_g` (the neglected term
+/// is `O(σ_g⁴)`). The gyro part of eq. 27 at one rate; zero gyro-free.
+pub fn gyro_wdot_mean_square_at(
+    design: &Design,
+    omega: &Vector3<f64>,
+    gyro_error: &Vector3<f64>,
+    gyro_noise_std: f64,
+) -> Vector3<f64> {
+    let var = gyro_noise_std * gyro_noise_std;
+    let g = gyro_induced_error(design, omega, gyro_error);
+    let s = gyro_sensitivity(design, &(omega + gyro_error));
+    Vector3::from_fn(|axis, _| g[axis] * g[axis] + var * s.row(axis).norm_squared())
+}
+
+/// [`gyro_wdot_mean_square_at`] averaged over a trajectory's true rates `rates` (rad/s), per
+/// axis (rad²/s⁴): the gyro part of eq. 27 over a run, e.g. configuration 2 over the paper's
+/// ramps or vibration; add the bias part ([`bias_covariance`]) for the whole budget. Zero
+/// gyro-free, and for no rates.
+pub fn gyro_wdot_mean_square_over(
     design: &Design,
     rates: impl IntoIterator<Item = Vector3<f64>>,
     gyro_error: &Vector3<f64>,
     gyro_noise_std: f64,
 ) -> Vector3<f64> {
     let (mut sum, mut n) = (Vector3::zeros(), 0.0);
-    let var = gyro_noise_std * gyro_noise_std;
     for w in rates {
-        let g = gyro_induced_error(design, &w, gyro_error);
-        let s = gyro_sensitivity(design, &(w + gyro_error));
-        for axis in 0..3 {
-            sum[axis] += g[axis] * g[axis] + var * s.row(axis).norm_squared();
-        }
+        sum += gyro_wdot_mean_square_at(design, &w, gyro_error, gyro_noise_std);
         n += 1.0;
     }
     if n > 0.0 { sum / n } else { sum }
@@ -313,31 +322,34 @@ impl ScaledCrb {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[non_exhaustive]
 pub struct BudgetInputs {
-    /// The true rate ω (rad/s) at which to evaluate the gyro terms (default zero).
+    /// The true rate ω (rad/s) at which to evaluate the gyro terms (default zero). Body frame.
     pub omega: Vector3<f64>,
-    /// A gyro error Δω (rad/s) whose ω̇ effect to report.
+    /// A gyro error Δω (rad/s) whose ω̇ effect to report. Body frame.
     pub gyro_error: Option<Vector3<f64>>,
-    /// A lever arm r (m) at which to report the tangential-acceleration error.
+    /// A lever arm r (m) at which to report the tangential-acceleration error. Body frame.
     pub lever_arm: Option<Vector3<f64>>,
     /// The differentiation baseline: sample interval ΔT (s) and gyro white-noise std per
     /// sample (rad/s).
     pub differentiation: Option<(f64, f64)>,
     /// A per-sensor random constant bias std (m/s²) whose ω̇ spread to report.
     pub accel_bias_std: Option<f64>,
+    /// The gyro's white-noise std per sample and axis (rad/s) whose ω̇ effect to report
+    /// (gyro-aided: through [`gyro_sensitivity`]).
+    pub gyro_noise_std: Option<f64>,
 }
 
 impl BudgetInputs {
-    /// The gyro terms at the true rate `omega` (rad/s).
+    /// The gyro terms at the true rate `omega` (rad/s). Body frame.
     pub fn at_rate(mut self, omega: Vector3<f64>) -> Self {
         self.omega = omega;
         self
     }
-    /// Report the ω̇ effect of the gyro error `delta_omega` (rad/s).
+    /// Report the ω̇ effect of the gyro error `delta_omega` (rad/s). Body frame.
     pub fn with_gyro_error(mut self, delta_omega: Vector3<f64>) -> Self {
         self.gyro_error = Some(delta_omega);
         self
     }
-    /// Report the tangential-acceleration error at lever arm `r` (m).
+    /// Report the tangential-acceleration error at lever arm `r` (m). Body frame.
     pub fn with_lever_arm(mut self, r: Vector3<f64>) -> Self {
         self.lever_arm = Some(r);
         self
@@ -353,6 +365,12 @@ impl BudgetInputs {
         self.accel_bias_std = Some(std);
         self
     }
+    /// Report the ω̇ std that a gyro white noise of std `std` (rad/s per sample and axis)
+    /// causes, and count it in the total.
+    pub fn with_gyro_noise(mut self, std: f64) -> Self {
+        self.gyro_noise_std = Some(std);
+        self
+    }
 }
 
 /// An error budget for one design (see the module docs for each term).
@@ -366,21 +384,31 @@ pub struct ErrorBudget {
     pub sensors: usize,
     /// `K R Kᵀ`, rad²/s⁴.
     pub wdot_covariance: Matrix3<f64>,
-    /// Square roots of its diagonal, rad/s².
+    /// Square roots of its diagonal, rad/s². Body frame.
     pub wdot_std: Vector3<f64>,
     /// Specific-force covariance (gyro-aided), m²/s⁴.
     pub force_covariance: Option<Matrix3<f64>>,
     /// `−K J(ω)` at [`BudgetInputs::omega`], s⁻¹ (zero gyro-free).
     pub gyro_sensitivity: Matrix3<f64>,
-    /// The exact ω̇ error of [`BudgetInputs::gyro_error`], rad/s² (zero without one).
+    /// The exact ω̇ error of [`BudgetInputs::gyro_error`], rad/s² (zero without one). Body frame.
     pub gyro_induced_wdot_error: Vector3<f64>,
-    /// Std of the tangential-acceleration error at [`BudgetInputs::lever_arm`], m/s².
+    /// Std of the tangential-acceleration error at [`BudgetInputs::lever_arm`], m/s². Body frame.
     pub tangential_error_std: Option<Vector3<f64>>,
     /// `√(2Q)/ΔT` of the differentiation baseline, rad/s², per axis.
     pub differentiation_wdot_std: Option<f64>,
     /// Std of ω̇ over random constant biases of [`BudgetInputs::accel_bias_std`], rad/s².
+    /// Body frame.
     pub bias_wdot_std: Option<Vector3<f64>>,
-    /// Square roots of the Cramér–Rao bound's diagonal, rad/s².
+    /// Std of ω̇ from the gyro white noise of [`BudgetInputs::gyro_noise_std`], rad/s²:
+    /// `σ_g |row_k(∂ω̂̇/∂ω)|` at the measured rate `ω + Δω`, to first order in `σ_g`
+    /// ([`gyro_wdot_mean_square_at`]); zero gyro-free. Body frame.
+    pub gyro_noise_wdot_std: Option<Vector3<f64>>,
+    /// The root mean square of the whole ω̇ error per axis, rad/s²: the accelerometer noise
+    /// ([`Self::wdot_std`]), the gyro noise and the gyro's constant error (together
+    /// [`gyro_wdot_mean_square_at`]) and the bias spread, added in mean square (independent
+    /// errors; the constant gyro error counts with its square). Body frame.
+    pub total_wdot_rms: Vector3<f64>,
+    /// Square roots of the Cramér–Rao bound's diagonal, rad/s². Body frame.
     pub crb_wdot_std: Vector3<f64>,
     /// Whether `K R Kᵀ` equals the Cramér–Rao bound (to 1e-6 relative, Frobenius), compared
     /// in units of `(σ_min / s_T)²` (`s_T` the scale of the tangential block), so that the
@@ -411,6 +439,9 @@ impl ErrorBudget {
         if let Some(r) = &inputs.lever_arm {
             check_finite("lever arm", r.as_slice())?;
         }
+        if let Some(s) = inputs.gyro_noise_std {
+            Requirement::NonNegative.check("gyro_noise_std", s)?;
+        }
         let cov = wdot_covariance(design);
         let scaled = ScaledCrb::of(design)?;
         let unit = scaled.sigma_min / scaled.tangential_scale;
@@ -426,11 +457,23 @@ impl ErrorBudget {
             Some(b) => Some(sqrt_diag(&bias_covariance(design, b))),
             None => None,
         };
+        let gyro_error = inputs.gyro_error.unwrap_or_else(Vector3::zeros);
+        let sigma_g = inputs.gyro_noise_std.unwrap_or(0.0);
+        let gyro_ms = gyro_wdot_mean_square_at(design, &inputs.omega, &gyro_error, sigma_g);
+        let gyro_noise_wdot_std = inputs.gyro_noise_std.map(|s| {
+            let sens = gyro_sensitivity(design, &(inputs.omega + gyro_error));
+            Vector3::from_fn(|k, _| s * sens.row(k).norm())
+        });
+        let wdot_std = sqrt_diag(&cov);
+        let bias = bias_wdot_std.unwrap_or_else(Vector3::zeros);
+        let total_wdot_rms = Vector3::from_fn(|k, _| {
+            (wdot_std[k] * wdot_std[k] + gyro_ms[k] + bias[k] * bias[k]).sqrt()
+        });
         Ok(Self {
             mode: design.mode(),
             sensors: design.sensors().len(),
             wdot_covariance: cov,
-            wdot_std: sqrt_diag(&cov),
+            wdot_std,
             force_covariance: force_covariance(design),
             gyro_sensitivity: gyro_sensitivity(design, &inputs.omega),
             gyro_induced_wdot_error: inputs
@@ -445,6 +488,8 @@ impl ErrorBudget {
                 .map(|(dt, s)| differentiation_variance(s, dt).map(f64::sqrt))
                 .transpose()?,
             bias_wdot_std,
+            gyro_noise_wdot_std,
+            total_wdot_rms,
             crb_wdot_std: sqrt_diag(&crb),
             attains_crb,
         })
@@ -470,7 +515,7 @@ mod tests {
         ] {
             let d = Design::new(
                 &layout,
-                &AccelNoise::Default(1e-3),
+                &AccelNoise::Uniform(1e-3),
                 mode,
                 &Default::default(),
             )
@@ -488,7 +533,7 @@ mod tests {
     fn eq25_config1_noise_and_bias() {
         // eq. 25: Δω̇ = √2/(4l) [ΔA1 + ΔA5 − ΔA2 − ΔA6, ...]; each row variance σ²/(2l²)
         let (l, s) = (0.05, 1e-3);
-        let d = Design::gyro_free(&config1(l).unwrap(), &AccelNoise::Default(s)).unwrap();
+        let d = Design::gyro_free(&config1(l).unwrap(), &AccelNoise::Uniform(s)).unwrap();
         let cov = wdot_covariance(&d);
         for k in 0..3 {
             assert_relative_eq!(cov[(k, k)], s * s / (2.0 * l * l), max_relative = 1e-12);
@@ -504,7 +549,7 @@ mod tests {
     #[test]
     fn eq27_config2_gyro_terms() {
         let l = 0.05;
-        let d = Design::gyro_aided(&config2(l).unwrap(), &AccelNoise::Default(1e-3)).unwrap();
+        let d = Design::gyro_aided(&config2(l).unwrap(), &AccelNoise::Uniform(1e-3)).unwrap();
         let w = Vector3::new(0.3, -1.2, 0.7);
         let dw = Vector3::new(1e-3, 2e-3, -3e-3);
         // linear part of eq. 27: −[ωy Δωz + ωz Δωy, ωz Δωx + ωx Δωz, ωx Δωy + ωy Δωx]
@@ -537,14 +582,14 @@ mod tests {
             epsilon = 1e-12
         );
         // gyro-free: the gyro plays no part
-        let free = Design::gyro_free(&config1(l).unwrap(), &AccelNoise::Default(1e-3)).unwrap();
+        let free = Design::gyro_free(&config1(l).unwrap(), &AccelNoise::Uniform(1e-3)).unwrap();
         assert_eq!(gyro_sensitivity(&free, &w), Matrix3::zeros());
     }
 
     #[test]
     fn covariance_scales_as_inverse_square_of_arm() {
-        let a = Design::gyro_free(&tetrahedron(0.05).unwrap(), &AccelNoise::Default(1e-3)).unwrap();
-        let b = Design::gyro_free(&tetrahedron(0.10).unwrap(), &AccelNoise::Default(1e-3)).unwrap();
+        let a = Design::gyro_free(&tetrahedron(0.05).unwrap(), &AccelNoise::Uniform(1e-3)).unwrap();
+        let b = Design::gyro_free(&tetrahedron(0.10).unwrap(), &AccelNoise::Uniform(1e-3)).unwrap();
         assert_relative_eq!(
             wdot_covariance(&a),
             4.0 * wdot_covariance(&b),
@@ -572,7 +617,7 @@ mod tests {
             .map(|k| Vector3::new(0.1, -0.2, 0.3) * f64::from(k))
             .collect();
         let sigma = 1e-3;
-        let ms = gyro_mean_square_error(&design, rates.iter().copied(), &dw, sigma);
+        let ms = gyro_wdot_mean_square_over(&design, rates.iter().copied(), &dw, sigma);
         for axis in 0..3 {
             let direct: f64 = rates
                 .iter()
@@ -591,13 +636,51 @@ mod tests {
         }
         // no rates, or a gyro-free design: zero
         assert_eq!(
-            gyro_mean_square_error(&design, std::iter::empty(), &dw, sigma),
+            gyro_wdot_mean_square_over(&design, std::iter::empty(), &dw, sigma),
             Vector3::zeros()
         );
         let free = Design::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
         assert_eq!(
-            gyro_mean_square_error(&free, rates.iter().copied(), &dw, sigma),
+            gyro_wdot_mean_square_over(&free, rates.iter().copied(), &dw, sigma),
             Vector3::zeros()
         );
+    }
+
+    #[test]
+    fn gyro_noise_in_the_budget_against_the_closed_form() {
+        // the configuration-2 closed form (eq. 26) differentiated in ω by central
+        // differences: an independent ∂ω̂̇/∂ω
+        let (l, sigma, sigma_g) = (0.05, 1e-3, 2e-3);
+        let design = Design::gyro_aided(&config2(l).unwrap(), &AccelNoise::Uniform(sigma)).unwrap();
+        let closed = crate::solve::Config2ClosedForm::<f64>::new(l).unwrap();
+        let omega = Vector3::new(1.5, -0.5, 2.0);
+        let a = [0.3, -0.2, 9.8, 0.1, 0.4, -0.6];
+        let h = 1e-6;
+        let inputs = BudgetInputs::default()
+            .at_rate(omega)
+            .with_gyro_noise(sigma_g)
+            .with_accel_bias_std(1e-4);
+        let b = ErrorBudget::new(&design, &inputs).unwrap();
+        let noise = b.gyro_noise_wdot_std.unwrap();
+        for k in 0..3 {
+            let row: f64 = (0..3)
+                .map(|j| {
+                    let e = Vector3::ith(j, h);
+                    let d = closed.angular_acceleration(&a, &(omega + e))
+                        - closed.angular_acceleration(&a, &(omega - e));
+                    (d[k] / (2.0 * h)).powi(2)
+                })
+                .sum();
+            assert_relative_eq!(noise[k], sigma_g * row.sqrt(), max_relative = 1e-6);
+            let total =
+                b.wdot_std[k].powi(2) + noise[k].powi(2) + b.bias_wdot_std.unwrap()[k].powi(2);
+            assert_relative_eq!(b.total_wdot_rms[k], total.sqrt(), max_relative = 1e-12);
+        }
+        // without gyro inputs the total is the accelerometer noise alone
+        let plain = ErrorBudget::new(&design, &BudgetInputs::default().at_rate(omega)).unwrap();
+        assert_eq!(plain.gyro_noise_wdot_std, None);
+        assert_eq!(plain.total_wdot_rms, plain.wdot_std);
+        let bad = BudgetInputs::default().with_gyro_noise(-1.0);
+        assert!(ErrorBudget::new(&design, &bad).is_err());
     }
 }

@@ -96,7 +96,7 @@ impl GyroTriad {
         self.range
     }
 
-    /// Which channels a reading `y` (rad/s) has in range: `|y_j| < range`.
+    /// Which channels a reading `y` (rad/s) has in range: `|y_j| < range`. Body frame.
     pub fn in_range(&self, y: &Vector3<f64>) -> [bool; 3] {
         core::array::from_fn(|j| self.range.is_none_or(|r| y[j].abs() < r))
     }
@@ -301,7 +301,7 @@ impl FusedObservability {
 ///
 /// let layout = tetrahedron(0.1)?;
 /// let gyro = GyroTriad::new(0.01)?.with_range(2000f64.to_radians())?;
-/// let design = FusedDesign::new(&layout, &AccelNoise::Default(0.01), &[gyro], &FusedOptions::default())?;
+/// let design = FusedDesign::new(&layout, &AccelNoise::Uniform(0.01), &[gyro], &FusedOptions::default())?;
 /// let (f, w, wd) = (Vector3::new(0.0, 0.0, 9.8), Vector3::new(5.0, -20.0, 3.0), Vector3::new(1.0, 2.0, -3.0));
 /// let readings = leverarm::model::readings(&layout, &f, &w, &wd);
 /// let e = design.estimator().estimate(&readings, &[w], None);
@@ -661,7 +661,7 @@ impl FusedDesign {
     }
 
     /// The in-range channels of every triad for the readings `gyro` (rad/s, one per triad),
-    /// as the run time decides them.
+    /// as the run time decides them. Body frame.
     pub fn channels_in_range(&self, gyro: &[Vector3<f64>]) -> Vec<[bool; 3]> {
         self.gyros
             .iter()

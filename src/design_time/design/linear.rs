@@ -107,8 +107,9 @@ pub struct Observability {
     /// Number of observable directions of ω̇ (3 when identifiable).
     pub observable_rank: usize,
     /// Orthonormal observable directions of ω̇, best determined (by the geometry) first.
+    /// Body frame.
     pub observable_directions: Vec<Vector3<f64>>,
-    /// Orthonormal unobservable directions (empty when identifiable).
+    /// Orthonormal unobservable directions (empty when identifiable). Body frame.
     pub unobservable_directions: Vec<Vector3<f64>>,
     /// Singular values of the equilibrated tangential columns after projecting out the
     /// nuisance (`f` and `w` gyro-free, `f` gyro-aided), relative to the largest singular

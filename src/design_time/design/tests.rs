@@ -23,7 +23,7 @@ fn config1_is_gyro_free_with_three_nuisance_dimensions() {
     let layout = config1(0.05).unwrap();
     let obs = Design::analyse(
         &layout,
-        &AccelNoise::Default(1e-3),
+        &AccelNoise::Uniform(1e-3),
         Mode::GyroFree,
         &DesignOptions::default(),
     )
@@ -31,7 +31,7 @@ fn config1_is_gyro_free_with_three_nuisance_dimensions() {
     assert!(obs.is_identifiable());
     assert_eq!(obs.nuisance_rank, 3);
     // eq. 24 and the general solver agree on every reading combination
-    let est = Estimator::gyro_free(&layout, &AccelNoise::Default(1e-3)).unwrap();
+    let est = Estimator::gyro_free(&layout, &AccelNoise::Uniform(1e-3)).unwrap();
     let closed = Config1ClosedForm::<f64>::new(0.05).unwrap();
     for i in 0..6 {
         let mut a = [0.0; 6];
@@ -47,7 +47,7 @@ fn config1_is_gyro_free_with_three_nuisance_dimensions() {
 #[test]
 fn config2_is_not_gyro_free_but_is_gyro_aided() {
     let layout = config2(0.05).unwrap();
-    let noise = AccelNoise::Default(1e-3);
+    let noise = AccelNoise::Uniform(1e-3);
     let e = Design::gyro_free(&layout, &noise).unwrap_err();
     match &e {
         SolveError::NotIdentifiable { observability } => {
@@ -73,7 +73,7 @@ fn config2_is_not_gyro_free_but_is_gyro_aided() {
 
 #[test]
 fn four_triads_are_gyro_free_unless_coplanar() {
-    let noise = AccelNoise::Default(1e-3);
+    let noise = AccelNoise::Uniform(1e-3);
     let t = tetrahedron(0.1).unwrap();
     let d = Design::gyro_free(&t, &noise).unwrap();
     let (f, w, wd) = motion();
@@ -103,7 +103,7 @@ fn four_triads_are_gyro_free_unless_coplanar() {
 #[test]
 fn a_single_triad_observes_no_angular_acceleration() {
     let t = triad(Vector3::new(0.1, 0.2, 0.3), &Rotation3::identity()).unwrap();
-    let e = Design::gyro_aided(&t, &AccelNoise::Default(1e-3)).unwrap_err();
+    let e = Design::gyro_aided(&t, &AccelNoise::Uniform(1e-3)).unwrap_err();
     assert!(matches!(
         e,
         SolveError::NotIdentifiable { ref observability } if observability.mode == Mode::GyroAided
@@ -122,7 +122,7 @@ fn parallel_axes_cannot_give_force() {
         [0.0, 0.0, 0.1],
     ];
     let l = Layout::from_arrays(&p, &[[0.0, 0.0, 1.0]; 6]).unwrap();
-    let e = Design::gyro_aided(&l, &AccelNoise::Default(1e-3)).unwrap_err();
+    let e = Design::gyro_aided(&l, &AccelNoise::Uniform(1e-3)).unwrap_err();
     match e {
         SolveError::NotIdentifiable { observability } => {
             assert_eq!(observability.observable_rank, 2);
@@ -139,14 +139,14 @@ fn parallel_axes_cannot_give_force() {
 fn design_rejects_bad_inputs() {
     let l = config1(0.05).unwrap();
     assert!(matches!(
-        Design::gyro_free(&l, &AccelNoise::Default(-1.0)),
+        Design::gyro_free(&l, &AccelNoise::Uniform(-1.0)),
         Err(SolveError::InvalidNoise { index: 0, .. })
     ));
     for bad in [0.0, 1.0, f64::NAN, -1e-9] {
         assert!(matches!(
             Design::new(
                 &l,
-                &AccelNoise::Default(1e-3),
+                &AccelNoise::Uniform(1e-3),
                 Mode::GyroFree,
                 &DesignOptions {
                     rank_tolerance: bad
@@ -160,7 +160,7 @@ fn design_rejects_bad_inputs() {
     }
     let dup = vec![l.sensors()[0].clone(), l.sensors()[0].clone()];
     assert!(matches!(
-        Design::gyro_aided(&dup, &AccelNoise::Default(1e-3)),
+        Design::gyro_aided(&dup, &AccelNoise::Uniform(1e-3)),
         Err(SolveError::Layout(
             crate::error::LayoutError::Duplicate { .. }
         ))
@@ -182,7 +182,7 @@ fn joint_edge_layout(h: f64) -> Layout {
 
 #[test]
 fn not_identifiable_carries_the_observability_of_analyse() {
-    let noise = AccelNoise::Default(1e-3);
+    let noise = AccelNoise::Uniform(1e-3);
     let opts = DesignOptions::default();
     let mut seen_joint = false;
     for k in 0..100 {
@@ -219,7 +219,7 @@ fn not_identifiable_carries_the_observability_of_analyse() {
 
 #[test]
 fn not_identifiable_names_the_part_at_fault() {
-    let noise = AccelNoise::Default(1e-3);
+    let noise = AccelNoise::Uniform(1e-3);
     // ω̇: a single triad observes none of it
     let t = triad(Vector3::new(0.1, 0.2, 0.3), &Rotation3::identity()).unwrap();
     let msg = Design::gyro_aided(&t, &noise).unwrap_err().to_string();

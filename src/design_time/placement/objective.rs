@@ -35,9 +35,9 @@ use nalgebra::{DMatrix, Matrix3, Matrix6, SMatrix, SVector, SymmetricEigen, Vect
 /// One sensor as the criterion sees it (scaled, envelope frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Row {
-    /// Unit sensing axis.
+    /// Unit sensing axis. Body frame.
     pub u: Vector3<f64>,
-    /// Position from the envelope's centre over its radius.
+    /// Position from the envelope's centre over its radius. Body frame.
     pub p: Vector3<f64>,
     /// Weight `σ_ref/σ`.
     pub w: f64,
@@ -168,7 +168,7 @@ pub(crate) struct Spec {
 /// The operating point of the fused criterion, in the placement's terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FusedSpec {
-    /// ω₀ in the envelope frame, rad/s.
+    /// ω₀ in the envelope frame, rad/s. Body frame.
     pub rate: Vector3<f64>,
     /// The gyro's information about ω (channels in range), envelope frame, in units of
     /// `R²/σ_ref²`: `σ_ref² Rᵀ Q_S⁻¹ R / R²`.
@@ -206,7 +206,9 @@ impl Stage {
 /// The gradient of the criterion with respect to every row's axis and position.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Gradient {
+    /// Body frame.
     pub u: Vec<Vector3<f64>>,
+    /// Body frame.
     pub p: Vec<Vector3<f64>>,
 }
 

@@ -240,7 +240,7 @@ impl PlacementProblem {
         if !fixed.is_empty() {
             fixed.validate()?;
         }
-        let fixed_stds = AccelNoise::Default(noise).stds(&fixed[..])?;
+        let fixed_stds = AccelNoise::FromLayoutOr(noise).stds(&fixed[..])?;
         let added = self.sensors.added();
         if let SensorSpec::Add { count, .. } = &self.sensors {
             Requirement::AtLeast(1.0).check("count", *count as f64)?;

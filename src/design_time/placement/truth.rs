@@ -91,7 +91,7 @@ impl Prepared {
         sensors: &[Accelerometer],
         whole: bool,
     ) -> Result<(TruthCovariances, Option<Designs>), PlacementError> {
-        let noise = AccelNoise::Default(self.noise);
+        let noise = AccelNoise::FromLayoutOr(self.noise);
         match &self.fused {
             None => {
                 let design = Design::new(sensors, &noise, self.mode, &DesignOptions::default())?;

@@ -69,7 +69,7 @@ pub fn small_angle_moments(vibration: &AngularVibration) -> RateMoments {
 }
 
 /// The DC residual of low-pass filtering, `⟨W(ω)⟩ r = (Σ − tr Σ I) r` (m/s²): eq. 8
-/// generalised to any lever arm `r` (m) and rate moments.
+/// generalised to any lever arm `r` (m) and rate moments. Body frame.
 pub fn low_pass_dc_residual(moments: &RateMoments, lever_arm: &Vector3<f64>) -> Vector3<f64> {
     let s = &moments.second_moment;
     s * lever_arm - lever_arm * s.trace()
@@ -132,7 +132,7 @@ impl SimulationSettings {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct SimulatedResidual<M> {
-    /// The output error averaged over the whole periods after settling, m/s².
+    /// The output error averaged over the whole periods after settling, m/s². Body frame.
     pub dc: Vector3<f64>,
     /// The mode at the end of the run.
     pub final_mode: M,

@@ -93,11 +93,11 @@ impl ThresholdProblem {
     pub fn roll_amplitude(&self) -> f64 {
         self.roll_amplitude
     }
-    /// `r`, m.
+    /// `r`, m. Body frame.
     pub fn lever_arm(&self) -> &Vector3<f64> {
         &self.lever_arm
     }
-    /// `Δω`, rad/s.
+    /// `Δω`, rad/s. Body frame.
     pub fn gyro_error(&self) -> &Vector3<f64> {
         &self.gyro_error
     }

@@ -90,7 +90,7 @@ impl Accelerometer {
         &self.position
     }
 
-    /// Unit sensing axis `u`.
+    /// Unit sensing axis `u`. Body frame.
     pub fn axis(&self) -> &Unit<Vector3<f64>> {
         &self.axis
     }
@@ -101,12 +101,13 @@ impl Accelerometer {
     }
 
     /// The moment arm `l × u` (m): the sensor's tangential regressor row, since
-    /// `uᵀ (ω̇ × l) = (l × u)ᵀ ω̇` (row `T_i` of the model, `docs/model.md`).
+    /// `uᵀ (ω̇ × l) = (l × u)ᵀ ω̇` (row `T_i` of the model, `docs/model.md`). Body frame.
     pub fn moment_arm(&self) -> Vector3<f64> {
         self.position.cross(&self.axis)
     }
 
     /// This sensor after rotating the body by `rotation` (position and axis both rotated).
+    /// Body frame.
     pub fn rotated(&self, rotation: &Rotation3<f64>) -> Self {
         Self {
             position: rotation * self.position,
@@ -116,7 +117,7 @@ impl Accelerometer {
     }
 
     /// This sensor moved by `offset` (m), e.g. to express a layout about another reference
-    /// point.
+    /// point. Body frame.
     pub fn translated(&self, offset: &Vector3<f64>) -> Self {
         Self {
             position: self.position + offset,
@@ -288,7 +289,7 @@ impl Layout {
     }
 
     /// This layout with every sensor rotated by `rotation` (a body rotation: positions and
-    /// axes both turn).
+    /// axes both turn). Body frame.
     pub fn rotated(&self, rotation: &Rotation3<f64>) -> Self {
         Self {
             sensors: self.sensors.iter().map(|s| s.rotated(rotation)).collect(),

@@ -101,7 +101,7 @@ pub fn config2(l: f64) -> Result<Layout, LayoutError> {
 }
 
 /// A triad: three orthogonal single-axis sensors at `position` (m), sensing along the columns
-/// of `orientation` (the body axes x, y, z for the identity), in that order.
+/// of `orientation` (the body axes x, y, z for the identity), in that order. Body frame.
 ///
 /// # Errors
 /// [`LayoutError::Sensor`] for a non-finite position.

@@ -30,6 +30,49 @@
 //! a strategy written elsewhere reports whatever describes it (`examples/custom_strategy.rs`
 //! writes one with nothing but the public API).
 //!
+//! # Your own strategy
+//!
+//! A strategy that is a function of the sample (no filter, no memory) is one impl of
+//! [`StatelessStrategy`] — the compensator builds it like any other and hands it the lever
+//! arm — or one closure through [`from_fn`]. Mechanical compensation with a dead band, in full:
+//!
+//! ```
+//! use leverarm::centripetal::{CentripetalInput, StatelessStrategy};
+//! use leverarm::kinematics::centripetal;
+//! use leverarm::nalgebra::Vector3;
+//!
+//! /// Subtract `ω_g × (ω_g × r)` only above `band` rad/s.
+//! #[derive(Debug, Clone, Copy)]
+//! struct DeadBand {
+//!     band: f64,
+//! }
+//!
+//! impl StatelessStrategy for DeadBand {
+//!     type Scalar = f64;
+//!     fn compensate(&self, input: CentripetalInput<f64>, r: &Vector3<f64>) -> Vector3<f64> {
+//!         if input.omega_gyro.norm() > self.band {
+//!             input.f_p - centripetal(&input.omega_gyro, r)
+//!         } else {
+//!             input.f_p
+//!         }
+//!     }
+//! }
+//! # use leverarm::prelude::*;
+//! # let c = leverarm::compensate::LeverArmCompensator::new(
+//! #     leverarm::stream::Stream::new(Vector3::x(), 100.0)?, DeadBand { band: 0.1 },
+//! #     leverarm::tangential::LowPassOnlyConfig)?;
+//! # let mut s = c.init();
+//! # let w = Vector3::z();
+//! # let f = Vector3::z() * 9.8 + centripetal(&w, &Vector3::x());
+//! # let out = c.step(&mut s, leverarm::compensate::CompensatorSample::new(w, f, &[]));
+//! # assert!((out.force - Vector3::z() * 9.8).norm() < 1e-12);
+//! # Ok::<(), leverarm::Error>(())
+//! ```
+//!
+//! A strategy with filters or memory (the built-in ones, `tests/custom_strategy.rs`) implements
+//! [`BuildCentripetal`] for its configuration and [`Process`] and [`CentripetalStrategy`] for
+//! the built strategy.
+//!
 //! # Non-finite samples
 //!
 //! As every [`Process`], a strategy assumes admissible input (finite, within the stream's
@@ -43,6 +86,7 @@ use core::fmt;
 use nalgebra::{RealField, Vector3};
 
 mod frequency_threshold;
+mod stateless;
 mod strategies;
 mod vibration_shape;
 
@@ -50,6 +94,7 @@ pub use frequency_threshold::{
     FrequencyThreshold, FrequencyThresholdConfig, FrequencyThresholdState, MAX_TRUST_PERIODS,
     VibrationEstimate,
 };
+pub use stateless::{FromFn, Stateless, StatelessStrategy, from_fn};
 pub use strategies::{
     LowPass, LowPassConfig, Mechanical, MechanicalConfig, MechanicalLowPass,
     MechanicalLowPassConfig,
@@ -94,9 +139,9 @@ impl fmt::Display for CentripetalMode {
 /// tangential term already removed, `f_P − ω̇ × r` (m/s²), and the gyro rate ω_g (rad/s).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CentripetalInput<T: RealField + Copy> {
-    /// `f_P − ω̇ × r`, m/s².
+    /// `f_P − ω̇ × r`, m/s². Body frame.
     pub f_p: Vector3<T>,
-    /// The gyro rate, rad/s.
+    /// The gyro rate, rad/s. Body frame.
     pub omega_gyro: Vector3<T>,
 }
 
@@ -137,8 +182,9 @@ impl<T: RealField + Copy> Finite for CentripetalInput<T> {
 pub trait CentripetalStrategy<T: RealField + Copy>:
     for<'a> Process<Input<'a> = CentripetalInput<T>, Output = Vector3<T>>
 {
-    /// What the strategy reports as its mode ([`CentripetalMode`] for the built-in ones).
-    type Mode: Copy + fmt::Debug + fmt::Display + PartialEq;
+    /// What the strategy reports as its mode ([`CentripetalMode`] for the built-in ones; any
+    /// small value, `()` or a name, for one of your own).
+    type Mode: Copy + fmt::Debug + PartialEq;
 
     /// The mode in force in `state` (after the last step).
     fn mode(&self, state: &Self::State) -> Self::Mode;
@@ -146,8 +192,10 @@ pub trait CentripetalStrategy<T: RealField + Copy>:
     /// Put `state` in the steady state for a constant reference-point specific force `force`
     /// (m/s²), so that filters start without a transient (e.g. at gravity from a first
     /// levelling). Estimators, modes and counters are left as they are. `force` must be
-    /// admissible (finite).
-    fn settle(&self, state: &mut Self::State, force: &Vector3<T>);
+    /// admissible (finite). The default does nothing: right for a strategy without filters.
+    fn settle(&self, state: &mut Self::State, force: &Vector3<T>) {
+        let _ = (state, force);
+    }
 }
 
 /// A centripetal strategy's configuration: everything but the lever arm and the sample rate,

@@ -45,7 +45,7 @@ impl<T: RealField + Copy> BuildCentripetal<T> for LowPassConfig {
 }
 
 impl<T: RealField + Copy> LowPass<T> {
-    /// The filter.
+    /// The filter. Body frame.
     pub fn filter(&self) -> &ButterworthLowPass<Vector3<T>> {
         &self.filter
     }
@@ -102,7 +102,7 @@ impl<T: RealField + Copy> BuildCentripetal<T> for MechanicalConfig {
 }
 
 impl<T: RealField + Copy> Mechanical<T> {
-    /// The lever arm `r`, m (the stream's).
+    /// The lever arm `r`, m (the stream's). Body frame.
     pub fn lever_arm(&self) -> &Vector3<T> {
         &self.lever_arm
     }
@@ -166,11 +166,11 @@ impl<T: RealField + Copy> BuildCentripetal<T> for MechanicalLowPassConfig {
 }
 
 impl<T: RealField + Copy> MechanicalLowPass<T> {
-    /// The lever arm `r`, m (the stream's).
+    /// The lever arm `r`, m (the stream's). Body frame.
     pub fn lever_arm(&self) -> &Vector3<T> {
         &self.lever_arm
     }
-    /// The filter.
+    /// The filter. Body frame.
     pub fn filter(&self) -> &ButterworthLowPass<Vector3<T>> {
         &self.filter
     }

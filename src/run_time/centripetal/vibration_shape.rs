@@ -41,7 +41,7 @@ use nalgebra::{Matrix3, RealField, Vector3};
 pub struct VibrationShape<T: RealField + Copy> {
     /// `S = ⟨ω ωᵀ⟩ / Ω²`, rad².
     pub second_moment: Matrix3<T>,
-    /// `μ = ⟨ω⟩ / Ω`, rad.
+    /// `μ = ⟨ω⟩ / Ω`, rad. Body frame.
     pub mean: Vector3<T>,
 }
 

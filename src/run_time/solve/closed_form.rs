@@ -40,7 +40,7 @@ impl<T: RealField + Copy> Config1ClosedForm<T> {
         })
     }
 
-    /// ω̇ from the six readings (eq. 24).
+    /// ω̇ from the six readings (eq. 24). Body frame.
     #[inline]
     pub fn angular_acceleration(&self, a: &[T; 6]) -> Vector3<T> {
         let [a1, a2, a3, a4, a5, a6] = *a;
@@ -78,7 +78,7 @@ impl<T: RealField + Copy> Config2ClosedForm<T> {
         })
     }
 
-    /// ω̇ from the six readings and the gyro rate (corrected eq. 26).
+    /// ω̇ from the six readings and the gyro rate (corrected eq. 26). Body frame.
     #[inline]
     pub fn angular_acceleration(&self, a: &[T; 6], omega: &Vector3<T>) -> Vector3<T> {
         let [a1, a2, a3, a4, a5, a6] = *a;
@@ -90,7 +90,7 @@ impl<T: RealField + Copy> Config2ClosedForm<T> {
         )
     }
 
-    /// The specific force at the reference point: the mean of each opposite pair.
+    /// The specific force at the reference point: the mean of each opposite pair. Body frame.
     #[inline]
     pub fn force(&self, a: &[T; 6]) -> Vector3<T> {
         let [a1, a2, a3, a4, a5, a6] = *a;

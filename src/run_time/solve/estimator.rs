@@ -300,7 +300,7 @@ impl<T: RealField + Copy, N: Count> Estimator<T, N> {
 
     /// ω̇ (rad/s²) from one sample: the readings A_1…A_N (m/s²; `&[T; N]` for a fixed count,
     /// whose length the compiler checks, `&[T]` for `Dyn`) and the gyro rate `omega` (rad/s;
-    /// ignored gyro-free). Allocation-free.
+    /// ignored gyro-free). Allocation-free. Body frame.
     ///
     /// # Panics
     /// `Dyn` only: when `readings.len()` differs from [`Estimator::sensors`] (a programming
@@ -316,7 +316,7 @@ impl<T: RealField + Copy, N: Count> Estimator<T, N> {
         )
     }
 
-    /// ω̇ and, gyro-aided, f from one sample (see [`Estimator::angular_acceleration`]).
+    /// ω̇ and, gyro-aided, f from one sample (see [`Estimator::angular_acceleration`]). Body frame.
     ///
     /// # Panics
     /// As [`Estimator::angular_acceleration`].

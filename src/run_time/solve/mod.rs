@@ -23,7 +23,7 @@
 //! use nalgebra::Vector3;
 //!
 //! let layout = config1(0.05)?;
-//! let design = Design::gyro_free(&layout, &AccelNoise::Default(1e-3))?;
+//! let design = Design::gyro_free(&layout, &AccelNoise::Uniform(1e-3))?;
 //! // noise-free readings of a body spinning at 1 rad/s and accelerating at 2 rad/s² about x
 //! let readings = leverarm::model::readings(
 //!     &layout,
@@ -46,6 +46,7 @@ mod closed_form;
 mod count;
 mod estimator;
 mod fused;
+mod image;
 mod kernel;
 
 pub use closed_form::{Config1ClosedForm, Config2ClosedForm};
@@ -61,6 +62,7 @@ pub use fused::{
 };
 #[cfg(feature = "design")]
 pub(crate) use fused::{FusedCore, PROJECTOR_ROWS};
+pub use image::{IMAGE_MAGIC, IMAGE_VERSION, ImageError, ImageScalar, ScalarType};
 
 use core::fmt;
 use nalgebra::{RealField, Vector3};
@@ -91,11 +93,11 @@ impl fmt::Display for Mode {
 /// The estimate of one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate<T> {
-    /// ω̇, rad/s².
+    /// ω̇, rad/s². Body frame.
     pub angular_acceleration: Vector3<T>,
     /// Specific force at the reference point (m/s²); `Some` gyro-aided, `None` gyro-free
     /// (there f is a nuisance parameter that in general cannot be separated from the
-    /// centripetal terms).
+    /// centripetal terms). Body frame.
     pub force: Option<Vector3<T>>,
 }
 
@@ -111,7 +113,7 @@ pub struct Estimate<T> {
 pub trait AngularAccelSolver {
     /// The scalar type (`f32` or `f64`).
     type Scalar: RealField + Copy;
-    /// Number of readings per sample.
+    /// Number of readings per sample, at least one.
     fn sensors(&self) -> usize;
     /// Whether the gyro rate is used ([`Mode::GyroAided`]) or ignored ([`Mode::GyroFree`]).
     fn mode(&self) -> Mode;

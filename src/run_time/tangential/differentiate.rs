@@ -52,7 +52,7 @@ impl<T: RealField + Copy> Default for DifferentiatorState<T> {
 }
 
 impl<T: RealField + Copy> DifferentiatorState<T> {
-    /// The last rate differenced from, `None` before the first sample.
+    /// The last rate differenced from, `None` before the first sample. Body frame.
     pub fn previous(&self) -> Option<Vector3<T>> {
         self.previous
     }

@@ -32,7 +32,7 @@ use nalgebra::{RealField, Vector3};
 /// readings A_1…A_N (m/s²; empty unless the source uses the array).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TangentialInput<'a, T: RealField + Copy> {
-    /// The gyro rate, rad/s.
+    /// The gyro rate, rad/s. Body frame.
     pub omega_gyro: Vector3<T>,
     /// The array readings, m/s² ([`TangentialSource::array_len`] of them).
     pub array: &'a [T],
@@ -68,7 +68,7 @@ pub enum TangentialOutput<T> {
 }
 
 impl<T: Copy> TangentialOutput<T> {
-    /// The ω̇ to subtract, if any.
+    /// The ω̇ to subtract, if any. Body frame.
     #[inline(always)]
     pub fn angular_acceleration(&self) -> Option<Vector3<T>> {
         match self {
@@ -81,7 +81,7 @@ impl<T: Copy> TangentialOutput<T> {
         }
     }
 
-    /// The source's own ω, if it estimated one.
+    /// The source's own ω, if it estimated one. Body frame.
     #[inline(always)]
     pub fn rate(&self) -> Option<Vector3<T>> {
         match self {
@@ -233,15 +233,11 @@ pub struct ArraySolved<S> {
 }
 
 impl<S: AngularAccelSolver> ArraySolved<S> {
-    /// The source for `solver`.
-    ///
-    /// # Errors
-    /// A [`ShapeError`] (`solver sensors`) when the solver reads no sensors.
-    pub fn new(solver: S) -> Result<Self, ShapeError> {
-        if solver.sensors() == 0 {
-            return Err(ShapeError::new("solver sensors", 1, 0));
-        }
-        Ok(Self { solver })
+    /// The source for `solver`. Infallible: every solver reads at least one sensor (an
+    /// [`Estimator`](crate::solve::Estimator) cannot be made of none, the closed forms read
+    /// six).
+    pub fn new(solver: S) -> Self {
+        Self { solver }
     }
 
     /// The solver.
@@ -400,7 +396,7 @@ mod tests {
     #[test]
     fn sources_report_their_needs() {
         let est = DynEstimator::gyro_free(&config1(0.05).unwrap(), &AccelNoise::default()).unwrap();
-        let a = ArraySolved::new(est).unwrap();
+        let a = ArraySolved::new(est);
         assert_eq!(a.array_len(), 6);
         let lp = LowPassOnlyConfig.build(&stream()).unwrap();
         assert_eq!(lp.array_len(), 0);
@@ -430,9 +426,8 @@ mod tests {
         let c1 = config1(0.05).unwrap();
         let r1 = readings(&c1, &f, &w, &wd);
         let general =
-            ArraySolved::new(DynEstimator::gyro_free(&c1, &AccelNoise::default()).unwrap())
-                .unwrap();
-        let closed = ArraySolved::new(Config1ClosedForm::<f64>::new(0.05).unwrap()).unwrap();
+            ArraySolved::new(DynEstimator::gyro_free(&c1, &AccelNoise::default()).unwrap());
+        let closed = ArraySolved::new(Config1ClosedForm::<f64>::new(0.05).unwrap());
         for got in [
             general.step(
                 &mut (),
@@ -454,7 +449,7 @@ mod tests {
         }
         let c2 = config2(0.05).unwrap();
         let r2 = readings(&c2, &f, &w, &wd);
-        let closed2 = ArraySolved::new(Config2ClosedForm::<f64>::new(0.05).unwrap()).unwrap();
+        let closed2 = ArraySolved::new(Config2ClosedForm::<f64>::new(0.05).unwrap());
         let got = closed2.step(
             &mut (),
             TangentialInput {

@@ -188,7 +188,7 @@ pub(super) fn fedorov(
 }
 
 fn fixed_rows(prep: &Prepared) -> Vec<Row> {
-    let noise = crate::design::AccelNoise::Default(prep.noise);
+    let noise = crate::design::AccelNoise::FromLayoutOr(prep.noise);
     let stds = noise.stds(&prep.fixed[..]).unwrap_or_default();
     prep.fixed
         .iter()

@@ -100,11 +100,11 @@ impl FusedReport {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct FusedEstimate<T> {
-    /// Body rate ω, rad/s.
+    /// Body rate ω, rad/s. Body frame.
     pub omega: Vector3<T>,
-    /// Angular acceleration ω̇, rad/s².
+    /// Angular acceleration ω̇, rad/s². Body frame.
     pub angular_acceleration: Vector3<T>,
-    /// Specific force at the reference point f, m/s².
+    /// Specific force at the reference point f, m/s². Body frame.
     pub force: Vector3<T>,
     /// Iterations, convergence, observability, sign.
     pub report: FusedReport,
@@ -171,7 +171,7 @@ pub trait FusedSolver {
 pub struct FusedInput<'a, T: RealField + Copy> {
     /// A_1 … A_N, m/s².
     pub readings: &'a [T],
-    /// One rate per gyro triad, rad/s (empty for a gyro-free design).
+    /// One rate per gyro triad, rad/s (empty for a gyro-free design). Body frame.
     pub gyro: &'a [Vector3<T>],
 }
 
@@ -195,14 +195,14 @@ impl<T: RealField + Copy> Default for FusedState<T> {
 }
 
 impl<T: RealField + Copy> FusedState<T> {
-    /// A state whose previous estimate is `previous` (e.g. to resume a stream).
+    /// A state whose previous estimate is `previous` (e.g. to resume a stream). Body frame.
     pub fn with_previous(previous: Vector3<T>) -> Self {
         Self {
             previous: Some(previous),
         }
     }
 
-    /// The last observable estimate of ω, rad/s.
+    /// The last observable estimate of ω, rad/s. Body frame.
     pub fn previous(&self) -> Option<&Vector3<T>> {
         self.previous.as_ref()
     }
