@@ -13,7 +13,7 @@ use common::{leverarm, ok, write};
 // budget
 // ------------------------------------------------------------------------------------------
 
-const KEYS: [&str; 15] = [
+const KEYS: [&str; 17] = [
     "mode",
     "sensors",
     "identifiable",
@@ -26,6 +26,8 @@ const KEYS: [&str; 15] = [
     "gyro_induced_wdot_error",
     "tangential_error_std",
     "differentiation_wdot_std",
+    "gyro_noise_wdot_std",
+    "total_wdot_rms",
     "crb_wdot_std",
     "attains_crb",
     "observable_directions",
@@ -284,4 +286,55 @@ fn budget_not_identifiable_exits_zero_with_nulls() {
     let d = vec3(&dirs[0]);
     assert!((d[2].abs() - 1.0).abs() < 1e-9, "{d:?}");
     assert!(v["wdot_std"].is_null());
+}
+
+#[test]
+fn budget_gyro_noise_joins_the_total_gyro_aided() {
+    let dir = tempfile::tempdir().unwrap();
+    let (sigma_g, l) = (1e-3, 0.05);
+    let text = ok(&leverarm(
+        dir.path(),
+        &[
+            "budget",
+            "--preset",
+            "config2",
+            "--arm",
+            "0.05",
+            "--mode",
+            "gyro-aided",
+            "--omega=0,0,3",
+            "--gyro-noise",
+            "1e-3",
+        ],
+    ));
+    let v = check_keys(&text);
+    // configuration 2 at ω = (0, 0, 3): the ω̇ error rows of ∂ω̂̇/∂ω are (0, −3, 0), (−3, 0, 0)
+    // and 0 (eq. 27 with the gyro error a white noise)
+    let g = vec3(&v["gyro_noise_wdot_std"]);
+    let w = vec3(&v["wdot_std"]);
+    let total = vec3(&v["total_wdot_rms"]);
+    // the default accelerometer σ, 1e-4 g, over √2 l (eq. 25 holds for configuration 2 too)
+    let sw = 1e-4 * 9.80665 / (2f64.sqrt() * l);
+    for (k, expected) in [3.0 * sigma_g, 3.0 * sigma_g, 0.0].into_iter().enumerate() {
+        assert!((g[k] - expected).abs() <= 1e-12, "{g:?}");
+        assert!(close(w[k], sw, 1e-9), "{w:?}");
+        assert!(
+            close(total[k], (sw * sw + expected * expected).sqrt(), 1e-12),
+            "{total:?}"
+        );
+    }
+    // gyro-free the gyro noise serves only the differentiation baseline: it needs --dt
+    let o = leverarm(
+        dir.path(),
+        &[
+            "budget",
+            "--preset",
+            "config1",
+            "--arm",
+            "0.05",
+            "--gyro-noise",
+            "1e-3",
+        ],
+    );
+    common::input_error(&o, &["--gyro-noise", "--dt"]);
 }

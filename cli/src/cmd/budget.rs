@@ -16,6 +16,8 @@
 //! | `gyro_induced_wdot_error` | exact ω̇ error of `--gyro-error` at `--omega`, rad/s² (zeros without it) |
 //! | `tangential_error_std` | std of `δω̇ × r` at `--lever-arm r`, m/s² (`null` without it) |
 //! | `differentiation_wdot_std` | `√2·σ/ΔT` of `--dt`, `--gyro-noise`, rad/s² (`null` without them) |
+//! | `gyro_noise_wdot_std` | std of ω̇ from the gyro white noise `--gyro-noise` at `--omega` (+ `--gyro-error`), rad/s² (zeros gyro-free, `null` without it) |
+//! | `total_wdot_rms` | root mean square of the whole ω̇ error per axis: `wdot_std`, the gyro noise and the gyro error added in mean square, rad/s² |
 //! | `crb_wdot_std` | square roots of the Cramér–Rao bound's diagonal, rad/s² |
 //! | `attains_crb` | whether `K R Kᵀ` equals the bound (1e-6 relative) |
 //! | `observable_directions` | unit 3-vectors, best determined first, when not identifiable (else `null`) |
@@ -49,7 +51,7 @@
 //! prints `identifiable: false`, the rank, the observable directions and the condition number,
 //! and `null` for every key derived from an estimator (`wdot_covariance`, `wdot_std`,
 //! `force_covariance`, `gyro_sensitivity`, `gyro_induced_wdot_error`, `tangential_error_std`,
-//! `crb_wdot_std`, `attains_crb`); `differentiation_wdot_std` does not depend on the layout
+//! `gyro_noise_wdot_std`, `total_wdot_rms`, `crb_wdot_std`, `attains_crb`); `differentiation_wdot_std` does not depend on the layout
 //! and is still given.
 //!
 //! Every option value must be in its physical range (`docs/cli.md`), so every number of the
@@ -133,6 +135,10 @@ pub struct BudgetReport {
     pub tangential_error_std: Option<[f64; 3]>,
     /// Differentiation baseline std.
     pub differentiation_wdot_std: Option<f64>,
+    /// ω̇ std from the gyro noise.
+    pub gyro_noise_wdot_std: Option<[f64; 3]>,
+    /// Root mean square of the whole ω̇ error.
+    pub total_wdot_rms: Option<[f64; 3]>,
     /// Cramér–Rao bound std.
     pub crb_wdot_std: Option<[f64; 3]>,
     /// Whether the estimator attains the bound.
@@ -198,6 +204,9 @@ impl Args {
         if let Some((dt, s)) = self.dt.zip(self.gyro.gyro_noise) {
             inputs = inputs.with_differentiation(dt, s);
         }
+        if let Some(s) = self.gyro.gyro_noise {
+            inputs = inputs.with_gyro_noise(s);
+        }
         inputs
     }
 }
@@ -215,10 +224,11 @@ pub fn report(args: &Args) -> Result<BudgetReport, CliError> {
 /// Refuse gyro options that this mode would ignore.
 fn check_gyro_options(args: &Args) -> Result<(), CliError> {
     args.gyro.check_unused(args.design.mode)?;
-    if args.design.mode != ModeArg::Fused && args.gyro.gyro_noise.is_some() && args.dt.is_none() {
+    if args.design.mode == ModeArg::GyroFree && args.gyro.gyro_noise.is_some() && args.dt.is_none()
+    {
         return Err(CliError::option(
             "--gyro-noise",
-            "needs --dt (the differentiation baseline) or --mode fused",
+            "needs --dt (the differentiation baseline), --mode gyro-aided or --mode fused",
         ));
     }
     Ok(())
@@ -323,6 +333,8 @@ fn compute(args: &Args) -> Result<BudgetReport, CliError> {
             gyro_induced_wdot_error: None,
             tangential_error_std: None,
             differentiation_wdot_std,
+            gyro_noise_wdot_std: None,
+            total_wdot_rms: None,
             crb_wdot_std: None,
             attains_crb: None,
             observable_directions: Some(obs.observable_directions.iter().map(arr3).collect()),
@@ -349,6 +361,8 @@ fn compute(args: &Args) -> Result<BudgetReport, CliError> {
         gyro_induced_wdot_error: Some(arr3(&b.gyro_induced_wdot_error)),
         tangential_error_std: b.tangential_error_std.as_ref().map(arr3),
         differentiation_wdot_std: b.differentiation_wdot_std,
+        gyro_noise_wdot_std: b.gyro_noise_wdot_std.as_ref().map(arr3),
+        total_wdot_rms: Some(arr3(&b.total_wdot_rms)),
         crb_wdot_std: Some(arr3(&b.crb_wdot_std)),
         attains_crb: Some(b.attains_crb),
         observable_directions: None,
@@ -362,7 +376,7 @@ fn check_finite(r: &BudgetReport) -> Result<(), CliError> {
     let vec = |v: &Option<[f64; 3]>| v.iter().flatten().copied().collect();
     let f = r.fused.as_ref().and_then(Option::as_ref);
     let fv = |g: fn(&FusedReport) -> &Option<[f64; 3]>| vec(f.map_or(&None, g));
-    let keys: [(&str, Vec<f64>); 21] = [
+    let keys: [(&str, Vec<f64>); 23] = [
         ("wdot_covariance", flat(&r.wdot_covariance)),
         ("wdot_std", vec(&r.wdot_std)),
         ("force_covariance", flat(&r.force_covariance)),
@@ -373,6 +387,8 @@ fn check_finite(r: &BudgetReport) -> Result<(), CliError> {
             "differentiation_wdot_std",
             r.differentiation_wdot_std.into_iter().collect(),
         ),
+        ("gyro_noise_wdot_std", vec(&r.gyro_noise_wdot_std)),
+        ("total_wdot_rms", vec(&r.total_wdot_rms)),
         ("crb_wdot_std", vec(&r.crb_wdot_std)),
         (
             "fused.gyro_noise",
