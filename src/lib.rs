@@ -59,9 +59,9 @@
 //! | `serde` | serialisation (the fixed-size estimator also in `no_std` formats such as postcard) | no |
 //! | `sim` | trajectories, sensor error models, a seeded parallel Monte Carlo | no |
 //!
-//! A firmware depends on `leverarm = { version = "0.2", default-features = false, features =
-//! ["serde"] }`, loads the estimator a desktop design wrote, and runs the compensator in
-//! `f32` (`examples/firmware_loop.rs`; the README shows the `thumbv7em-none-eabihf` build).
+//! A firmware depends on `leverarm = { version = "0.2", default-features = false }`, loads the
+//! estimator a desktop design wrote as a firmware image (`solve::FixedEstimator::from_image`:
+//! a versioned header, the gains, a CRC-32), and runs the compensator in `f32` (`examples/firmware_loop.rs`; the README shows the `thumbv7em-none-eabihf` build).
 //! The f32 run time stays within a stated rounding bound of the f64 one
 //! (`tests/f32_accuracy.rs`).
 //!
@@ -72,7 +72,7 @@
 //! use leverarm::budget;
 //! use leverarm::design::{AccelNoise, Design};
 //! use leverarm::solve::Config1ClosedForm;
-//! use nalgebra::Vector3;
+//! use leverarm::nalgebra::Vector3;
 //!
 //! let l = 0.05; // inner lever arm, m
 //! let layout = config1(l)?;
@@ -90,7 +90,7 @@
 //! // eq. 25: each axis has std σ/(√2 l)
 //! let std = budget::wdot_covariance(&design)[(0, 0)].sqrt();
 //! assert!((std - 1e-3 / (2f64.sqrt() * l)).abs() < 1e-12);
-//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! # Ok::<(), leverarm::Error>(())
 //! ```
 //!
 //! ## A custom layout
@@ -99,7 +99,7 @@
 //! use leverarm::array::{Accelerometer, Layout};
 //! use leverarm::design::{AccelNoise, Design, DesignOptions};
 //! use leverarm::solve::Mode;
-//! use nalgebra::Vector3;
+//! use leverarm::nalgebra::Vector3;
 //!
 //! // eight z-axis sensors on a ring cannot see ω̇z, whatever the gyro says
 //! let sensors = (0..8)
@@ -113,7 +113,7 @@
 //! assert!(!obs.is_identifiable());
 //! assert_eq!(obs.observable_rank, 2); // ω̇x and ω̇y only
 //! assert!(obs.unobservable_directions[0].z.abs() > 0.999_999);
-//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! # Ok::<(), leverarm::Error>(())
 //! ```
 //!
 //! ## Modules
@@ -129,7 +129,7 @@
 //! | shared | [`array`](mod@array) | accelerometers, validated layouts, [`array::AccelArray`], presets | §3.2 |
 //! | shared | [`model`] | the regressors F, T, C and the forward model | (*) / eq. 23 |
 //! | shared | [`motion`] | exact angular motions: ramps, the eq. 5–6 vibration | eq. 5–8 |
-//! | shared | [`error`] | [`error::ParameterError`], [`error::ShapeError`], [`error::LayoutError`], and with `design` [`error::SolveError`] | — |
+//! | shared | [`error`] | [`error::ParameterError`], [`error::ShapeError`], [`error::LayoutError`], and with `design` [`error::SolveError`]; every module's error converts into [`Error`] | — |
 //! | run time | [`process`] | the run-time protocol [`process::Process`]; [`process::Guarded`] | — |
 //! | run time | [`stream`] | the [`stream::Stream`]: lever arm, sample rate, sample bounds | — |
 //! | run time | [`filter`] | Butterworth low-pass filters for scalars and vectors | §2.1 |
@@ -142,7 +142,12 @@
 //! | design time | [`placement`] | sensor placement: where the sensors go and which way they point, against the information bound | — |
 //! | design time | [`rectification`] | the DC residual of each strategy and the threshold Ω\* between them, analysed and simulated | eq. 8, §3.1 |
 //! | simulation | [`sim`] | trajectories, sensor error models, seeded parallel Monte Carlo | §4 |
-//! | — | [`prelude`] | the traits of the run time, to bring into scope | — |
+//! | — | [`prelude`] | the traits of the run time (and [`motion::AngularMotion`]), to bring into scope | — |
+//! | — | [`nalgebra`] | the crate's nalgebra (0.35), the types of every signature | — |
+//!
+//! Vectors are in the body frame (one right-handed frame fixed to the body, origin at the
+//! reference point; `ARCHITECTURE.md`, "Frames"); where a convention for the axes matters
+//! (levelling against gravity) a [`kinematics::BodyAxes`] names it.
 //!
 //! Units are SI throughout: m, s, m/s², rad/s, rad/s². Degrees and g appear only in
 //! constructors whose names say so. `docs/` in the repository holds the model and its notation

@@ -42,8 +42,9 @@ fn config1() -> [Accelerometer; 6] {
     })
 }
 
-/// The gains of eq. 24 as a fixed-size estimator, through a postcard round trip (what a
-/// firmware image does with the bytes a desktop design wrote).
+/// The gains of eq. 24 as a fixed-size estimator, through a postcard round trip and through
+/// its firmware image (what a firmware does with the bytes a desktop design wrote); a
+/// corrupted image is refused.
 fn estimator() -> FixedEstimator<f32, 6> {
     let k = core::f32::consts::SQRT_2 / (4.0 * 0.05);
     // rows of eq. 24: ω̇x = k(A1 + A5 − A2 − A6), ω̇y = k(A3 − A1 − A4 − A6), ω̇z = k(A2 + A5 − A3 − A4)
@@ -61,7 +62,15 @@ fn estimator() -> FixedEstimator<f32, 6> {
     if back != est {
         fail(23);
     }
-    back
+    // the firmware image: header, gains, CRC-32, written and checked without an allocator
+    let mut image = [0u8; FixedEstimator::<f32, 6>::IMAGE_LEN];
+    back.write_image(&mut image).unwrap_or_else(|_| fail(24));
+    let loaded = FixedEstimator::<f32, 6>::from_image(&image).unwrap_or_else(|_| fail(25));
+    image[20] ^= 1;
+    if loaded != est || FixedEstimator::<f32, 6>::from_image(&image).is_ok() {
+        fail(26);
+    }
+    loaded
 }
 
 fn run() {

@@ -13,7 +13,7 @@
 //! [`leverarm::budget`] is shown beside each Monte Carlo result.
 //!
 //! **Randomness.** Every random draw comes from the base seed `--seed` (default 2020): trial
-//! `i` draws from ChaCha8 streams keyed by `(seed, i)` ([`leverarm::sim::montecarlo`]). Every
+//! `i` draws from ChaCha8 streams keyed by `(seed, i)` ([`leverarm::sim::MonteCarlo`]). Every
 //! point of a sweep and both configurations use the same trials, so they see the same gyro
 //! noise and the same standard-normal bias draw per sensor index (common random numbers); a
 //! curve shows the swept variable, not the luck of a draw. A single-run figure is trial 0 and

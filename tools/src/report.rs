@@ -1,4 +1,4 @@
-//! Errors as one line on stderr: [`one_line`], [`clap_paragraph`] and [`print`].
+//! Errors as one line on stderr: [`one_line`], [`clap_paragraph`] and [`print()`].
 
 use std::io::Write;
 use std::process::ExitCode;

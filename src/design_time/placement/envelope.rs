@@ -93,7 +93,10 @@ impl Envelope {
         }
     }
 
-    /// The box of half-extents `half_extents` (m) about the reference point.
+    /// The box of half-extents `half_extents` (m, body frame) about the reference point: the
+    /// centre to a face along each axis, half the side. `Vector3::new(0.05, 0.04, 0.03)` is a
+    /// 10 × 8 × 6 cm box; its full sides would make a box twice as large, whose bound is four
+    /// times lower (`docs/placement.md`).
     ///
     /// # Errors
     /// [`PlacementError::Parameter`] (`half_extents`, with the component) unless every
