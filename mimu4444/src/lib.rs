@@ -7,3 +7,8 @@
 #![forbid(unsafe_code)]
 
 pub mod reader;
+pub mod board;
+pub mod convert;
+mod error;
+
+pub use error::MimuError;
