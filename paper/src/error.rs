@@ -25,6 +25,15 @@ pub enum PaperError {
     },
 }
 
+impl From<leverarm_tools::staging::StageError> for PaperError {
+    fn from(e: leverarm_tools::staging::StageError) -> Self {
+        PaperError::Write {
+            path: e.path,
+            source: e.source,
+        }
+    }
+}
+
 impl From<SolveError> for PaperError {
     fn from(e: SolveError) -> Self {
         PaperError::compute(format!("estimator design: {e}"))

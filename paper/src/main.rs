@@ -38,7 +38,6 @@ mod attitude;
 mod centripetal;
 mod common;
 mod error;
-mod plot;
 mod ramps;
 mod ratio;
 mod summary;
@@ -49,11 +48,12 @@ pub use error::PaperError;
 
 use clap::Parser;
 use common::Progress;
-use leverarm_tools::interrupt::Pending;
+use leverarm_tools::plot;
 use leverarm_tools::report;
+pub use leverarm_tools::staging::Staging;
 use serde::Serialize;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 use summary::FILES;
@@ -246,210 +246,6 @@ impl Settings {
     }
 }
 
-/// The files of a reproduction, staged in a hidden directory and swapped into the
-/// destination whole (module docs, *Output*).
-#[derive(Debug)]
-pub struct Staging {
-    /// `None` once committed.
-    dir: Option<tempfile::TempDir>,
-    dest: PathBuf,
-    files: Vec<String>,
-}
-
-impl Drop for Staging {
-    fn drop(&mut self) {
-        // abandoned (an error on the way): remove the directory, then forget it
-        if let Some(dir) = self.dir.take() {
-            let path = dir.path().to_path_buf();
-            let mut pending = Pending::lock();
-            drop(dir);
-            pending.remove(&path);
-        }
-    }
-}
-
-fn write_error(path: PathBuf) -> impl Fn(std::io::Error) -> PaperError {
-    move |source| PaperError::Write {
-        path: path.clone(),
-        source,
-    }
-}
-
-/// Refuse a destination where one of [`FILES`] exists and is not a regular file (it could
-/// not be replaced, or replacing it would destroy what it is), naming it.
-fn preflight(dest: &Path) -> Result<(), PaperError> {
-    for name in FILES {
-        let path = dest.join(name);
-        if let Ok(m) = std::fs::symlink_metadata(&path)
-            && !m.is_file()
-        {
-            let what = if m.is_dir() {
-                "a directory"
-            } else if m.file_type().is_symlink() {
-                "a symbolic link"
-            } else {
-                "not a regular file"
-            };
-            return Err(write_error(path)(std::io::Error::other(format!(
-                "it is {what}, so it would not be replaced; move it away first"
-            ))));
-        }
-    }
-    Ok(())
-}
-
-impl Staging {
-    /// Stage for `dest`: its parent must be an existing directory, `dest` must not be
-    /// anything but a directory, and no file of [`FILES`] in it anything but a regular file
-    /// ([`preflight`]).
-    ///
-    /// # Errors
-    /// [`PaperError::Write`] naming `dest` or the file at fault.
-    pub fn create(dest: &Path) -> Result<Self, PaperError> {
-        let err = write_error(dest.to_path_buf());
-        let exists = match std::fs::metadata(dest) {
-            Ok(m) if m.is_dir() => true,
-            Ok(_) => return Err(err(std::io::Error::other("exists and is not a directory"))),
-            Err(_) => false,
-        };
-        let parent = match dest.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        if !parent.is_dir() {
-            return Err(err(std::io::Error::other(format!(
-                "parent directory `{}` does not exist or is not a directory",
-                parent.display()
-            ))));
-        }
-        if exists {
-            preflight(dest)?;
-        }
-        let name = dest
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "reproduction".to_owned());
-        let prefix = format!(".{name}.");
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(&prefix).suffix(".tmp");
-        let mut pending = Pending::lock();
-        let dir = if exists {
-            builder.tempdir_in(dest)
-        } else {
-            builder.tempdir_in(parent)
-        }
-        .map_err(err)?;
-        pending.add(dir.path());
-        Ok(Self {
-            dir: Some(dir),
-            dest: dest.to_path_buf(),
-            files: Vec::new(),
-        })
-    }
-
-    /// Write one file into the staging directory.
-    ///
-    /// # Errors
-    /// [`PaperError::Write`].
-    pub fn write(&mut self, name: &str, contents: &str) -> Result<(), PaperError> {
-        debug_assert!(FILES.contains(&name), "{name} is not in FILES");
-        let path = self.staged().join(name);
-        std::fs::write(&path, contents).map_err(write_error(self.dest.join(name)))?;
-        self.files.push(name.to_owned());
-        Ok(())
-    }
-
-    /// The staging directory.
-    fn staged(&self) -> &Path {
-        self.dir.as_ref().map_or(Path::new(""), |d| d.path())
-    }
-
-    /// The names written so far, in order.
-    pub fn files(&self) -> &[String] {
-        &self.files
-    }
-
-    /// Swap the staged files into the destination whole: rename the staging directory when
-    /// the destination does not exist; else move the files it replaces aside, move the new
-    /// ones in, and on a failure put everything back.
-    ///
-    /// # Errors
-    /// [`PaperError::Write`] naming the file at fault; the destination is as it was and the
-    /// staging directory is removed.
-    pub fn commit(mut self) -> Result<PathBuf, PaperError> {
-        let mut pending = Pending::lock();
-        let staged = self.staged().to_path_buf();
-        let result = self.swap(&staged);
-        if let Some(dir) = self.dir.take() {
-            if matches!(result, Ok(true)) {
-                // renamed into place: nothing left to remove
-                let _ = dir.keep();
-            } else {
-                drop(dir);
-            }
-        }
-        pending.remove(&staged);
-        result.map(|_| self.dest.clone())
-    }
-
-    /// The swap of [`Staging::commit`]; `true` when the staging directory became the
-    /// destination.
-    fn swap(&self, staged: &Path) -> Result<bool, PaperError> {
-        let dest = &self.dest;
-        if !dest.exists() {
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::PermissionsExt;
-                // a temporary directory is private (0o700); the result should not be
-                std::fs::set_permissions(staged, std::fs::Permissions::from_mode(0o755))
-                    .map_err(write_error(dest.clone()))?;
-            }
-            match std::fs::rename(staged, dest) {
-                Ok(()) => return Ok(true),
-                // created meanwhile: swap file by file below
-                Err(_) if dest.is_dir() => {}
-                Err(e) => return Err(write_error(dest.clone())(e)),
-            }
-        }
-        // the staging directory is then inside `dest` (or beside it if `dest` was created
-        // meanwhile; a rename across file systems fails and is rolled back)
-        preflight(dest)?;
-        let aside = staged.join(".replaced");
-        std::fs::create_dir(&aside).map_err(write_error(dest.clone()))?;
-        let mut moved_aside = Vec::new();
-        let mut moved_in = Vec::new();
-        let mut outcome = Ok(());
-        for name in &self.files {
-            let target = dest.join(name);
-            if target.exists() {
-                if let Err(e) = std::fs::rename(&target, aside.join(name)) {
-                    outcome = Err(write_error(target)(e));
-                    break;
-                }
-                moved_aside.push(name);
-            }
-        }
-        if outcome.is_ok() {
-            for name in &self.files {
-                if let Err(e) = std::fs::rename(staged.join(name), dest.join(name)) {
-                    outcome = Err(write_error(dest.join(name))(e));
-                    break;
-                }
-                moved_in.push(name);
-            }
-        }
-        if outcome.is_err() {
-            for name in moved_in {
-                let _ = std::fs::rename(dest.join(name), staged.join(name));
-            }
-            for name in moved_aside {
-                let _ = std::fs::rename(aside.join(name), dest.join(name));
-            }
-        }
-        outcome.map(|()| false)
-    }
-}
-
 /// Run the reproduction.
 ///
 /// # Errors
@@ -458,7 +254,7 @@ impl Staging {
 /// drawn.
 pub fn run(args: &Args) -> Result<(), PaperError> {
     let settings = Settings::from_args(args)?;
-    let mut staging = Staging::create(&args.out)?;
+    let mut staging = Staging::create(&args.out, &FILES)?;
     let start = Instant::now();
     let progress = Progress::new(settings.work());
 
@@ -493,7 +289,10 @@ pub fn run(args: &Args) -> Result<(), PaperError> {
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
-        .map_err(write_error(PathBuf::from("stdout")))
+        .map_err(|source| PaperError::Write {
+            path: PathBuf::from("stdout"),
+            source,
+        })
 }
 
 fn main() -> ExitCode {
@@ -540,68 +339,5 @@ mod tests {
         assert!(e.to_string().starts_with("--trials: "), "{e}");
         assert!(parse_trials("0").is_err() && parse_trials("x").is_err());
         assert_eq!(parse_trials(" 7 ").unwrap(), 7);
-    }
-
-    #[test]
-    fn staging_moves_files_into_place() {
-        let root = tempfile::tempdir().unwrap();
-        let dest = root.path().join("out");
-        let mut s = Staging::create(&dest).unwrap();
-        s.write("summary.md", "1").unwrap();
-        assert!(!dest.exists());
-        s.commit().unwrap();
-        assert_eq!(
-            std::fs::read_to_string(dest.join("summary.md")).unwrap(),
-            "1"
-        );
-        // into an existing directory: replace summary.md, keep other files
-        std::fs::write(dest.join("keep.txt"), "k").unwrap();
-        let mut s = Staging::create(&dest).unwrap();
-        s.write("summary.md", "2").unwrap();
-        s.commit().unwrap();
-        assert_eq!(
-            std::fs::read_to_string(dest.join("summary.md")).unwrap(),
-            "2"
-        );
-        assert!(dest.join("keep.txt").exists());
-        assert_eq!(std::fs::read_dir(&dest).unwrap().count(), 2);
-        // nothing but the destination is left in the parent
-        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
-        // an abandoned staging leaves nothing
-        let mut s = Staging::create(&root.path().join("other")).unwrap();
-        s.write("summary.json", "3").unwrap();
-        let staged = s.staged().to_path_buf();
-        assert!(Pending::lock().contains(&staged));
-        drop(s);
-        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
-        assert!(!Pending::lock().contains(&staged));
-        // a file in the way, a missing parent
-        std::fs::write(root.path().join("file"), "").unwrap();
-        assert!(Staging::create(&root.path().join("file")).is_err());
-        assert!(Staging::create(&root.path().join("no/such/dir")).is_err());
-    }
-
-    #[test]
-    fn a_destination_that_cannot_take_a_file_is_refused_before_writing() {
-        let root = tempfile::tempdir().unwrap();
-        let dest = root.path().join("out");
-        std::fs::create_dir_all(dest.join("summary.json")).unwrap();
-        std::fs::write(dest.join("summary.md"), "old").unwrap();
-        let e = Staging::create(&dest).unwrap_err().to_string();
-        assert!(e.contains("summary.json") && e.contains("directory"), "{e}");
-        assert_eq!(std::fs::read_dir(&dest).unwrap().count(), 2);
-        // the same found at commit time: nothing is replaced
-        std::fs::remove_dir(dest.join("summary.json")).unwrap();
-        let mut s = Staging::create(&dest).unwrap();
-        s.write("summary.md", "new").unwrap();
-        s.write("summary.json", "new").unwrap();
-        std::fs::create_dir(dest.join("summary.json")).unwrap();
-        let e = s.commit().unwrap_err().to_string();
-        assert!(e.contains("summary.json"), "{e}");
-        assert_eq!(
-            std::fs::read_to_string(dest.join("summary.md")).unwrap(),
-            "old"
-        );
-        assert_eq!(std::fs::read_dir(&dest).unwrap().count(), 2);
     }
 }

@@ -306,7 +306,7 @@ fn single_figure(
             legend,
         },
     ];
-    render(title, (1200, 900), (2, 1), &panels)
+    Ok(render(title, (1200, 900), (2, 1), &panels)?)
 }
 
 /// Configuration 2's error at 650 s under the paper's settings exactly.

@@ -274,10 +274,10 @@ fn figure(
         series,
         legend: Legend::UpperLeft,
     };
-    render(
+    Ok(render(
         "Differentiated gyro vs configuration 1 — where \"an order of magnitude\" holds",
         (1000, 700),
         (1, 1),
         &[panel],
-    )
+    )?)
 }

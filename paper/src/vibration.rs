@@ -226,10 +226,10 @@ fn figure(settings: &Settings, fig: &Fig8) -> Result<String, PaperError> {
         ],
         legend: Legend::UpperLeft,
     };
-    render(
+    Ok(render(
         "Fig. 8 — ω̇x error under angular vibration (eq. 5–6), gyro 0.2 °/s + white noise",
         (1000, 650),
         (1, 1),
         &[panel],
-    )
+    )?)
 }

@@ -1,4 +1,4 @@
-//! The shared plotters helpers: panels of line, dashed and marker series on linear or
+//! Figures (feature `plot`): plotters helpers for panels of line, dashed and marker series on linear or
 //! logarithmic axes, drawn with plotters' SVG backend into a string.
 //!
 //! A figure is a grid of [`Panel`]s under one title ([`render`]). Every axis carries a label
@@ -7,7 +7,7 @@
 //! data only (plotters' text metrics are estimated, no font files are read), so the same data
 //! give the same bytes.
 
-use crate::PaperError;
+use crate::Error;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::element::DashedPathElement;
@@ -187,14 +187,14 @@ pub const GREY: RGBColor = RGBColor(120, 120, 120);
 /// Draw `panels` on a `grid` (rows, columns) under `title` in an SVG of `size` pixels.
 ///
 /// # Errors
-/// [`PaperError::compute`] if plotters fails (it does not for finite data).
+/// [`Error::Compute`] if plotters fails (it does not for finite data).
 pub fn render(
     title: &str,
     size: (u32, u32),
     grid: (usize, usize),
     panels: &[Panel],
-) -> Result<String, PaperError> {
-    let fail = |e: String| PaperError::compute(format!("cannot draw `{title}`: {e}"));
+) -> Result<String, Error> {
+    let fail = |e: String| Error::Compute(format!("cannot draw `{title}`: {e}"));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
