@@ -6,9 +6,15 @@
 
 #![forbid(unsafe_code)]
 
-pub mod reader;
 pub mod board;
 pub mod convert;
+pub mod diagnosis;
 mod error;
+pub mod evaluate;
+pub mod logs;
+pub mod reader;
+pub mod report;
+pub mod run;
 
 pub use error::MimuError;
+pub use run::{RunOptions, run};
