@@ -17,7 +17,7 @@ use std::path::Path;
 
 /// The rows of chip `chip`'s axes (0-based) in the board frame.
 pub fn chip_axes(chip: usize) -> Matrix3<f64> {
-    if chip % 2 == 0 {
+    if chip.is_multiple_of(2) {
         Matrix3::identity()
     } else {
         Matrix3::new(0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0)
@@ -144,7 +144,7 @@ mod tests {
     fn ranges_are_full_scale() {
         assert!((accel_range() - 16.0 * 9.806_65).abs() < 1e-12);
         // 32768 / 16.4 = 1998.05 °/s
-        assert!((gyro_range() - 1998.048_78_f64.to_radians()).abs() < 1e-6);
+        assert!((gyro_range() - 1_998.048_78_f64.to_radians()).abs() < 1e-6);
     }
 
     #[test]

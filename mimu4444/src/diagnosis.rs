@@ -497,7 +497,7 @@ pub fn diagnose(
 
     let asynchrony = asynchrony(&m, log, &moving, &omega, &base, &reduced);
     let delay_trace = delay_trace(&m, log, &moving, &omega);
-    let closure = closure_bound(&m, &gyros, log, rest, &omega);
+    let closure = closure_bound(&m, log, rest, &omega);
     Ok(Diagnosis {
         log: name.to_owned(),
         samples: rows,
@@ -579,7 +579,7 @@ fn asynchrony(
             del.len()
         )));
     }
-    let mut rel: Vec<f64> = del.iter().flat_map(|d| centred(d)).collect();
+    let mut rel: Vec<f64> = del.iter().flat_map(centred).collect();
     rel.sort_by(f64::total_cmp);
     let quant = |p: f64| rel[((rel.len() - 1) as f64 * p).round() as usize] * 1e3;
     let reads: Vec<f64> = idx.iter().map(|&q| moving[q] as f64).collect();
@@ -760,9 +760,9 @@ fn gravity(m: &Model, log: &CalibrationLog, a: usize, b: usize) -> Vector3<f64> 
     }
     let mut ktk = Matrix3::zeros();
     let mut kty = Vector3::zeros();
-    for i in 0..24 {
-        ktk += m.k[i] * m.k[i].transpose();
-        kty += m.k[i] * (mean[i] - m.b[i]);
+    for ((k, y), b) in m.k.iter().zip(&mean).zip(&m.b) {
+        ktk += k * k.transpose();
+        kty += k * (y - b);
     }
     ktk.try_inverse()
         .map_or(Vector3::z(), |k| k * kty)
@@ -771,7 +771,6 @@ fn gravity(m: &Model, log: &CalibrationLog, a: usize, b: usize) -> Vector3<f64> 
 
 fn closure_bound(
     m: &Model,
-    gyros: &DynGyroCombination<f64>,
     log: &CalibrationLog,
     rest: &RestSummary,
     omega: &[Vector3<f64>],
@@ -828,7 +827,6 @@ fn closure_bound(
             let perp = e - f1 * e.dot(&f1);
             var += perp.norm_squared() / 12.0;
         }
-        let _ = gyros;
         out.observed_deg
             .push(err.norm().clamp(0.0, 1.0).asin().to_degrees());
         out.chip_spread_deg.push(spread.to_degrees());
