@@ -152,6 +152,36 @@ fn unobservable_samples_fall_back_to_the_gyro_aided_solution() {
     assert!((e.angular_acceleration - wd).norm() < 1e-9);
 }
 
+/// A saturated channel is used at its limit, however far beyond it the raw reading is: a
+/// reading of 1e100 from a gyro of range 0.03 rad/s, near rest where ω is not observable,
+/// falls back to the gyro-aided solution at the clipped reading, never at the raw one.
+#[test]
+fn a_saturated_reading_is_used_at_its_limit_in_the_fallback() {
+    let layout = leverarm::array::config2(0.05).unwrap();
+    let range = 0.03;
+    let d = design(&layout, &[gyro().with_range(range).unwrap()]);
+    let omega = V3::new(0.01, -0.02, 0.05);
+    let wd = V3::new(0.1, 0.2, 0.3);
+    let a = readings(&layout, &V3::new(0.0, 0.0, 9.8), &omega, &wd);
+    for raw in [1e100, -1e100, 0.05, 1e300] {
+        let y = V3::new(omega.x, omega.y, raw);
+        let e = d.estimator().estimate(&a, &[y], None);
+        assert!(
+            e.report.fallback && !e.report.is_ok(),
+            "{raw}: {:?}",
+            e.report
+        );
+        let limit = V3::new(omega.x, omega.y, range.copysign(raw));
+        assert_eq!(e.omega, limit, "{raw}");
+        let g = d.linear().estimator().estimate(&a, &limit);
+        assert!(
+            (e.angular_acceleration - g.angular_acceleration).norm() < 1e-9,
+            "{raw}"
+        );
+        assert!((e.force - g.force.unwrap()).norm() < 1e-9, "{raw}");
+    }
+}
+
 /// Twelve sensors in one plane (z = 0): `[F T]` projects out the centripetal products with
 /// z, and the array sees only three of them (reduced rank 3). Without a gyro ω is observable
 /// at a generic rate, but not at a low one: at 0.05 rad/s the array cannot tell the rate from

@@ -261,6 +261,9 @@ impl<T: RealField + Copy> GyroTerms<T> {
                 Gyro::Same(y) => y,
             };
             let mut mask = 0u8;
+            // the reading as used: a saturated channel at its limit, however far beyond it
+            // the raw reading is (it says only that the rate is at least the range)
+            let mut used = *y;
             for j in 0..3 {
                 let in_range = match model.range {
                     Some(range) => y[j].abs() < range,
@@ -271,14 +274,18 @@ impl<T: RealField + Copy> GyroTerms<T> {
                     t.used += 1;
                 } else {
                     t.saturated += 1;
-                    t.clipped[j] += if y[j] > zero { T::one() } else { -T::one() };
+                    let sign = if y[j] > zero { T::one() } else { -T::one() };
+                    t.clipped[j] += sign;
+                    if let Some(range) = model.range {
+                        used[j] = sign * range;
+                    }
                 }
             }
             let info = &model.information[mask as usize];
             t.lambda += info;
-            t.eta += info * y;
+            t.eta += info * used;
             t.covered |= mask;
-            t.fallback_rate += model.mix * y;
+            t.fallback_rate += model.mix * used;
         }
         t
     }
