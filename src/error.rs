@@ -95,19 +95,22 @@ pub enum Requirement {
 
 impl fmt::Display for Requirement {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = Readable;
         match *self {
             Requirement::Finite => f.write_str("must be finite"),
             Requirement::Positive => f.write_str("must be finite and positive"),
             Requirement::NonNegative => f.write_str("must be finite and non-negative"),
             Requirement::MagnitudeAtMost(b) => {
-                write!(f, "must be finite with magnitude at most {b}")
+                write!(f, "must be finite with magnitude at most {}", r(b))
             }
-            Requirement::AtLeast(min) => write!(f, "must be finite and at least {min}"),
-            Requirement::InRange { min, max } => write!(f, "must be in [{min}, {max})"),
-            Requirement::Between { min, max } => write!(f, "must be in ({min}, {max})"),
-            Requirement::Within { min, max } => write!(f, "must be in [{min}, {max}]"),
+            Requirement::AtLeast(min) => write!(f, "must be finite and at least {}", r(min)),
+            Requirement::InRange { min, max } => write!(f, "must be in [{}, {})", r(min), r(max)),
+            Requirement::Between { min, max } => write!(f, "must be in ({}, {})", r(min), r(max)),
+            Requirement::Within { min, max } => write!(f, "must be in [{}, {}]", r(min), r(max)),
             Requirement::IntegerIn { min, max } => write!(f, "must be an integer in {min}..={max}"),
-            Requirement::LengthAtLeast(l) => write!(f, "must have a length of at least {l:e}"),
+            Requirement::LengthAtLeast(l) => {
+                write!(f, "must have a length of at least {}", r(l))
+            }
             Requirement::Zero => f.write_str("must be zero"),
         }
     }
@@ -179,7 +182,7 @@ impl Requirement {
 /// assert_eq!(e.to_string(), "lever_arm[1] must be finite, got NaN");
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("{field}{} {requirement}, got {value}", ComponentIndex(*component))]
+#[error("{field}{} {requirement}, got {}", ComponentIndex(*component), Readable(*value))]
 pub struct ParameterError {
     /// The field at fault, as named in the API (e.g. `lever_arm`, `cutoff`).
     pub field: &'static str,
@@ -189,6 +192,23 @@ pub struct ParameterError {
     pub requirement: Requirement,
     /// The value given.
     pub value: f64,
+}
+
+/// A number in a message, readable at any magnitude: plain decimals for 1e-5 ≤ |x| < 1e16
+/// (and 0), exponent form outside (`1e-300`, not three hundred zeros), `NaN` and `inf` as
+/// such. Each form is the shortest that reads back to the same `f64`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Readable(pub f64);
+
+impl fmt::Display for Readable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if !self.0.is_finite() || a == 0.0 || (1e-5..1e16).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
 }
 
 /// Display helper: `[i]` for a component index, nothing without one.
@@ -488,5 +508,40 @@ mod tests {
             "sensor a4: axis must have a length of at least 1e-9, got 0"
         );
         assert!(ShapeError::check("out", 3, 3).is_ok());
+    }
+
+    /// Values and limits at any magnitude are printed readably and exactly: a tiny length is
+    /// `1e-300`, not three hundred zeros; a huge bound `1e200`, not two hundred digits.
+    #[test]
+    fn tiny_and_huge_values_are_printed_readably() {
+        let e = Requirement::LengthAtLeast(1e-12)
+            .check("axis", 1e-300)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "axis must have a length of at least 1e-12, got 1e-300"
+        );
+        let e = Requirement::MagnitudeAtMost(1e200)
+            .check("x", -3e250)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "x must be finite with magnitude at most 1e200, got -3e250"
+        );
+        for v in [
+            0.0,
+            1e-5,
+            0.25,
+            123456.5,
+            9.99e15,
+            2.5e-7,
+            1e16,
+            f64::MIN_POSITIVE,
+        ] {
+            let text = Readable(v).to_string();
+            assert!(text.len() < 26, "{text}");
+            assert_eq!(text.parse::<f64>().unwrap(), v, "{text}");
+        }
+        assert_eq!(Readable(f64::NAN).to_string(), "NaN");
     }
 }
