@@ -206,7 +206,11 @@ pub struct FusedBudget {
     pub gyro_aided: Option<ThetaCovariance>,
     /// Its standard deviations.
     pub gyro_aided_std: Option<ThetaStd>,
-    /// The gain of fused estimation: gyro-aided std / Cramér–Rao std, per axis (≥ 1).
+    /// The gain of fused estimation: gyro-aided std / Cramér–Rao std, per axis (≥ 1: the
+    /// bound uses all the information the gyro-aided design does, and the array's besides).
+    /// `None` without a gyro, and when a channel is out of range (`channels_in_range`): the
+    /// gyro-aided figure assumes every channel reads true, which a saturated one does not,
+    /// so the gyro-aided design has no bounded error to compare with.
     pub gain: Option<ThetaStd>,
 }
 
@@ -246,7 +250,9 @@ impl FusedBudget {
             crb,
             crb_std,
             array_only_omega_std,
-            gain: gyro_aided_std.map(|g| g.ratio(&crb_std)),
+            gain: gyro_aided_std
+                .filter(|_| in_range.iter().flatten().all(|&b| b))
+                .map(|g| g.ratio(&crb_std)),
             gyro_aided,
             gyro_aided_std,
         })
