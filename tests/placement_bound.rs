@@ -344,3 +344,54 @@ fn the_exchange_algorithm_finds_the_exhaustive_optimum() {
     }
     assert!((r.evaluation.criterion - best).abs() <= 1e-9 * best);
 }
+
+/// When the subsets are few the search enumerates them: choosing 6 of 12 random footprints
+/// (924 subsets) with the default settings (12 starts) gives the exhaustive optimum for every
+/// candidate list and seed tried, and says it came from the enumeration.
+#[test]
+fn few_subsets_are_enumerated_and_give_the_exhaustive_optimum() {
+    for list in 1..=4u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(list);
+        let candidates: Vec<Accelerometer> = (0..12)
+            .map(|_| {
+                let p = Vector3::from_fn(|_, _| L * rng.random_range(-1.0..1.0));
+                Accelerometer::new(p, unit(&mut rng)).unwrap()
+            })
+            .collect();
+        let envelope = Envelope::candidates(candidates.clone()).unwrap();
+        for mode in [PlacementMode::GyroFree, PlacementMode::GyroAided] {
+            let p = problem(6, envelope.clone(), mode).with_seed(list);
+            let mut best = f64::INFINITY;
+            for mask in 0u32..1 << 12 {
+                if mask.count_ones() != 6 {
+                    continue;
+                }
+                let pick: Vec<Accelerometer> = (0..12)
+                    .filter(|i| mask >> i & 1 == 1)
+                    .map(|i| candidates[i].clone())
+                    .collect();
+                if let Ok(e) = p.evaluate(&pick) {
+                    best = best.min(e.criterion);
+                }
+            }
+            let Ok(r) = p.run() else {
+                assert!(
+                    best.is_infinite(),
+                    "list {list} {mode:?}: a subset is identifiable"
+                );
+                continue;
+            };
+            assert!(
+                (r.evaluation.criterion - best).abs() <= 1e-9 * best,
+                "list {list} {mode:?}: search {} exhaustive {best} (ratio {})",
+                r.evaluation.criterion,
+                r.evaluation.criterion / best
+            );
+            assert_eq!(
+                r.start,
+                leverarm::placement::Start::Exhaustive,
+                "list {list}"
+            );
+        }
+    }
+}

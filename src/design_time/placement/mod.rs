@@ -34,7 +34,8 @@
 //! gyro-free designs of fewer than 12 sensors need; the result is then projected onto the
 //! rank-deficient set and polished there on the exact criterion. Discrete choices (an axis from
 //! a set, one of two boards) are improved by exchange between the continuous steps; candidate
-//! lists by Fedorov's exchange algorithm. The starts are the presets fitted to the envelope
+//! lists by Fedorov's exchange algorithm, or, when they have at most 20 000 subsets of the
+//! size asked for, by evaluating every subset ([`Start::Exhaustive`]). The starts are the presets fitted to the envelope
 //! (when they fit) and seeded random layouts; everything is deterministic for a seed.
 //!
 //! The placement's own criterion is checked against [`Design::new`](crate::design::Design::new) and

@@ -144,7 +144,7 @@ fn check_weights(
 }
 
 /// `C(n, k)`, saturating.
-fn binomial(n: usize, k: usize) -> usize {
+pub(crate) fn binomial(n: usize, k: usize) -> usize {
     let k = k.min(n - k.min(n));
     (0..k).fold(1usize, |acc, i| acc.saturating_mul(n - i) / (i + 1))
 }
@@ -265,7 +265,7 @@ impl PlacementProblem {
         if binomial(n_total, k) > MAX_FAILURE_CASES {
             return Err(PlacementError::Unsatisfiable {
                 field: "tolerate_failures",
-                reason: "too many failure cases to evaluate (more than MAX_FAILURE_CASES)",
+                reason: "too many failure cases to evaluate (more than 5000)",
             });
         }
         Ok(Counts {
@@ -374,11 +374,39 @@ fn check_geometry(
         _ => axes_avail.extend([Vector3::x(), Vector3::y(), Vector3::z()]),
     }
     if span(&axes_avail) < 3 {
-        return Err(PlacementError::Unsatisfiable {
-            field: "axes",
-            reason: "the axes allowed (with the fixed sensors') span fewer than three \
-                     directions: f and ω̇ cannot be told apart",
+        // the candidates' own axes are the envelope's, not an axis option's
+        return Err(match (set, envelope.shape()) {
+            (None, Shape::Candidates(_)) => PlacementError::Unsatisfiable {
+                field: "envelope",
+                reason: "the candidates' axes (with the fixed sensors') span fewer than three \
+                         directions: f and ω̇ cannot be told apart",
+            },
+            _ => PlacementError::Unsatisfiable {
+                field: "axes",
+                reason: "the axes allowed (with the fixed sensors') span fewer than three \
+                         directions: f and ω̇ cannot be told apart",
+            },
         });
+    }
+    // triads alone: p triads stand at p points, which lie on a line for p ≤ 2 and in a plane
+    // for p = 3, wherever the search puts them
+    if triads && c.fixed.is_empty() {
+        let points = c.added / 3;
+        if points <= 2 {
+            return Err(PlacementError::Unsatisfiable {
+                field: "axes",
+                reason: "two triads always lie on one line: ω̇ about it is not observable; \
+                         place at least three triads (9 sensors), four gyro-free",
+            });
+        }
+        if points == 3 && c.mode == Mode::GyroFree {
+            return Err(PlacementError::Unsatisfiable {
+                field: "axes",
+                reason: "three triads always lie in one plane: gyro-free, only ω̇ about its \
+                         normal is observable; place four triads (12 sensors), or use the \
+                         gyro-aided mode",
+            });
+        }
     }
     let mut points = fixed_pos.clone();
     match envelope.shape() {

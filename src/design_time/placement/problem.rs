@@ -231,7 +231,8 @@ pub struct PlacementProblem {
     /// keep it. It weights the design and scales every figure, not the layout (with equal
     /// noise).
     pub noise_std: f64,
-    /// Number of random starts (default 12).
+    /// Number of random starts (default 12); unused for a candidate list with at most
+    /// 20 000 subsets, which is enumerated.
     pub starts: usize,
     /// Also start from every preset (configurations 1 and 2, the tetrahedron; with random
     /// sensors added to make up N) that fits the envelope and the axes (default `true`).

@@ -35,6 +35,9 @@ pub enum Start {
         /// Sensors added at random to make up N.
         extra: usize,
     },
+    /// Every subset of a short candidate list, evaluated in turn (the exact optimum): the
+    /// search when there are at most 20 000 subsets.
+    Exhaustive,
 }
 
 /// Where a search is, reported after every start.

@@ -187,6 +187,44 @@ pub(super) fn fedorov(
     (current.0 == 0).then_some((sel, current.1))
 }
 
+/// The most subsets of a candidate list the search enumerates (every subset evaluated, the
+/// exact optimum) instead of exchanging from random starts: a few tens of milliseconds for
+/// small layouts, fewer evaluations than the default exchange search spends on them.
+pub(crate) const ENUMERATED_SUBSETS: usize = 20_000;
+
+/// The best identifiable selection of every `pool.count` of the units, in lexicographic
+/// order (ties keep the first), or `None` when none is identifiable or the run was stopped
+/// before one was found.
+pub(super) fn exhaustive(
+    prep: &Prepared,
+    pool: &Pool,
+    control: &Control<'_>,
+) -> Option<(Vec<usize>, f64)> {
+    let fixed = fixed_rows(prep);
+    let (n, k) = (pool.units.len(), pool.count);
+    let mut sel: Vec<usize> = (0..k).collect();
+    let mut best: Option<((u8, f64), Vec<usize>)> = None;
+    loop {
+        control.count();
+        let key = selection_key(prep, pool, &fixed, &sel);
+        if key.0 == 0 && best.as_ref().is_none_or(|b| better(key, b.0)) {
+            best = Some((key, sel.clone()));
+        }
+        if control.should_stop() {
+            break;
+        }
+        // the next subset: raise the rightmost index that can be raised, reset those after
+        let Some(i) = (0..k).rev().find(|&i| sel[i] < n - k + i) else {
+            break;
+        };
+        sel[i] += 1;
+        for j in i + 1..k {
+            sel[j] = sel[j - 1] + 1;
+        }
+    }
+    best.map(|(key, sel)| (sel, key.1))
+}
+
 fn fixed_rows(prep: &Prepared) -> Vec<Row> {
     let noise = crate::design::AccelNoise::Default(prep.noise);
     let stds = noise.stds(&prep.fixed[..]).unwrap_or_default();

@@ -19,7 +19,7 @@ mod candidates;
 mod continuous;
 
 pub(crate) use candidates::Pool;
-use candidates::fedorov;
+use candidates::{ENUMERATED_SUBSETS, exhaustive, fedorov};
 use continuous::{continuous, preset_extra, preset_point, presets, refine};
 
 /// How many of the best starts' results are refined by continuous exchange.
@@ -116,16 +116,41 @@ pub(crate) fn run(
 ) -> Result<PlacementResult, PlacementError> {
     let t0 = Instant::now();
     let control = Control::new(options.max_time.map(|d| t0 + d), options.cancel);
-    let seeds = seeds(prep, problem.starts, problem.preset_starts);
+    // a short candidate list: every subset, one "start"
+    let enumerated = match &prep.search {
+        Search::Discrete(pool) => {
+            super::prepare::binomial(pool.units.len(), pool.count) <= ENUMERATED_SUBSETS
+        }
+        Search::Continuous(_) => false,
+    };
+    let seeds = if enumerated {
+        Vec::new()
+    } else {
+        seeds(prep, problem.starts, problem.preset_starts)
+    };
+    let starts_total = if enumerated { 1 } else { seeds.len() };
     let mut found: Vec<Found> = Vec::new();
     let mut starts_run = 0;
     let report = |starts_done: usize, best: Option<f64>| Progress {
         starts_done,
-        starts_total: seeds.len(),
+        starts_total,
         best_criterion: best.map(|v| reported(&prep.criterion, v * prep.scale())),
         best_ratio: best.map(|v| v / prep.bounds.criterion),
         elapsed: t0.elapsed(),
     };
+    if let (true, Search::Discrete(pool)) = (enumerated, &prep.search) {
+        starts_run = 1;
+        if let Some((sel, value)) = exhaustive(prep, pool, &control) {
+            found.push(Found {
+                solution: Solution::Selection(sel),
+                value,
+                start: Start::Exhaustive,
+            });
+        }
+        if let Some(cb) = options.progress.as_mut() {
+            cb(&report(1, found.first().map(|f| f.value)));
+        }
+    }
     for &seed in &seeds {
         if control.should_stop() {
             break;
