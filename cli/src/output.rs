@@ -1,14 +1,24 @@
 //! Output that never destroys data: [`Output`] and the CSV writer on it, [`CsvOut`].
 //!
-//! * **A regular file** (or a link to one) is written to a temporary file in the target's
-//!   directory, registered for removal on an interruption ([`leverarm_tools::interrupt`]), and renamed
-//!   onto the target only by [`Output::finish`], with the permissions (and, where allowed,
-//!   the owner) of the file it replaces; a link stays a link. Dropping an unfinished
-//!   `Output` removes the temporary file and leaves an existing file untouched.
+//! * **A regular file** (or a link to one) is written to a staging file in the target's
+//!   directory and moved onto the target only by [`Output::finish`] (or, for the outputs of
+//!   one run together, [`finish_all`]), with the permissions (and, where allowed, the owner)
+//!   of the file it replaces; a link stays a link. On Linux the staging file is unnamed
+//!   (`O_TMPFILE`) where the file system allows it, and is given a hidden name only at the
+//!   commit, just before it is renamed onto the target: a run killed by SIGKILL while it
+//!   computes or writes leaves nothing behind. Elsewhere (other systems, file systems
+//!   without `O_TMPFILE`, no `/proc`) it is a hidden named file, `.<name>.<random>.tmp`,
+//!   registered for removal on an interruption ([`leverarm_tools::interrupt`]); SIGKILL
+//!   leaves that one behind. Dropping an unfinished `Output` discards the staging file and
+//!   leaves an existing file untouched.
 //! * **A file that is not regular** (a FIFO, a character device such as `/dev/null`) cannot
 //!   be replaced atomically and must not be replaced at all: it is opened and written as the
 //!   rows come.
 //! * **stdout** is buffered and written by `finish`, so a failed command prints nothing.
+//!
+//! [`finish_all`] commits several outputs of one run together or not at all: every output is
+//! written out and synced (streamed ones flushed) before any target is replaced, and should a
+//! rename still fail, the targets already replaced get their previous files back.
 //!
 //! Before anything is written, an output that is the same file as one of the command's
 //! inputs (by any spelling, symbolic or hard link) is refused naming both options, and a
@@ -32,10 +42,91 @@ pub struct Input<'a> {
     pub path: &'a Path,
 }
 
+/// The staging file of a regular output.
+enum Staged {
+    /// An `O_TMPFILE` file in `dir`: it has no name until it is linked at the commit.
+    #[cfg(target_os = "linux")]
+    Unnamed { file: File, dir: PathBuf },
+    /// A hidden named file, registered for removal on an interruption.
+    Named(tempfile::NamedTempFile),
+}
+
+impl Staged {
+    fn file(&self) -> &File {
+        match self {
+            #[cfg(target_os = "linux")]
+            Staged::Unnamed { file, .. } => file,
+            Staged::Named(f) => f.as_file(),
+        }
+    }
+}
+
+impl Write for Staged {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            #[cfg(target_os = "linux")]
+            Staged::Unnamed { file, .. } => file.write(buf),
+            Staged::Named(f) => f.write(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            #[cfg(target_os = "linux")]
+            Staged::Unnamed { file, .. } => file.flush(),
+            Staged::Named(f) => f.flush(),
+        }
+    }
+}
+
+/// Open an unnamed staging file in `dir` (`O_TMPFILE`, mode 0o666 less the umask), or `None`
+/// where the file system or the system cannot: the caller then stages in a named file. The
+/// commit links it through `/proc/self/fd`, so that must exist too.
+#[cfg(target_os = "linux")]
+fn unnamed_in(dir: &Path) -> Option<File> {
+    use rustix::fs::{Mode, OFlags};
+    if !Path::new("/proc/self/fd").is_dir() {
+        return None;
+    }
+    let fd = rustix::fs::open(
+        dir,
+        OFlags::TMPFILE | OFlags::WRONLY | OFlags::CLOEXEC,
+        Mode::from_raw_mode(0o666),
+    )
+    .ok()?;
+    Some(File::from(fd))
+}
+
+/// Give the unnamed `file` a fresh hidden name in `dir` beside `target` and return it.
+#[cfg(target_os = "linux")]
+fn link_unnamed(file: &File, dir: &Path, target: &Path) -> std::io::Result<PathBuf> {
+    use std::os::fd::AsRawFd;
+    let proc_path = format!("/proc/self/fd/{}", file.as_raw_fd());
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    for k in 0..1000u32 {
+        let path = dir.join(format!(".{name}.{}.{k}.tmp", std::process::id()));
+        match rustix::fs::linkat(
+            rustix::fs::CWD,
+            proc_path.as_str(),
+            rustix::fs::CWD,
+            &path,
+            rustix::fs::AtFlags::SYMLINK_FOLLOW,
+        ) {
+            Ok(()) => return Ok(path),
+            Err(rustix::io::Errno::EXIST) => continue,
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Err(std::io::Error::other("no free staging name"))
+}
+
 enum Sink {
-    /// A temporary file to rename onto `target`.
+    /// A staging file to move onto `target`.
     Temp {
-        file: BufWriter<tempfile::NamedTempFile>,
+        file: BufWriter<Staged>,
         target: PathBuf,
     },
     /// A non-regular file, written directly.
@@ -154,6 +245,19 @@ impl Output {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        #[cfg(target_os = "linux")]
+        if let Some(file) = unnamed_in(dir) {
+            return Ok(Self {
+                path: Some(path.to_path_buf()),
+                sink: Sink::Temp {
+                    file: BufWriter::new(Staged::Unnamed {
+                        file,
+                        dir: dir.to_path_buf(),
+                    }),
+                    target,
+                },
+            });
+        }
         let mut builder = tempfile::Builder::new();
         let prefix = format!(".{name}.");
         builder.prefix(&prefix).suffix(".tmp");
@@ -168,7 +272,7 @@ impl Output {
             let mut pending = Pending::lock();
             let file = builder.tempfile_in(dir).map_err(write_error)?;
             pending.add(file.path());
-            file
+            Staged::Named(file)
         };
         Ok(Self {
             path: Some(path.to_path_buf()),
@@ -195,48 +299,193 @@ impl Output {
         self.write_fmt(args).map_err(|e| self.error(e))
     }
 
-    /// Make the output appear: flush, sync and rename the temporary file onto the target
-    /// (with the replaced file's permissions), flush a streamed file, or write the buffer to
-    /// stdout.
+    /// Make the output appear: flush, sync and move the staging file onto the target (with
+    /// the replaced file's permissions), flush a streamed file, or write the buffer to
+    /// stdout. [`finish_all`] of this one output.
     ///
     /// # Errors
-    /// [`CliError::Write`]; the temporary file is removed.
-    pub fn finish(mut self) -> Result<(), CliError> {
-        let path = self.path.take();
-        let err = |source| CliError::Write {
-            path: path.clone(),
-            source,
-        };
-        match std::mem::replace(&mut self.sink, Sink::Stdout(Vec::new())) {
-            Sink::Stdout(buf) => {
-                let mut out = std::io::stdout().lock();
-                out.write_all(&buf).map_err(err)?;
-                out.flush().map_err(err)
-            }
-            Sink::Stream(mut w) => w.flush().map_err(err),
+    /// [`CliError::Write`]; the staging file is removed.
+    pub fn finish(self) -> Result<(), CliError> {
+        finish_all(vec![self])
+    }
+}
+
+/// A regular output written out and synced, waiting to be moved onto `target`.
+struct Ready {
+    path: Option<PathBuf>,
+    staged: Staged,
+    target: PathBuf,
+}
+
+/// A staging file with a name, about to be renamed onto `target`, and the previous file kept
+/// under `backup` (a hard link) until every output of the run is in place.
+struct Linked {
+    path: Option<PathBuf>,
+    temp: PathBuf,
+    target: PathBuf,
+    backup: Option<PathBuf>,
+}
+
+/// Commit the outputs of one run together or not at all.
+///
+/// 1. Every output is flushed; regular outputs are synced and streamed ones flushed. An
+///    error here leaves every target as it was (the staging files are discarded).
+/// 2. Every staging file gets its hidden name (an unnamed one is linked), and each existing
+///    target a hard-linked backup, all while the interruption registry is locked, so that a
+///    signal waits for the commit to end.
+/// 3. The staging files are renamed onto their targets in order; should one fail, the
+///    targets already replaced get their backups back (or are removed, if they were new).
+/// 4. The backups are removed and the stdout outputs written.
+///
+/// Only SIGKILL or a crash during steps 2–3 (microseconds) can leave a hidden name behind.
+///
+/// # Errors
+/// [`CliError::Write`] naming the output that failed.
+pub fn finish_all(outputs: Vec<Output>) -> Result<(), CliError> {
+    let mut ready = Vec::new();
+    let mut stdouts = Vec::new();
+    for mut out in outputs {
+        let path = out.path.take();
+        match std::mem::replace(&mut out.sink, Sink::Stdout(Vec::new())) {
+            Sink::Stdout(buf) => stdouts.push(buf),
+            Sink::Stream(mut w) => w.flush().map_err(|e| write_error(&path, e))?,
             Sink::Temp { file, target } => {
-                let file = file.into_inner().map_err(|e| err(e.into_error()))?;
-                keep_metadata(file.as_file(), &target);
-                file.as_file().sync_all().map_err(err)?;
-                let mut pending = Pending::lock();
-                let temp = file.path().to_path_buf();
-                let result = file.persist(&target).map_err(|e| err(e.error));
-                pending.remove(&temp);
-                result.map(|_| ())
+                let staged = match file.into_inner() {
+                    Ok(s) => s,
+                    Err(e) => {
+                        let (err, w) = e.into_parts();
+                        discard(w.into_parts().0);
+                        return Err(write_error(&path, err));
+                    }
+                };
+                keep_metadata(staged.file(), &target);
+                if let Err(e) = staged.file().sync_all() {
+                    discard(staged);
+                    return Err(write_error(&path, e));
+                }
+                ready.push(Ready {
+                    path,
+                    staged,
+                    target,
+                });
             }
         }
+        drop(out);
     }
+    commit(ready)?;
+    if stdouts.is_empty() {
+        return Ok(());
+    }
+    let mut out = std::io::stdout().lock();
+    for buf in stdouts {
+        out.write_all(&buf).map_err(|e| write_error(&None, e))?;
+    }
+    out.flush().map_err(|e| write_error(&None, e))
+}
+
+fn write_error(path: &Option<PathBuf>, source: std::io::Error) -> CliError {
+    CliError::Write {
+        path: path.clone(),
+        source,
+    }
+}
+
+/// Discard a staging file (an unnamed one vanishes when closed).
+fn discard(staged: Staged) {
+    if let Staged::Named(f) = staged {
+        let path = f.path().to_path_buf();
+        let mut pending = Pending::lock();
+        drop(f);
+        pending.remove(&path);
+    }
+}
+
+/// Steps 2–4 of [`finish_all`].
+fn commit(ready: Vec<Ready>) -> Result<(), CliError> {
+    let mut pending = Pending::lock();
+    let mut linked: Vec<Linked> = Vec::new();
+    let undo = |linked: &[Linked], pending: &mut Pending| {
+        for l in linked {
+            let _ = std::fs::remove_file(&l.temp);
+            pending.remove(&l.temp);
+            if let Some(b) = &l.backup {
+                let _ = std::fs::remove_file(b);
+                pending.remove(b);
+            }
+        }
+    };
+    for r in ready {
+        let temp = match r.staged {
+            #[cfg(target_os = "linux")]
+            Staged::Unnamed { file, dir } => match link_unnamed(&file, &dir, &r.target) {
+                Ok(t) => t,
+                Err(e) => {
+                    undo(&linked, &mut pending);
+                    return Err(write_error(&r.path, e));
+                }
+            },
+            Staged::Named(f) => match f.keep() {
+                Ok((_, t)) => t,
+                Err(e) => {
+                    undo(&linked, &mut pending);
+                    return Err(write_error(&r.path, e.error));
+                }
+            },
+        };
+        pending.add(&temp);
+        // a backup of the file replaced, to put back should a later rename fail (a file
+        // system without hard links gets none)
+        let backup = std::fs::metadata(&r.target).is_ok().then(|| {
+            let mut b = temp.clone().into_os_string();
+            b.push(".old");
+            PathBuf::from(b)
+        });
+        let backup = backup.filter(|b| std::fs::hard_link(&r.target, b).is_ok());
+        if let Some(b) = &backup {
+            pending.add(b);
+        }
+        linked.push(Linked {
+            path: r.path,
+            temp,
+            target: r.target,
+            backup,
+        });
+    }
+    for k in 0..linked.len() {
+        if let Err(e) = std::fs::rename(&linked[k].temp, &linked[k].target) {
+            for done in &linked[..k] {
+                match &done.backup {
+                    Some(b) => {
+                        let _ = std::fs::rename(b, &done.target);
+                    }
+                    None => {
+                        let _ = std::fs::remove_file(&done.target);
+                    }
+                }
+            }
+            undo(&linked, &mut pending);
+            return Err(write_error(&linked[k].path, e));
+        }
+        pending.remove(&linked[k].temp);
+    }
+    for l in &linked {
+        if let Some(b) = &l.backup {
+            let _ = std::fs::remove_file(b);
+            pending.remove(b);
+        }
+    }
+    Ok(())
 }
 
 impl Drop for Output {
     fn drop(&mut self) {
-        // an unfinished output: remove the temporary file, then forget it
+        // an unfinished output: discard the staging file
         if let Sink::Temp { file, .. } = std::mem::replace(&mut self.sink, Sink::Stdout(Vec::new()))
         {
-            let path = file.get_ref().path().to_path_buf();
-            let mut pending = Pending::lock();
-            drop(file);
-            pending.remove(&path);
+            match file.into_inner() {
+                Ok(staged) => discard(staged),
+                Err(e) => discard(e.into_inner().into_parts().0),
+            }
         }
     }
 }

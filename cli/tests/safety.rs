@@ -422,12 +422,10 @@ fn interrupt(signal: &str) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    while files(d).is_empty() && start.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(200));
-    assert!(!files(d).is_empty(), "no temporary file appeared");
+    // the output is staged in an unnamed file where the file system allows, so there is
+    // nothing to wait for in the directory: give the run time to start writing
+    std::thread::sleep(Duration::from_millis(1000));
+    assert!(child.try_wait().unwrap().is_none(), "the run ended early");
     let pid = child.id().to_string();
     let status = Command::new("kill").args([signal, &pid]).status().unwrap();
     assert!(status.success());
@@ -520,4 +518,130 @@ fn a_closed_or_full_stderr_does_not_panic() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains("panicked"), "{err}");
     assert_ne!(o.status.code(), Some(101), "{err}");
+}
+
+/// `leverarm` with `args` in `dir`, started and left running.
+fn spawn(dir: &Path, args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_leverarm"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// Watch `dir` for `watch` while `child` runs, then kill it with SIGKILL (no cleanup can
+/// run) and return every name seen in the directory meanwhile and after.
+#[cfg(unix)]
+fn names_seen_until_killed(
+    dir: &Path,
+    mut child: std::process::Child,
+    watch: Duration,
+) -> Vec<String> {
+    let mut seen: Vec<String> = Vec::new();
+    let start = Instant::now();
+    while start.elapsed() < watch {
+        for f in files(dir) {
+            if !seen.contains(&f) {
+                seen.push(f);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+    child.kill().unwrap();
+    let _ = child.wait();
+    for f in files(dir) {
+        if !seen.contains(&f) {
+            seen.push(f);
+        }
+    }
+    seen
+}
+
+/// SIGKILL cannot be caught, so the only output staging it cannot leave behind is one with
+/// no name: a long placement (two outputs) and a long simulation, killed, leave nothing in
+/// their directory, and no hidden name ever appears there while they run.
+#[cfg(target_os = "linux")]
+#[test]
+fn kill_9_leaves_no_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let child = spawn(
+        d,
+        &[
+            "place",
+            "--sensors",
+            "6",
+            "--envelope",
+            "ball:0.05",
+            "--starts",
+            "100000",
+            "--output",
+            "l.json",
+            "--svg",
+            "l.svg",
+        ],
+    );
+    let seen = names_seen_until_killed(d, child, Duration::from_millis(1500));
+    assert_eq!(seen, Vec::<String>::new(), "place left or showed files");
+    let child = spawn(
+        d,
+        &[
+            "simulate",
+            "--scenario",
+            "high-dynamic",
+            "--duration",
+            "5e4",
+            "--rate",
+            "100",
+            "--seed",
+            "1",
+            "--preset",
+            "config1",
+            "--arm",
+            "0.05",
+            "--output",
+            "out.csv",
+        ],
+    );
+    let seen = names_seen_until_killed(d, child, Duration::from_millis(1500));
+    assert_eq!(seen, Vec::<String>::new(), "simulate left or showed files");
+}
+
+/// The outputs of one run are committed together or not at all: when the second output
+/// cannot be written (a full device), the first, an existing file, is untouched and no
+/// file is added.
+#[cfg(target_os = "linux")]
+#[test]
+fn outputs_of_one_run_commit_together_or_not_at_all() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "o.json", "keep");
+    let o = leverarm(
+        d,
+        &[
+            "place",
+            "--sensors",
+            "6",
+            "--envelope",
+            "ball:0.05",
+            "--starts",
+            "2",
+            "--output",
+            "o.json",
+            "--svg",
+            "/dev/full",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
+    assert!(o.stdout.is_empty());
+    let err = common::stderr(&o);
+    assert!(
+        err.starts_with("error: ") && err.contains("/dev/full"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(d.join("o.json")).unwrap(), "keep");
+    assert_eq!(files(d), ["o.json"]);
 }
