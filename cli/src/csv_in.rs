@@ -284,17 +284,27 @@ impl<R: Read> CsvReader<R> {
     /// [`CliError::Csv`] naming every missing column, or a needed column that appears more
     /// than once.
     pub fn columns<S: AsRef<str>>(&self, names: &[S]) -> Result<Columns, CliError> {
+        // one pass over the header: the first two fields of each name (a lookup per name
+        // would make a wide input's set-up quadratic in its column count)
+        let mut index: std::collections::HashMap<&str, (usize, Option<usize>)> =
+            std::collections::HashMap::with_capacity(self.header.len());
+        for (k, h) in self.header.iter().enumerate() {
+            index
+                .entry(h.as_str())
+                .and_modify(|e| {
+                    e.1.get_or_insert(k);
+                })
+                .or_insert((k, None));
+        }
         let mut fields = Vec::with_capacity(names.len());
         let mut missing = Vec::new();
         for name in names {
             let name = name.as_ref();
-            let mut hits = self
-                .header
-                .iter()
-                .enumerate()
-                .filter(|(_, h)| *h == name)
-                .map(|(k, _)| k);
-            match (hits.next(), hits.next()) {
+            match index
+                .get(name)
+                .copied()
+                .map_or((None, None), |(a, b)| (Some(a), b))
+            {
                 (Some(k), None) => fields.push(k),
                 (Some(a), Some(b)) => {
                     return Err(self.error(

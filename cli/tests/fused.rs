@@ -201,7 +201,7 @@ fn fused_solve_refuses_options_that_do_not_fit() {
         (&["--mode", "fused"], &["--gyro-noise", "--without-gyro"]),
         (
             &["--mode", "fused", "--gyro-noise", "0"],
-            &["--gyro-noise", "positive"],
+            &["--gyro-noise", "must be in [1e-9, 100] rad/s, got 0"],
         ),
         (&["--gyro-noise", "0.01"], &["--gyro-noise", "--mode fused"]),
         (&["--gyro-range", "30"], &["--gyro-range", "--mode fused"]),
@@ -267,6 +267,96 @@ fn fused_solve_refuses_options_that_do_not_fit() {
     );
 }
 
+/// The rows `t,wx,wy,wz,a1..aN` of `layout` near rest (ω = (0.01, −0.02, 0.02) rad/s), the
+/// gyro of row 2 replaced by `gyro` (text, as the cells are written).
+fn near_rest_csv(layout: &Layout, gyro: [&str; 3]) -> String {
+    let n = layout.len();
+    let mut text = String::from("t,wx,wy,wz");
+    for i in 1..=n {
+        text += &format!(",a{i}");
+    }
+    text += "\n";
+    let w = Vector3::new(0.01, -0.02, 0.02);
+    let a = readings(
+        layout,
+        &Vector3::new(0.0, 0.0, -9.8),
+        &w,
+        &Vector3::new(0.1, 0.0, 0.0),
+    );
+    for k in 0..3 {
+        let g = if k == 1 {
+            gyro.map(str::to_owned)
+        } else {
+            [w.x, w.y, w.z].map(|v| v.to_string())
+        };
+        text += &format!("{},{},{},{}", k as f64 * 0.01, g[0], g[1], g[2]);
+        for v in a.iter() {
+            text += &format!(",{v:e}");
+        }
+        text += "\n";
+    }
+    text
+}
+
+/// Inputs the fused solve can be fed that are saturated or absurd. A saturated channel is
+/// used at its limit, also in the gyro-aided fallback: config2 near rest with a 0.03 rad/s
+/// gyro reading 1e100 writes wz = 0.03, not the raw reading. A gyro reading beyond the
+/// body-rate range of 1e4 rad/s that no `--gyro-range` explains is an input error naming its
+/// line and column, fused and gyro-aided alike (as `compensate` refuses it).
+#[test]
+fn saturated_and_absurd_gyro_readings_in_the_fused_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let config2 = leverarm::array::config2(0.05).unwrap();
+    write(
+        d,
+        "sat.csv",
+        &near_rest_csv(&config2, ["0.01", "-0.02", "1e100"]),
+    );
+    let out = ok(&leverarm(
+        d,
+        &[
+            "solve",
+            "--preset",
+            "config2",
+            "--arm",
+            "0.05",
+            "--mode",
+            "fused",
+            "--gyro-noise",
+            "0.01",
+            "--gyro-range",
+            "0.03",
+            "--input",
+            "sat.csv",
+        ],
+    ));
+    let rows = parse(&out, &FUSED_HEADER);
+    assert_eq!(rows[1].numbers[3], 0.03, "{out}");
+    assert_eq!(rows[1].converged, "false");
+    assert!(rows[1].numbers.iter().all(|v| v.abs() < 100.0), "{out}");
+
+    let tet = tetrahedron(0.1).unwrap();
+    for (cell, column) in [(["1e308", "0", "0"], "wx"), (["0", "-2e4", "0"], "wy")] {
+        write(d, "abs.csv", &near_rest_csv(&tet, cell));
+        for mode in [
+            &["--mode", "fused", "--gyro-noise", "0.01"][..],
+            &["--mode", "gyro-aided"][..],
+        ] {
+            let mut args = tet_args(mode);
+            args.extend(["--input", "abs.csv", "--output", "out.csv"]);
+            let o = leverarm(d, &args);
+            let col = format!("column `{column}`");
+            input_error(&o, &["abs.csv", "line 3", &col, "--gyro-range"]);
+        }
+        // a gyro range explains it: the channel is saturated and used at its limit
+        let mut args = tet_args(&["--mode", "fused", "--gyro-noise", "0.01"]);
+        args.extend(["--gyro-range", "10", "--input", "abs.csv"]);
+        ok(&leverarm(d, &args));
+    }
+    assert_eq!(files(d), ["abs.csv", "sat.csv"]);
+}
+
 fn budget(args: &[&str]) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
     let mut v = vec!["budget", "--preset", "tetrahedron", "--arm", "0.1"];
@@ -329,6 +419,29 @@ fn fused_budget_reports_the_bound_and_the_gain_over_gyro_aided() {
     let z = vec3(&c["crb_omega_std"])[2];
     let array_z = vec3(&c["array_only_omega_std"])[2];
     assert!((z - array_z).abs() < 1e-9 * z, "{z} vs {array_z}");
+    // the gain is documented as ≥ 1; with a channel saturated the gyro-aided figure is for
+    // a gyro that reads true where the real one clips, so there is no gain to state
+    for key in ["gain_omega", "gain_wdot", "gain_force"] {
+        assert!(c[key].is_null(), "{key}: {}", c[key]);
+    }
+    assert!(!c["gyro_aided_omega_std"].is_null());
+    let slow = budget(
+        &[
+            &common[..],
+            &["0.01", "--gyro-range", "0.03", "--omega=0.01,0.02,0.05"],
+        ]
+        .concat(),
+    );
+    assert!(slow["fused"]["gain_omega"].is_null(), "{}", slow["fused"]);
+    // every channel in range: the gain is at least 1 wherever it is stated
+    for omega in ["--omega=0,0,5", "--omega=3,-2,1", "--omega=0.01,0.02,0.05"] {
+        let b = budget(&[&common[..], &["0.01", "--gyro-range", "30", omega]].concat());
+        for key in ["gain_omega", "gain_wdot", "gain_force"] {
+            for g in vec3(&b["fused"][key]) {
+                assert!(g >= 1.0 - 1e-9, "{omega} {key} {g}");
+            }
+        }
+    }
     // other modes print no `fused` key
     let plain = budget(&["--mode", "gyro-aided"]);
     assert!(plain.get("fused").is_none());

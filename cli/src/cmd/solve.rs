@@ -32,10 +32,12 @@ use crate::csv_in::Columns;
 use crate::csv_in::CsvReader;
 use crate::design::{DesignArgs, GyroArgs, ModeArg, fused_design, reading_columns};
 use crate::layouts::LayoutArgs;
+use crate::options::RATE;
 use crate::output::{CsvOut, Input, Output};
 use leverarm::prelude::Process;
 use leverarm::solve::{DynEstimator, DynFusedEstimator, Mode};
 use leverarm::solve::{FusedInput, FusedState, SignSource};
+use leverarm_tools::Num;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -83,6 +85,35 @@ fn not_finite<R: std::io::Read>(args: &Args, csv: &CsvReader<R>) -> CliError {
         line: Some(csv.line()),
         column: None,
         message: "the estimate is not finite (readings too large)".to_owned(),
+    }
+}
+
+/// Refuse a gyro reading beyond the body-rate range ([`RATE`]) that no `--gyro-range`
+/// explains (`range`: the gyro's range, beyond which a reading is saturated and used at its
+/// limit), naming the line and the column: no estimate of such a reading means anything.
+fn check_gyro<R: std::io::Read>(
+    args: &Args,
+    csv: &CsvReader<R>,
+    w: &[f64; 3],
+    range: Option<f64>,
+) -> Result<(), CliError> {
+    if range.is_some() {
+        return Ok(());
+    }
+    match w.iter().position(|v| RATE.check(*v).is_err()) {
+        None => Ok(()),
+        Some(j) => Err(CliError::Csv {
+            path: args.input.clone(),
+            line: Some(csv.line()),
+            column: Some(["wx", "wy", "wz"][j].to_owned()),
+            message: format!(
+                "gyro reading {} rad/s is beyond the body-rate range [{}, {}] rad/s; a gyro \
+                 that saturates is read with --mode fused --gyro-range",
+                Num(w[j]),
+                Num(RATE.min),
+                Num(RATE.max)
+            ),
+        }),
     }
 }
 
@@ -154,6 +185,7 @@ fn run_linear(args: &Args, estimator: &DynEstimator<f64>) -> Result<(), CliError
         csv.parse(&accel, &mut a)?;
         if let Some(g) = &gyro {
             csv.parse(g, &mut w)?;
+            check_gyro(args, &csv, &w, None)?;
         }
         if let Some(c) = &time {
             csv.parse(c, &mut t)?;
@@ -217,6 +249,7 @@ fn run_fused(args: &Args, estimator: &DynFusedEstimator<f64>) -> Result<(), CliE
         csv.parse(&accel, &mut a)?;
         if let Some(g) = &gyro {
             csv.parse(g, &mut w)?;
+            check_gyro(args, &csv, &w, args.gyro.gyro_range)?;
         }
         if let Some(c) = &time {
             csv.parse(c, &mut t)?;
