@@ -4,7 +4,7 @@
 
 use crate::error::CliError;
 use crate::layouts::LayoutSource;
-use crate::options::{ACCEL_STD, GYRO_RANGE, GYRO_STD};
+use crate::options::{ACCEL_STD, GYRO_NOISE, GYRO_RANGE};
 use leverarm::array::Layout;
 use leverarm::design::{
     AccelNoise, Design, DesignOptions, FusedDesign, FusedOptions, GyroTriad, Observability,
@@ -40,9 +40,9 @@ impl ModeArg {
 /// `#[command(flatten)]`.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct GyroArgs {
-    /// Gyro white-noise std per sample and axis, rad/s, in [0, 100]; positive for --mode fused,
-    /// which needs it unless --without-gyro.
-    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| GYRO_STD.parse(s), allow_hyphen_values = true)]
+    /// Gyro white-noise std per sample and axis, rad/s, in [1e-9, 100]; --mode fused needs
+    /// it unless --without-gyro.
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| GYRO_NOISE.parse(s), allow_hyphen_values = true)]
     pub gyro_noise: Option<f64>,
     /// Gyro range per channel, rad/s, in [0.001, 10000] (default: never saturates; --mode
     /// fused). A reading at or beyond it is saturated and dropped from the likelihood for

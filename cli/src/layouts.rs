@@ -1,10 +1,11 @@
 //! The layout options `--layout FILE | --preset P --arm L` ([`LayoutArgs`]) and loading a
 //! validated [`Layout`] from them: JSON or TOML files ([`parse_layout`]) with errors that
 //! name the file, the parser's line and column and the sensor, and positions and noise
-//! inside their physical ranges ([`crate::options::POSITION`], [`crate::options::ACCEL_STD`]).
+//! inside their physical ranges ([`crate::options::POSITION`], [`crate::options::ACCEL_STD`]
+//! for an accelerometer's `noise_std`, [`crate::options::GYRO_NOISE`] for a gyro triad's).
 
 use crate::error::CliError;
-use crate::options::{ACCEL_STD, ARM, POSITION, parse_preset};
+use crate::options::{ACCEL_STD, ARM, GYRO_NOISE, POSITION, parse_preset};
 use crate::text::cap;
 use leverarm::array::{Layout, Preset};
 use leverarm_tools::Num;
@@ -169,6 +170,9 @@ pub fn load_layout(source: &LayoutSource) -> Result<Layout, CliError> {
 /// [`CliError::LayoutFile`] naming the file, the format, the parser's 1-based line and
 /// column where it knows them, and the sensor (`a1` … `aN`).
 pub fn parse_layout(path: &Path, text: &str) -> Result<Layout, CliError> {
+    // a UTF-8 byte-order mark, as some editors write it, is not part of the layout (the CSV
+    // and TOML readers skip it too)
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let parse = |format| match format {
         LayoutFormat::Json => serde_json::from_str::<Layout>(text).map_err(|e| json_error(path, e)),
         LayoutFormat::Toml => toml::from_str::<Layout>(text).map_err(|e| toml_error(path, text, e)),
@@ -208,10 +212,17 @@ fn check_ranges(layout: &Layout) -> Result<(), String> {
                 .check(*x)
                 .map_err(|m| format!("sensor a{}: position component {name} {m}", i + 1))?;
         }
-        if let Some(sigma) = s.noise_std().filter(|&v| v > 0.0) {
+        if let Some(sigma) = s.noise_std() {
             ACCEL_STD
                 .check(sigma)
                 .map_err(|m| format!("sensor a{}: noise_std {m}", i + 1))?;
+        }
+    }
+    for (j, g) in layout.gyros().iter().enumerate() {
+        if let Some(sigma) = g.noise_std() {
+            GYRO_NOISE
+                .check(sigma)
+                .map_err(|m| format!("gyro g{}: noise_std {m}", j + 1))?;
         }
     }
     Ok(())

@@ -34,8 +34,13 @@ pub const ACCEL_STD_OR_ZERO: Bounds = Bounds::new(0.0, 1e4, "m/s²");
 pub const RATE: Bounds = Bounds::new(-1e4, 1e4, "rad/s");
 /// A gyro-error component, rad/s.
 pub const GYRO_ERROR: Bounds = Bounds::new(-1e2, 1e2, "rad/s");
-/// A gyro noise std or error bound, rad/s.
+/// A gyro noise std or error bound that may be zero (a simulated gyro without noise, a
+/// perfect gyro's error bound), rad/s.
 pub const GYRO_STD: Bounds = Bounds::new(0.0, 1e2, "rad/s");
+/// The white-noise std of a gyro that an estimate or a bound is weighted by, rad/s: positive,
+/// from 1e-9 rad/s (far below any gyro made) so that its information, against the array's at
+/// the smallest accelerometer noise, stays within what the fused design can factorise.
+pub const GYRO_NOISE: Bounds = Bounds::new(1e-9, 1e2, "rad/s");
 /// A gyro range per channel, rad/s.
 pub const GYRO_RANGE: Bounds = Bounds::new(1e-3, 1e4, "rad/s");
 /// A sample interval, s.

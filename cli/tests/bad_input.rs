@@ -323,3 +323,97 @@ fn zero_noise_std_in_a_layout_is_named() {
     let o = leverarm(dir.path(), &["budget", "--layout", "z.json"]);
     input_error(&o, &["sensor a1", "noise"]);
 }
+
+/// `l` as JSON with `key` of accelerometer `i` (0-based) set to `value` (a JSON number).
+fn with_sensor_key(l: &leverarm::array::Layout, i: usize, key: &str, value: &str) -> String {
+    let mut v: serde_json::Value = serde_json::to_value(l).unwrap();
+    v["accelerometers"][i][key] = serde_json::from_str(value).unwrap();
+    v.to_string()
+}
+
+/// A layout's noise is read by every command, and every command checks it alike against
+/// the one documented range, [1e-12, 10000] m/s², naming the file, the sensor and the range:
+/// `layout`, `solve`, `budget`, `simulate`, and `place` through `--fixed` and through
+/// `--envelope candidates:` (one zero among the candidates is an input error, not "no
+/// identifiable layout"). A gyro's noise in a layout is checked against the range of
+/// `--gyro-noise`.
+#[test]
+fn a_layouts_noise_is_checked_alike_wherever_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let l = config1(0.05).unwrap().with_noise_std(1e-3).unwrap();
+    write(d, "in.csv", &good_csv());
+    for (value, shown) in [
+        ("0.0", "got 0"),
+        ("1e-300", "got 1e-300"),
+        ("2e4", "got 20000"),
+    ] {
+        write(d, "z.json", &with_sensor_key(&l, 1, "noise_std", value));
+        let commands: [&[&str]; 6] = [
+            &["layout", "--layout", "z.json"],
+            &[
+                "solve", "--layout", "z.json", "--input", "in.csv", "--output", "o.csv",
+            ],
+            &["budget", "--layout", "z.json"],
+            &[
+                "simulate",
+                "--scenario",
+                "low-dynamic",
+                "--duration",
+                "1",
+                "--rate",
+                "10",
+                "--seed",
+                "1",
+                "--layout",
+                "z.json",
+                "--output",
+                "o.csv",
+            ],
+            &[
+                "place",
+                "--sensors",
+                "6",
+                "--fixed",
+                "z.json",
+                "--envelope",
+                "ball:0.05",
+                "--output",
+                "o.json",
+            ],
+            &[
+                "place",
+                "--sensors",
+                "6",
+                "--envelope",
+                "candidates:z.json",
+                "--output",
+                "o.json",
+            ],
+        ];
+        for args in commands {
+            let o = leverarm(d, args);
+            input_error(
+                &o,
+                &[
+                    "layout file `z.json`",
+                    "sensor a2",
+                    "noise_std",
+                    "[1e-12, 10000]",
+                    shown,
+                ],
+            );
+            assert_eq!(files(d), ["in.csv", "z.json"], "{args:?}");
+        }
+    }
+    // a gyro triad's noise in a layout: the range of --gyro-noise
+    let mut v: serde_json::Value = serde_json::to_value(&l).unwrap();
+    v["gyros"] =
+        serde_json::json!([{"axes": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "noise_std": 1e-300}]);
+    write(d, "g.json", &v.to_string());
+    let o = leverarm(d, &["layout", "--layout", "g.json"]);
+    input_error(
+        &o,
+        &["layout file `g.json`", "gyro g1", "noise_std", "got 1e-300"],
+    );
+}

@@ -291,3 +291,93 @@ fn simulate_never_writes_a_non_finite_number() {
         assert!(!Path::new(&d.join("s.csv")).exists(), "{opt}");
     }
 }
+
+/// Messages blame only what the user gave, name limits by their value and print values
+/// readably; and a UTF-8 byte-order mark is accepted in every input format alike.
+#[test]
+fn messages_blame_what_was_given_and_every_format_takes_a_bom() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // one candidate for six sensors: the candidates are at fault, not --axes (never given)
+    write(
+        d,
+        "one.json",
+        r#"{"accelerometers": [{"position": [0.01, 0, 0], "axis": [1, 0, 0]}]}"#,
+    );
+    let o = leverarm(
+        d,
+        &[
+            "place",
+            "--sensors",
+            "6",
+            "--envelope",
+            "candidates:one.json",
+            "--output",
+            "o.json",
+        ],
+    );
+    input_error(&o, &["--envelope"]);
+    assert!(
+        !common::stderr(&o).contains("--axes"),
+        "{}",
+        common::stderr(&o)
+    );
+    // a limit is named by its value
+    let o = leverarm(
+        d,
+        &[
+            "place",
+            "--sensors",
+            "30",
+            "--envelope",
+            "ball:0.05",
+            "--tolerate-failures",
+            "4",
+            "--output",
+            "o.json",
+        ],
+    );
+    input_error(&o, &["--tolerate-failures", "5000"]);
+    assert!(
+        !common::stderr(&o).contains("MAX_"),
+        "{}",
+        common::stderr(&o)
+    );
+    // a tiny value is printed as a number, not three hundred zeros
+    write(
+        d,
+        "tiny.json",
+        r#"{"accelerometers": [{"position": [0.01, 0, 0], "axis": [1e-300, 0, 0]}]}"#,
+    );
+    let o = leverarm(d, &["layout", "--layout", "tiny.json"]);
+    input_error(&o, &["tiny.json", "sensor a1", "got 1e-300"]);
+    assert!(
+        !common::stderr(&o).contains("0.0000"),
+        "{}",
+        common::stderr(&o)
+    );
+    // a byte-order mark: JSON, TOML and CSV alike
+    let plain = r#"{"accelerometers": [{"position": [0.05, 0, 0], "axis": [0, 1, 0]}]}"#;
+    write(d, "plain.json", plain);
+    write(d, "bom.json", &format!("\u{feff}{plain}"));
+    write(
+        d,
+        "bom.toml",
+        "\u{feff}[[accelerometers]]\nposition = [0.05, 0, 0]\naxis = [0, 1, 0]\n",
+    );
+    let expect = common::ok(&leverarm(d, &["layout", "--layout", "plain.json"]));
+    for f in ["bom.json", "bom.toml"] {
+        assert_eq!(
+            common::ok(&leverarm(d, &["layout", "--layout", f])),
+            expect,
+            "{f}"
+        );
+    }
+    write(d, "bom.csv", "\u{feff}t,a1,a2,a3,a4,a5,a6\n0,1,2,3,4,5,6\n");
+    common::ok(&leverarm(
+        d,
+        &[
+            "solve", "--preset", "config1", "--arm", "0.05", "--input", "bom.csv",
+        ],
+    ));
+}

@@ -150,8 +150,8 @@ pub struct Args {
     /// else differentiate; none and low-pass are synonyms).
     #[arg(long, value_enum)]
     pub tangential: Option<TangentialArg>,
-    /// Low-pass cutoff, Hz, below rate/2 (default 0.5, or rate/10 when lower; not with
-    /// --centripetal mechanical).
+    /// Low-pass cutoff, Hz, in [1e-6, 1e7] and below rate/2 (default 0.5, or rate/10 when
+    /// lower; not with --centripetal mechanical).
     #[arg(long, value_name = "HZ", value_parser = |s: &str| CUTOFF.parse(s), allow_hyphen_values = true)]
     pub cutoff: Option<f64>,
     /// Butterworth filter order, 1–8 (default 2; not with --centripetal mechanical).
@@ -162,12 +162,12 @@ pub struct Args {
     #[arg(long, value_name = "RAD_S", value_parser = |s: &str| GYRO_STD.parse(s), allow_hyphen_values = true)]
     pub gyro_error_bound: Option<f64>,
     /// Vibration periods of agreeing length the threshold strategy measures before it trusts
-    /// its estimate and decides, 1–8 (default 2; mechanical + low-pass until then;
-    /// --centripetal threshold only).
+    /// its estimate and decides, an integer from 1 to 8 (default 2; mechanical + low-pass
+    /// until then; --centripetal threshold only).
     #[arg(long, value_name = "N", value_parser = parse_trust_periods, allow_hyphen_values = true)]
     pub trust_periods: Option<u32>,
-    /// The longest vibration period the threshold strategy tracks, s, at least 4/rate
-    /// (default 200; --centripetal threshold only).
+    /// The longest vibration period the threshold strategy tracks, s, in [1e-6, 1e9] and at
+    /// least 4/rate (default 200; --centripetal threshold only).
     #[arg(long, value_name = "S", value_parser = |s: &str| TIME_CONSTANT.parse(s), allow_hyphen_values = true)]
     pub max_period: Option<f64>,
     /// How the body axes are named, for the roll and pitch columns (default right-forward-up,
