@@ -343,7 +343,8 @@ fn bad_options_get_one_line_errors_and_leave_no_file() {
                 "1,2,3",
                 "--without-gyro",
             ],
-            &["--without-gyro", "needs a gyro"],
+            // not an option of the placement (no design is made without a gyro)
+            &["--without-gyro", "unexpected argument"],
         ),
         (
             &["--sensors", "6", "--envelope", "ball:1", "--omega", "1,2,3"],
@@ -550,4 +551,39 @@ fn ctrl_c_writes_the_best_layout_so_far() {
     assert!(stderr(&o).contains("Ctrl-C"), "{}", stderr(&o));
     assert_eq!(layout_file(&d.join("l.json")).len(), 6);
     assert_eq!(files(d), ["l.json", "l.svg"]);
+}
+
+/// Triads stand at one point each, so two always lie on a line and three in a plane: such
+/// problems are refused up front naming `--axes` (exit 2, nothing written), as a single board
+/// is, instead of a search that cannot succeed and a suggestion of more `--starts`. Four
+/// triads gyro-free, and three gyro-aided, are placed.
+#[test]
+fn triads_that_can_only_be_coplanar_are_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = [
+        "place",
+        "--envelope",
+        "box:0.05,0.05,0.05",
+        "--axes",
+        "triads",
+        "--starts",
+        "2",
+    ];
+    for (sensors, mode, needle) in [
+        ("9", "gyro-free", "one plane"),
+        ("6", "gyro-free", "one line"),
+        ("6", "gyro-aided", "one line"),
+    ] {
+        let mut args = base.to_vec();
+        args.extend(["--sensors", sensors, "--mode", mode, "--output", "o.json"]);
+        input_error(&leverarm(d, &args), &["--axes", needle]);
+        assert!(files(d).is_empty());
+    }
+    for (sensors, mode) in [("12", "gyro-free"), ("9", "gyro-aided")] {
+        let mut args = base.to_vec();
+        args.extend(["--sensors", sensors, "--mode", mode, "--output", "o.json"]);
+        let s = json(&ok(&leverarm(d, &args)));
+        assert_eq!(s["sensors"].as_u64(), Some(sensors.parse().unwrap()));
+    }
 }

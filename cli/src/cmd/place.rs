@@ -18,8 +18,8 @@ use crate::CliError;
 use crate::design::{GyroArgs, ModeArg};
 use crate::json::{arr3, rows};
 use crate::layouts::{LayoutSource, load_layout};
-use crate::options::{ACCEL_STD, ARM, RATE, parse_finite};
-use crate::output::{Input, Output};
+use crate::options::{ACCEL_STD, ARM, GYRO_NOISE, GYRO_RANGE, RATE, parse_finite};
+use crate::output::{Input, Output, finish_all};
 use crate::picture::layout_svg;
 use crate::text::quote;
 use leverarm::array::{AccelArray, Layout};
@@ -32,7 +32,7 @@ use leverarm_tools::interrupt::Interrupts;
 use leverarm_tools::json::pretty;
 use nalgebra::Vector3;
 use serde::Serialize;
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -41,6 +41,10 @@ use std::time::Duration;
 pub const MAX_SENSORS: usize = 1000;
 /// The most starts.
 pub const MAX_STARTS: usize = 100_000;
+/// The most sensors of a placement in all (fixed and added) and the most candidates: every
+/// start evaluates the criterion over every sensor thousands of times, and a larger problem
+/// would not finish in any time a user waits for.
+pub const MAX_TOTAL_SENSORS: usize = 10_000;
 /// The longest `--max-time`, s (a week).
 pub const MAX_TIME_S: f64 = 7.0 * 86_400.0;
 
@@ -166,9 +170,14 @@ pub struct Args {
     /// (--mode fused only, required there). Negative values: --omega=-1,2,3.
     #[arg(long, value_name = "WX,WY,WZ", value_parser = |s: &str| RATE.parse_vec3(s), allow_hyphen_values = true)]
     pub omega: Option<Vector3<f64>>,
-    /// The gyro fused with the array (--mode fused only; --without-gyro is not a design).
-    #[command(flatten)]
-    pub gyro: GyroArgs,
+    /// The fused gyro's white-noise std per sample and axis, rad/s, in [1e-9, 100] (--mode
+    /// fused only, required there).
+    #[arg(long, value_name = "SIGMA", value_parser = |s: &str| GYRO_NOISE.parse(s), allow_hyphen_values = true)]
+    pub gyro_noise: Option<f64>,
+    /// The fused gyro's range per channel, rad/s, in [0.001, 10000] (--mode fused only;
+    /// default: never saturates). A channel that --omega saturates is dropped.
+    #[arg(long, value_name = "RAD_S", value_parser = |s: &str| GYRO_RANGE.parse(s), allow_hyphen_values = true)]
+    pub gyro_range: Option<f64>,
     /// What to minimise.
     #[arg(long, value_enum, default_value_t = CriterionArg::A)]
     pub criterion: CriterionArg,
@@ -304,6 +313,7 @@ fn start_words(start: &Start) -> String {
         Start::Random { index } => format!("random {index}"),
         Start::Preset { preset, extra: 0 } => preset.to_string(),
         Start::Preset { preset, extra } => format!("{preset} + {extra} random"),
+        Start::Exhaustive => "every subset".to_owned(),
         _ => "other".to_owned(),
     }
 }
@@ -390,32 +400,35 @@ fn placement_error(e: PlacementError, fixed: Option<&Path>) -> CliError {
 }
 
 impl Args {
+    /// The gyro of the fused mode, as the estimator's commands take it.
+    fn gyro(&self) -> GyroArgs {
+        GyroArgs {
+            gyro_noise: self.gyro_noise,
+            gyro_range: self.gyro_range,
+            without_gyro: false,
+        }
+    }
+
     /// The placement's mode.
     fn placement_mode(&self) -> Result<PlacementMode, CliError> {
         match self.mode {
             ModeArg::GyroFree => Ok(PlacementMode::GyroFree),
             ModeArg::GyroAided => Ok(PlacementMode::GyroAided),
             ModeArg::Fused => {
-                if self.gyro.without_gyro {
-                    return Err(CliError::option(
-                        "--without-gyro",
-                        "the fused designer needs a gyro triad: give --gyro-noise",
-                    ));
-                }
                 let Some(rate) = self.omega else {
                     return Err(CliError::option(
                         "--omega",
                         "--mode fused designs for a rate: give --omega WX,WY,WZ (rad/s)",
                     ));
                 };
-                if self.gyro.gyro_noise.is_none() {
+                if self.gyro_noise.is_none() {
                     return Err(CliError::option(
                         "--gyro-noise",
                         "--mode fused designs for a gyro: give its white-noise std per sample, \
                          rad/s",
                     ));
                 }
-                let gyro = self.gyro.triads()?.remove(0);
+                let gyro = self.gyro().triads()?.remove(0);
                 Ok(PlacementMode::fused(rate, gyro))
             }
         }
@@ -426,10 +439,10 @@ impl Args {
         if self.mode == ModeArg::Fused {
             return Ok(());
         }
-        self.gyro.check_unused(self.mode)?;
         for (option, given) in [
+            ("--gyro-range", self.gyro_range.is_some()),
             ("--omega", self.omega.is_some()),
-            ("--gyro-noise", self.gyro.gyro_noise.is_some()),
+            ("--gyro-noise", self.gyro_noise.is_some()),
         ] {
             if given {
                 return Err(CliError::option(option, "only applies to --mode fused"));
@@ -447,6 +460,17 @@ impl Args {
             EnvelopeArg::TwoBoards(hx, hy, sep) => Envelope::two_boards(*hx, *hy, *sep),
             EnvelopeArg::Candidates(path) => {
                 let layout = load_layout(&LayoutSource::File(path.clone()))?;
+                if layout.len() > MAX_TOTAL_SENSORS {
+                    return Err(CliError::option(
+                        "--envelope",
+                        format!(
+                            "{} candidates in `{}` are more than the placement's limit of \
+                             {MAX_TOTAL_SENSORS}",
+                            layout.len(),
+                            path.display()
+                        ),
+                    ));
+                }
                 return Ok(Envelope::candidates_from(&layout));
             }
         };
@@ -460,6 +484,17 @@ impl Args {
             Some(path) => {
                 let layout: Layout = load_layout(&LayoutSource::File(path.clone()))?;
                 let n = layout.len();
+                if n + self.sensors > MAX_TOTAL_SENSORS {
+                    return Err(CliError::option(
+                        "--fixed",
+                        format!(
+                            "{n} fixed and {} added sensors are more than the placement's limit \
+                             of {MAX_TOTAL_SENSORS} in all (each start evaluates the criterion \
+                             over every sensor thousands of times)",
+                            self.sensors
+                        ),
+                    ));
+                }
                 (
                     SensorSpec::Add {
                         fixed: layout.sensors().to_vec(),
@@ -533,17 +568,56 @@ fn same_target(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// The progress bar on stderr (hidden when stderr is not a terminal).
+/// The progress bar on stderr (hidden when stderr is not a terminal), with the time left at
+/// the pace so far.
 fn progress_bar() -> indicatif::ProgressBar {
     let bar =
         indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "{spinner} design [{elapsed_precise}] {pos}/{len} starts {msg}",
+            "{spinner} place [{elapsed_precise}, about {eta} left] {pos}/{len} starts {msg}",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar
+}
+
+/// Seconds of a run after which progress is logged when stderr is not a terminal, and
+/// between two log lines.
+const LOG_INTERVAL_S: f64 = 10.0;
+
+/// Progress as log lines on stderr, for a run whose stderr is not a terminal (a file, a
+/// pipe, a batch system): nothing for a run shorter than [`LOG_INTERVAL_S`]; then, once, what
+/// the whole run will take at the pace of the starts so far, and a line every
+/// [`LOG_INTERVAL_S`] after that.
+#[derive(Debug, Default)]
+struct ProgressLog {
+    last: Option<f64>,
+}
+
+impl ProgressLog {
+    /// The line to log after `done` of `total` starts at `t` seconds, the best ratio so far
+    /// `ratio`, if one is due.
+    fn line(&mut self, done: usize, total: usize, ratio: Option<f64>, t: f64) -> Option<String> {
+        if t < self.last.map_or(LOG_INTERVAL_S, |l| l + LOG_INTERVAL_S) || done == 0 {
+            return None;
+        }
+        let first = self.last.is_none();
+        self.last = Some(t);
+        let left = t / done as f64 * total.saturating_sub(done) as f64;
+        let best = ratio.map_or_else(
+            || "none identifiable yet".to_owned(),
+            |r| format!("best ratio to the bound {r:.4}"),
+        );
+        let mut line = format!(
+            "leverarm place: {done} of {total} starts in {t:.0} s, {best}; about {left:.0} s left"
+        );
+        if first {
+            line += " at this pace (--max-time bounds the run; Ctrl-C or SIGINT stops it and \
+                     writes the best so far)";
+        }
+        Some(line)
+    }
 }
 
 /// Run the design and write its outputs.
@@ -575,11 +649,20 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
 
     let bar = progress_bar();
+    let mut log = (!std::io::stderr().is_terminal()).then(ProgressLog::default);
     let mut on_progress = |p: &Progress| {
         bar.set_length(p.starts_total as u64);
         bar.set_position(p.starts_done as u64);
         if let Some(r) = p.best_ratio {
             bar.set_message(format!("best ratio to the bound {r:.4}"));
+        }
+        let t = p.elapsed.as_secs_f64();
+        let line = log
+            .as_mut()
+            .and_then(|l| l.line(p.starts_done, p.starts_total, p.best_ratio, t));
+        if let Some(line) = line {
+            // a closed stderr is not a failure of the placement
+            let _ = writeln!(std::io::stderr().lock(), "{line}");
         }
     };
     let cancel = Interrupts::soft();
@@ -613,10 +696,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         let picture = layout_svg(&result.layout, &problem.envelope);
         out.emit(format_args!("{picture}\n"))?;
     }
-    layout_out.finish()?;
-    if let Some(out) = svg_out {
-        out.finish()?;
-    }
+    // the layout, its picture and the summary appear together or not at all
+    let mut outputs = vec![layout_out];
+    outputs.extend(svg_out);
+    let mut stdout = Output::stdout();
+    stdout.emit(format_args!("{json}\n"))?;
+    outputs.push(stdout);
+    finish_all(outputs)?;
     if result.stats.stop != Stop::Completed {
         // not an error: the best layout so far is written; say so where a person looks
         let why = match result.stats.stop {
@@ -631,7 +717,36 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             result.stats.starts_run
         );
     }
-    let mut stdout = Output::stdout();
-    stdout.emit(format_args!("{json}\n"))?;
-    stdout.finish()
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn progress_is_logged_once_a_run_is_long_with_the_time_left() {
+        let mut log = ProgressLog::default();
+        assert_eq!(
+            log.line(3, 12, Some(1.2), 9.0),
+            None,
+            "a short run logs nothing"
+        );
+        let first = log.line(4, 12, Some(1.25), 12.0).unwrap();
+        assert!(first.contains("4 of 12 starts in 12 s"), "{first}");
+        assert!(
+            first.contains("about 24 s left") && first.contains("--max-time"),
+            "{first}"
+        );
+        assert_eq!(
+            log.line(5, 12, None, 15.0),
+            None,
+            "not before the next interval"
+        );
+        let next = log.line(6, 12, None, 22.5).unwrap();
+        assert!(
+            next.contains("none identifiable yet") && !next.contains("--max-time"),
+            "{next}"
+        );
+    }
 }
