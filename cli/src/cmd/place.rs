@@ -19,7 +19,7 @@ use crate::design::{GyroArgs, ModeArg};
 use crate::json::{arr3, rows};
 use crate::layouts::{LayoutSource, load_layout};
 use crate::options::{ACCEL_STD, ARM, GYRO_NOISE, GYRO_RANGE, RATE, parse_finite};
-use crate::output::{Input, Output, finish_all};
+use crate::output::{Input, Output, finish_all, same_target};
 use crate::picture::layout_svg;
 use crate::text::quote;
 use leverarm::array::{AccelArray, Layout};
@@ -477,8 +477,9 @@ impl Args {
         e.map_err(|e| placement_error(e, None))
     }
 
-    /// The problem the options describe.
-    fn problem(&self) -> Result<(PlacementProblem, usize), CliError> {
+    /// The problem the options describe, and the fixed layout (`--fixed`, whose gyro triads
+    /// the written layout keeps).
+    fn problem(&self) -> Result<(PlacementProblem, Option<Layout>), CliError> {
         self.check_fused_options()?;
         let (sensors, fixed) = match &self.fixed {
             Some(path) => {
@@ -500,10 +501,10 @@ impl Args {
                         fixed: layout.sensors().to_vec(),
                         count: self.sensors,
                     },
-                    n,
+                    Some(layout),
                 )
             }
-            None => (SensorSpec::Count(self.sensors), 0),
+            None => (SensorSpec::Count(self.sensors), None),
         };
         let axes = match self.axes {
             AxesArg::Any => Axes::Any,
@@ -547,24 +548,6 @@ impl Args {
             });
         }
         inputs
-    }
-}
-
-/// Whether two output paths name the same file (existing or not): same directory, same name.
-fn same_target(a: &Path, b: &Path) -> bool {
-    let resolve = |p: &Path| {
-        let dir = match p.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        std::fs::canonicalize(dir)
-            .ok()
-            .zip(p.file_name())
-            .map(|(d, n)| d.join(n))
-    };
-    match (resolve(a), resolve(b)) {
-        (Some(x), Some(y)) => x == y,
-        _ => a == b,
     }
 }
 
@@ -683,14 +666,16 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         e => placement_error(e, args.fixed.as_deref()),
     })?;
 
-    let summary = Summary::of(args, fixed, &result);
+    let summary = Summary::of(args, fixed.as_ref().map_or(0, Layout::len), &result);
     let json = pretty(&summary)?;
     if !summary.ratio.is_finite() || !summary.criterion_value.is_finite() {
         return Err(CliError::compute(
             "design: the criterion of the result is not finite; nothing was written".to_owned(),
         ));
     }
-    let layout_json = pretty(&result.layout)?;
+    // the fixed board's gyro triads stay with it
+    let gyros = fixed.map(|f| f.gyros().to_vec()).unwrap_or_default();
+    let layout_json = pretty(&result.layout.clone().with_gyros(gyros))?;
     layout_out.emit(format_args!("{layout_json}\n"))?;
     if let Some(out) = &mut svg_out {
         let picture = layout_svg(&result.layout, &problem.envelope);
