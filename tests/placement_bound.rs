@@ -264,6 +264,30 @@ fn an_orbit_of_the_cube_group_reaches_the_bound() {
     }
 }
 
+/// The best criterion of `p` over every `k` of `candidates` (at most 32), by brute force
+/// (infinite when no subset is identifiable).
+fn exhaustive_best(
+    p: &leverarm::placement::PlacementProblem,
+    candidates: &[Accelerometer],
+    k: u32,
+) -> f64 {
+    let n = candidates.len();
+    let mut best = f64::INFINITY;
+    for mask in 0u32..1 << n {
+        if mask.count_ones() != k {
+            continue;
+        }
+        let pick: Vec<Accelerometer> = (0..n)
+            .filter(|i| mask >> i & 1 == 1)
+            .map(|i| candidates[i].clone())
+            .collect();
+        if let Ok(e) = p.evaluate(&pick) {
+            best = best.min(e.criterion);
+        }
+    }
+    best
+}
+
 /// On a list small enough for exhaustive search the exchange algorithm finds the optimum.
 #[test]
 fn the_exchange_algorithm_finds_the_exhaustive_optimum() {
@@ -281,19 +305,7 @@ fn the_exchange_algorithm_finds_the_exhaustive_optimum() {
                 .with_criterion(criterion)
                 .with_starts(6);
             let r = p.run().unwrap();
-            let mut best = f64::INFINITY;
-            for mask in 0u32..1 << 12 {
-                if mask.count_ones() != 6 {
-                    continue;
-                }
-                let pick: Vec<Accelerometer> = (0..12)
-                    .filter(|i| mask >> i & 1 == 1)
-                    .map(|i| candidates[i].clone())
-                    .collect();
-                if let Ok(e) = p.evaluate(&pick) {
-                    best = best.min(e.criterion);
-                }
-            }
+            let best = exhaustive_best(&p, &candidates, 6);
             assert!(
                 (r.evaluation.criterion - best).abs() <= 1e-9 * best.abs(),
                 "{mode:?} {criterion:?}: exchange {} exhaustive {best}",
@@ -361,19 +373,7 @@ fn few_subsets_are_enumerated_and_give_the_exhaustive_optimum() {
         let envelope = Envelope::candidates(candidates.clone()).unwrap();
         for mode in [PlacementMode::GyroFree, PlacementMode::GyroAided] {
             let p = problem(6, envelope.clone(), mode).with_seed(list);
-            let mut best = f64::INFINITY;
-            for mask in 0u32..1 << 12 {
-                if mask.count_ones() != 6 {
-                    continue;
-                }
-                let pick: Vec<Accelerometer> = (0..12)
-                    .filter(|i| mask >> i & 1 == 1)
-                    .map(|i| candidates[i].clone())
-                    .collect();
-                if let Ok(e) = p.evaluate(&pick) {
-                    best = best.min(e.criterion);
-                }
-            }
+            let best = exhaustive_best(&p, &candidates, 6);
             let Ok(r) = p.run() else {
                 assert!(
                     best.is_infinite(),

@@ -393,6 +393,25 @@ fn invalid_utf8_in_an_unused_column_is_not_an_error() {
 // interrupted runs, outputs that cannot fit, a closed stderr
 // ------------------------------------------------------------------------------------------
 
+/// A simulation of 5 million rows into `out.csv`.
+const LONG_SIMULATION: [&str; 15] = [
+    "simulate",
+    "--scenario",
+    "high-dynamic",
+    "--duration",
+    "5e4",
+    "--rate",
+    "100",
+    "--seed",
+    "1",
+    "--preset",
+    "config1",
+    "--arm",
+    "0.05",
+    "--output",
+    "out.csv",
+];
+
 /// Start a long simulation into `dir/out.csv` (5 million rows, about 2 GB if it ran to the
 /// end: small enough to pass the free-space check), wait for its temporary file, send
 /// `signal` and check that nothing is left behind.
@@ -400,23 +419,7 @@ fn interrupt(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut child = Command::new(env!("CARGO_BIN_EXE_leverarm"))
-        .args([
-            "simulate",
-            "--scenario",
-            "high-dynamic",
-            "--duration",
-            "5e4",
-            "--rate",
-            "100",
-            "--seed",
-            "1",
-            "--preset",
-            "config1",
-            "--arm",
-            "0.05",
-            "--output",
-            "out.csv",
-        ])
+        .args(LONG_SIMULATION)
         .current_dir(d)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -586,26 +589,7 @@ fn kill_9_leaves_no_temporary_file() {
     );
     let seen = names_seen_until_killed(d, child, Duration::from_millis(1500));
     assert_eq!(seen, Vec::<String>::new(), "place left or showed files");
-    let child = spawn(
-        d,
-        &[
-            "simulate",
-            "--scenario",
-            "high-dynamic",
-            "--duration",
-            "5e4",
-            "--rate",
-            "100",
-            "--seed",
-            "1",
-            "--preset",
-            "config1",
-            "--arm",
-            "0.05",
-            "--output",
-            "out.csv",
-        ],
-    );
+    let child = spawn(d, &LONG_SIMULATION);
     let seen = names_seen_until_killed(d, child, Duration::from_millis(1500));
     assert_eq!(seen, Vec::<String>::new(), "simulate left or showed files");
 }
