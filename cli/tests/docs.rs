@@ -54,7 +54,7 @@ fn interval(s: &str) -> Option<(f64, f64)> {
 }
 
 /// The help paragraph of `option` in `help` (from its line to the next option's), on one line.
-fn paragraph<'a>(help: &'a str, option: &str) -> Option<String> {
+fn paragraph(help: &str, option: &str) -> Option<String> {
     let lines: Vec<&str> = help.lines().collect();
     let k = lines.iter().position(|l| {
         let t = l.trim_start();
