@@ -85,6 +85,12 @@ impl RateInput {
         })
     }
 
+    /// Whether the rate is read from the body-frame columns `wx,wy,wz` (not the layout's
+    /// triads).
+    pub fn is_body(&self) -> bool {
+        matches!(self.source, RateSource::Body(_))
+    }
+
     /// The body rate of the current record (rad/s).
     ///
     /// # Errors

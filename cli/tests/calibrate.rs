@@ -309,3 +309,35 @@ fn bad_logs_and_layouts_are_refused_and_nothing_is_written() {
     assert!(stderr(&o).contains("--report"), "{}", stderr(&o));
     assert_eq!(files(dir.path()), before);
 }
+
+/// The calibrated layout and its report are committed together or not at all: a report that
+/// cannot be written (a full device) leaves an existing layout file untouched.
+#[cfg(target_os = "linux")]
+#[test]
+fn the_layout_and_its_report_commit_together() {
+    let dir = tempfile::tempdir().unwrap();
+    setup(dir.path(), &CalibrationSession::default());
+    std::fs::write(dir.path().join("cal.json"), "keep").unwrap();
+    let before = files(dir.path());
+    let o = leverarm(
+        dir.path(),
+        &[
+            "calibrate",
+            "--layout",
+            "nominal.json",
+            "--input",
+            "log.csv",
+            "--output",
+            "cal.json",
+            "--report",
+            "/dev/full",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "stderr: {}", stderr(&o));
+    assert!(stderr(&o).contains("/dev/full"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("cal.json")).unwrap(),
+        "keep"
+    );
+    assert_eq!(files(dir.path()), before);
+}

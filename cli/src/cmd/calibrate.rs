@@ -221,11 +221,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if let (Some(out), Some(json)) = (&mut report_out, &report_json) {
         out.emit(format_args!("{json}\n"))?;
     }
-    layout_out.finish()?;
-    if let Some(out) = report_out {
-        out.finish()?;
-    }
-    Ok(())
+    // the layout and its report appear together or not at all
+    let mut outputs = vec![layout_out];
+    outputs.extend(report_out);
+    crate::output::finish_all(outputs)
 }
 
 #[cfg(test)]

@@ -36,11 +36,13 @@ use crate::csv_in::Columns;
 use crate::csv_in::CsvReader;
 use crate::design::{DesignArgs, GyroArgs, ModeArg, fused_design};
 use crate::layouts::LayoutArgs;
+use crate::options::RATE;
 use crate::output::{CsvOut, Input, Output};
 use leverarm::array::Layout;
 use leverarm::prelude::Process;
 use leverarm::solve::{DynEstimator, DynFusedEstimator, Mode};
 use leverarm::solve::{FusedInput, FusedState, SignSource};
+use leverarm_tools::Num;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -88,6 +90,37 @@ fn not_finite<R: std::io::Read>(args: &Args, csv: &CsvReader<R>) -> CliError {
         line: Some(csv.line()),
         column: None,
         message: "the estimate is not finite (readings too large)".to_owned(),
+    }
+}
+
+/// Refuse a gyro reading beyond the body-rate range ([`RATE`]) that no `--gyro-range`
+/// explains (`range`: the gyro's range, beyond which a reading is saturated and used at its
+/// limit), naming the line and the column: no estimate of such a reading means anything.
+fn check_gyro<R: std::io::Read>(
+    args: &Args,
+    csv: &CsvReader<R>,
+    w: &Vector3<f64>,
+    range: Option<f64>,
+    body: bool,
+) -> Result<(), CliError> {
+    if range.is_some() {
+        return Ok(());
+    }
+    match w.iter().position(|v| RATE.check(*v).is_err()) {
+        None => Ok(()),
+        Some(j) => Err(CliError::Csv {
+            path: args.input.clone(),
+            line: Some(csv.line()),
+            // the layout's triads combined: the rate has no column of its own
+            column: body.then(|| ["wx", "wy", "wz"][j].to_owned()),
+            message: format!(
+                "gyro reading {} rad/s is beyond the body-rate range [{}, {}] rad/s; a gyro \
+                 that saturates is read with --mode fused --gyro-range",
+                Num(w[j]),
+                Num(RATE.min),
+                Num(RATE.max)
+            ),
+        }),
     }
 }
 
@@ -165,6 +198,7 @@ fn run_linear(args: &Args, layout: &Layout, estimator: &DynEstimator<f64>) -> Re
         accel.read(&csv, &mut a)?;
         if let Some(g) = &mut gyro {
             w = g.read(&csv, &args.input)?;
+            check_gyro(args, &csv, &w, None, g.is_body())?;
         }
         if let Some(c) = &time {
             csv.parse(c, &mut t)?;
@@ -236,6 +270,7 @@ fn run_fused(
         accel.read(&csv, &mut a)?;
         if let Some(g) = &mut gyro {
             w = g.read(&csv, &args.input)?;
+            check_gyro(args, &csv, &w, args.gyro.gyro_range, g.is_body())?;
         }
         if let Some(c) = &time {
             csv.parse(c, &mut t)?;
