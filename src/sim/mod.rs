@@ -20,7 +20,8 @@
 //! - [`MonteCarlo`] runs trials in parallel (rayon); trial `i` of base seed `s` draws only
 //!   from ChaCha8 streams derived from `(s, i)`, so results are bit-identical whatever the
 //!   thread count ([`MonteCarlo`]); [`MeanSquare`] accumulates RMS errors across
-//!   trials in a fixed merge order.
+//!   trials in a fixed merge order, and [`ExactSum`] sums exactly, in any order, so that
+//!   trials split into shards merge to the same bits (`docs/scale-out.md`).
 //!
 //! The model behind every reading is the measurement model (*) of `docs/model.md` through
 //! [`crate::model::readings_into`], with the specific force at the (non-translating)
@@ -61,12 +62,14 @@
 #[cfg(feature = "design")]
 pub mod calibration;
 mod error;
+mod exact_sum;
 mod montecarlo;
 mod sampler;
 mod sensors;
 mod trajectory;
 
 pub use error::SimError;
+pub use exact_sum::{ExactSum, ExactSumParseError};
 pub use montecarlo::{MeanSquare, MonteCarlo, Trial};
 pub use sampler::{Sample, Sampler, Sampling, SimRun, Simulation, Truth};
 pub use sensors::{AccelErrorModel, GyroErrorModel, SensorErrors, SensorModel, TriadModel};

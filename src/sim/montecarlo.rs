@@ -202,6 +202,61 @@ impl MonteCarlo {
     }
 }
 
+impl MonteCarlo {
+    /// Fold the trials of `range` into accumulators: blocks of 1024 consecutive trials, each
+    /// folded in trial order from `identity()` with `fold`, then the blocks combined in block
+    /// order with `merge`; `progress(done, total)` as in [`MonteCarlo::map_with_progress`],
+    /// `total = range.len()`. The grouping is fixed, so the result is bit-identical for any
+    /// thread count; an accumulator whose `merge` is exact ([`crate::sim::ExactSum`]) gives
+    /// the same bits for any split of the trials into ranges (shards, `docs/scale-out.md`).
+    /// Unlike [`MonteCarlo::map_reduce`], a trial adds to a running accumulator instead of
+    /// making one of its own.
+    ///
+    /// # Panics
+    /// When `range` reaches beyond the trials.
+    pub fn fold_range_with_progress<A, I, F, R, P>(
+        &self,
+        range: core::ops::Range<usize>,
+        identity: I,
+        fold: F,
+        merge: R,
+        progress: P,
+    ) -> A
+    where
+        A: Send,
+        I: Fn() -> A + Sync,
+        F: Fn(&mut A, Trial) + Sync,
+        R: Fn(A, A) -> A + Sync,
+        P: Fn(usize, usize) + Sync,
+    {
+        assert!(
+            range.end <= self.trials,
+            "trials {range:?} of {}",
+            self.trials
+        );
+        let done = AtomicUsize::new(0);
+        let start = range.start;
+        let total = range.len();
+        let blocks = total.div_ceil(FOLD_BLOCK);
+        let partial: Vec<A> = (0..blocks)
+            .into_par_iter()
+            .map(|b| {
+                let end = ((b + 1) * FOLD_BLOCK).min(total);
+                let mut acc = identity();
+                for i in b * FOLD_BLOCK..end {
+                    fold(&mut acc, self.trial(start + i));
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                }
+                acc
+            })
+            .collect();
+        partial.into_iter().fold(identity(), &merge)
+    }
+}
+
+/// Trials per block of [`MonteCarlo::fold_range_with_progress`].
+const FOLD_BLOCK: usize = 1024;
+
 /// A running mean square `Σ e² / n` of errors over samples and trials, to merge across
 /// Monte Carlo trials ([`MonteCarlo::map_reduce`]) in a fixed order: the sums are plain
 /// `f64` additions, so a fixed merge order gives bit-identical results.
@@ -318,6 +373,23 @@ mod tests {
             MonteCarlo::new(3, 0).map_reduce(|_| 1, || 5, |a, b| a + b),
             5
         );
+        let sum = |r: core::ops::Range<usize>| {
+            mc.fold_range_with_progress(r, || 0, |a, t| *a += t.index(), |a, b| a + b, |_, _| {})
+        };
+        assert_eq!(sum(0..20) + sum(20..37), 666);
+        assert_eq!(sum(5..5), 0);
+        let big = MonteCarlo::new(3, 5000);
+        let order = big.fold_range_with_progress(
+            0..5000,
+            Vec::new,
+            |v, t| v.push(t.index()),
+            |mut a, b| {
+                a.extend(b);
+                a
+            },
+            |_, _| {},
+        );
+        assert_eq!(order, (0..5000).collect::<Vec<u64>>());
     }
 
     #[test]
