@@ -36,6 +36,10 @@ pub enum PlacementError {
         /// Why the search stopped.
         stop: Stop,
     },
+    /// The results of the starts given to [`super::PlacementProblem::finish`] do not fit the
+    /// problem (another problem's, tampered with, or not every start).
+    #[error("the starts' results do not fit this problem: {0}")]
+    Starts(String),
     /// Designing the estimator of a layout failed.
     #[error(transparent)]
     Solve(#[from] SolveError),

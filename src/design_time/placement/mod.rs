@@ -50,6 +50,13 @@
 //! start, a time limit, and a cancellation flag (e.g. set by a Ctrl-C handler). Either stop
 //! ends the search at the next optimiser iteration and returns the best layout found so far
 //! ([`RunStats::stop`] says why it stopped).
+//!
+//! # A search in shards
+//!
+//! The starts are independent: [`PlacementProblem::run_starts`] runs a range of them (one
+//! shard of a search spread over processes or machines) and [`PlacementProblem::finish`]
+//! takes every range's [`StartsResult`] and ends the search as [`PlacementProblem::run`]
+//! does, on the same layout, bit for bit (`docs/scale-out.md`).
 
 mod envelope;
 mod error;
@@ -69,7 +76,10 @@ pub use error::PlacementError;
 pub use problem::{
     Axes, Criterion, FusedMode, PlacementMode, PlacementProblem, RunOptions, SensorSpec,
 };
-pub use report::{Evaluation, FailureReport, PlacementResult, Progress, RunStats, Start, Stop};
+pub use report::{
+    Evaluation, FailureReport, PlacementResult, Progress, RunStats, Start, StartFound,
+    StartsResult, Stop,
+};
 
 /// Largest number of failure cases (k-subsets of N) the placement evaluates per criterion.
 pub const MAX_FAILURE_CASES: usize = 5000;

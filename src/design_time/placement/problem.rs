@@ -1,7 +1,9 @@
 //! The question: how many sensors, where, pointing how, for which estimator, minimising what
 //! ([`PlacementProblem`] and its parts), and the entry points that answer it.
 
-use super::{Envelope, Evaluation, PlacementError, PlacementResult, Progress, search};
+use super::{
+    Envelope, Evaluation, PlacementError, PlacementResult, Progress, StartsResult, search,
+};
 use crate::array::{AccelArray, Accelerometer};
 use crate::budget::BudgetInputs;
 use crate::design::{AccelNoise, GyroTriad};
@@ -404,5 +406,55 @@ impl PlacementProblem {
     pub fn run_with(&self, options: RunOptions<'_>) -> Result<PlacementResult, PlacementError> {
         let prep = self.prepare()?;
         search::run(&prep, self, options)
+    }
+
+    /// The number of starts [`PlacementProblem::run`] runs: the presets that fit the
+    /// envelope, then [`PlacementProblem::starts`] random ones.
+    ///
+    /// # Errors
+    /// The errors of [`PlacementProblem::validate`].
+    pub fn start_count(&self) -> Result<usize, PlacementError> {
+        let prep = self.prepare()?;
+        Ok(search::start_count(&prep, self))
+    }
+
+    /// Run the starts `range` (of [`PlacementProblem::start_count`]) only: one shard of the
+    /// search, to be ended by [`PlacementProblem::finish`] with the others
+    /// (`docs/scale-out.md`). The options' progress counts the range's starts.
+    ///
+    /// # Errors
+    /// The errors of [`PlacementProblem::validate`]; [`PlacementError::Starts`] for a range
+    /// beyond the starts.
+    pub fn run_starts(
+        &self,
+        range: core::ops::Range<usize>,
+        options: RunOptions<'_>,
+    ) -> Result<StartsResult, PlacementError> {
+        let prep = self.prepare()?;
+        let total = search::start_count(&prep, self);
+        if range.start > range.end || range.end > total {
+            return Err(PlacementError::Starts(format!(
+                "starts {range:?} of a search of {total}"
+            )));
+        }
+        Ok(search::run_starts(&prep, self, range, options))
+    }
+
+    /// End the search from what every range of its starts found ([`StartsResult`]s in start
+    /// order, together every start once): the refinement of the best and the final check,
+    /// as [`PlacementProblem::run_with`] does, so the layout is the same, bit for bit. The
+    /// options bound the refinement.
+    ///
+    /// # Errors
+    /// The errors of [`PlacementProblem::validate`]; [`PlacementError::Starts`] when the
+    /// results are not those of every start of this problem once, complete, in order, with
+    /// solutions in its search space; [`PlacementError::NoFeasibleLayout`].
+    pub fn finish(
+        &self,
+        parts: &[StartsResult],
+        options: RunOptions<'_>,
+    ) -> Result<PlacementResult, PlacementError> {
+        let prep = self.prepare()?;
+        search::finish(&prep, self, parts, options)
     }
 }

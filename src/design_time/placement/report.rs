@@ -21,6 +21,7 @@ pub enum Stop {
 
 /// The start a result came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Start {
     /// A seeded random layout (the `index`-th random start).
@@ -99,6 +100,44 @@ pub struct Evaluation {
     pub omega_covariance: Option<Matrix3<f64>>,
     /// With failures tolerated, what they cost.
     pub failures: Option<FailureReport>,
+}
+
+/// What one start ended on, in the search's own parameters: a share of a search run apart
+/// ([`PlacementProblem::run_starts`](super::PlacementProblem::run_starts)) to be finished
+/// with the others ([`PlacementProblem::finish`](super::PlacementProblem::finish),
+/// `docs/scale-out.md`).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct StartFound {
+    /// The start.
+    pub start: Start,
+    /// The criterion it reached (the search's internal positive form).
+    pub value: f64,
+    /// A continuous envelope: the point's parameters, unit after unit (else empty).
+    pub x: Vec<f64>,
+    /// A continuous envelope: the axis chosen from a set, per unit (else empty).
+    pub choice: Vec<usize>,
+    /// A continuous envelope: the board, per unit (else empty).
+    pub plane: Vec<usize>,
+    /// Candidates: the units chosen (else empty).
+    pub selection: Vec<usize>,
+}
+
+/// What a range of the starts found
+/// ([`PlacementProblem::run_starts`](super::PlacementProblem::run_starts)).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct StartsResult {
+    /// The range's first start (index into the search's starts: presets, then random).
+    pub first: usize,
+    /// Starts run.
+    pub starts_run: usize,
+    /// Whether every start of the range ran to its end (no time limit or cancellation).
+    pub complete: bool,
+    /// Criterion evaluations.
+    pub evaluations: u64,
+    /// The starts that ended on an identifiable layout, in start order.
+    pub found: Vec<StartFound>,
 }
 
 /// How a search went.

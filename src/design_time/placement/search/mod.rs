@@ -9,7 +9,8 @@ use super::rng::SplitMix64;
 use super::space::{Point, Space, same_sensor};
 use super::truth::reported;
 use super::{
-    PlacementError, PlacementProblem, PlacementResult, Progress, RunOptions, RunStats, Start, Stop,
+    PlacementError, PlacementProblem, PlacementResult, Progress, RunOptions, RunStats, Start,
+    StartFound, StartsResult, Stop,
 };
 use crate::array::{Accelerometer, Layout, Preset};
 use crate::budget::ErrorBudget;
@@ -117,32 +118,186 @@ pub(crate) fn run(
     let t0 = Instant::now();
     let control = Control::new(options.max_time.map(|d| t0 + d), options.cancel);
     let seeds = seeds(prep, problem.starts, problem.preset_starts);
+    let (found, starts_run) = run_range(
+        prep,
+        problem,
+        &seeds,
+        0..seeds.len(),
+        &control,
+        &mut options,
+        t0,
+    );
+    conclude(
+        prep,
+        problem,
+        found,
+        starts_run,
+        0,
+        seeds.len(),
+        &control,
+        &mut options,
+        t0,
+    )
+}
+
+/// The number of starts of the search: the presets that fit, then the random ones.
+pub(crate) fn start_count(prep: &Prepared, problem: &PlacementProblem) -> usize {
+    seeds(prep, problem.starts, problem.preset_starts).len()
+}
+
+/// The starts `range` only (of [`start_count`]), and what they found.
+pub(crate) fn run_starts(
+    prep: &Prepared,
+    problem: &PlacementProblem,
+    range: core::ops::Range<usize>,
+    mut options: RunOptions<'_>,
+) -> StartsResult {
+    let t0 = Instant::now();
+    let control = Control::new(options.max_time.map(|d| t0 + d), options.cancel);
+    let seeds = seeds(prep, problem.starts, problem.preset_starts);
+    let first = range.start;
+    let (found, starts_run) = run_range(prep, problem, &seeds, range, &control, &mut options, t0);
+    StartsResult {
+        first,
+        starts_run,
+        complete: control.stop().is_none(),
+        evaluations: control.evaluations(),
+        found: found.iter().map(start_found).collect(),
+    }
+}
+
+/// End a search from the results of every range of its starts, given in start order.
+pub(crate) fn finish(
+    prep: &Prepared,
+    problem: &PlacementProblem,
+    parts: &[StartsResult],
+    mut options: RunOptions<'_>,
+) -> Result<PlacementResult, PlacementError> {
+    let t0 = Instant::now();
+    let control = Control::new(options.max_time.map(|d| t0 + d), options.cancel);
+    let seeds = seeds(prep, problem.starts, problem.preset_starts);
+    let mut next = 0;
+    let mut found = Vec::new();
+    let mut evaluations = 0;
+    for part in parts {
+        if part.first != next || !part.complete {
+            return Err(PlacementError::Starts(format!(
+                "expected the complete range of starts from {next}, got {} from {}{}",
+                part.starts_run,
+                part.first,
+                if part.complete {
+                    ""
+                } else {
+                    " (stopped early)"
+                }
+            )));
+        }
+        next += part.starts_run;
+        if next > seeds.len() {
+            return Err(PlacementError::Starts(format!(
+                "{next} starts, the search has {}",
+                seeds.len()
+            )));
+        }
+        for f in &part.found {
+            found.push(found_of(prep, &seeds[part.first..next], f)?);
+        }
+        evaluations += part.evaluations;
+    }
+    if next != seeds.len() {
+        return Err(PlacementError::Starts(format!(
+            "{next} of the {} starts were run",
+            seeds.len()
+        )));
+    }
+    conclude(
+        prep,
+        problem,
+        found,
+        next,
+        evaluations,
+        seeds.len(),
+        &control,
+        &mut options,
+        t0,
+    )
+}
+
+/// Run the starts `range` of `seeds` in turn, reporting progress after each.
+fn run_range(
+    prep: &Prepared,
+    problem: &PlacementProblem,
+    seeds: &[Seed],
+    range: core::ops::Range<usize>,
+    control: &Control<'_>,
+    options: &mut RunOptions<'_>,
+    t0: Instant,
+) -> (Vec<Found>, usize) {
     let mut found: Vec<Found> = Vec::new();
     let mut starts_run = 0;
-    let report = |starts_done: usize, best: Option<f64>| Progress {
-        starts_done,
-        starts_total: seeds.len(),
-        best_criterion: best.map(|v| reported(&prep.criterion, v * prep.scale())),
-        best_ratio: best.map(|v| v / prep.bounds.criterion),
-        elapsed: t0.elapsed(),
-    };
-    for &seed in &seeds {
+    let total = range.len();
+    for &seed in &seeds[range] {
         if control.should_stop() {
             break;
         }
         starts_run += 1;
-        found.extend(start_one(prep, seed, problem.seed, &control));
+        found.extend(start_one(prep, seed, problem.seed, control));
         if let Some(cb) = options.progress.as_mut() {
             let best = found.iter().map(|f| f.value).fold(f64::INFINITY, f64::min);
-            cb(&report(starts_run, best.is_finite().then_some(best)));
+            cb(&progress(
+                prep,
+                starts_run,
+                total,
+                best.is_finite().then_some(best),
+                t0,
+            ));
         }
     }
+    (found, starts_run)
+}
+
+fn progress(
+    prep: &Prepared,
+    done: usize,
+    total: usize,
+    best: Option<f64>,
+    t0: Instant,
+) -> Progress {
+    Progress {
+        starts_done: done,
+        starts_total: total,
+        best_criterion: best.map(|v| reported(&prep.criterion, v * prep.scale())),
+        best_ratio: best.map(|v| v / prep.bounds.criterion),
+        elapsed: t0.elapsed(),
+    }
+}
+
+/// Sort what the starts found (stably: ties keep start order), refine the best, and return
+/// the first that the library's designs accept.
+#[allow(clippy::too_many_arguments)]
+fn conclude(
+    prep: &Prepared,
+    problem: &PlacementProblem,
+    mut found: Vec<Found>,
+    starts_run: usize,
+    earlier_evaluations: u64,
+    total: usize,
+    control: &Control<'_>,
+    options: &mut RunOptions<'_>,
+    t0: Instant,
+) -> Result<PlacementResult, PlacementError> {
     let feasible = found.len();
     found.sort_by(|a, b| a.value.total_cmp(&b.value));
     if let Search::Continuous(space) = &prep.search {
-        let refined = refine_best(prep, space, &mut found, problem.seed, &control);
+        let refined = refine_best(prep, space, &mut found, problem.seed, control);
         if let (true, Some(cb)) = (refined, options.progress.as_mut()) {
-            cb(&report(starts_run, found.first().map(|f| f.value)));
+            cb(&progress(
+                prep,
+                starts_run,
+                total,
+                found.first().map(|f| f.value),
+                t0,
+            ));
         }
     }
     let stop = control.stop().unwrap_or(Stop::Completed);
@@ -167,7 +322,7 @@ pub(crate) fn run(
             stats: RunStats {
                 starts_run,
                 starts_feasible: feasible,
-                evaluations: control.evaluations(),
+                evaluations: earlier_evaluations + control.evaluations(),
                 elapsed: t0.elapsed(),
                 stop,
             },
@@ -176,6 +331,76 @@ pub(crate) fn run(
     Err(PlacementError::NoFeasibleLayout {
         starts: starts_run,
         stop,
+    })
+}
+
+/// A start's result as the public, serialisable [`StartFound`].
+fn start_found(f: &Found) -> StartFound {
+    let (x, choice, plane, selection) = match &f.solution {
+        Solution::Point(p) => (p.x.clone(), p.choice.clone(), p.plane.clone(), Vec::new()),
+        Solution::Selection(s) => (Vec::new(), Vec::new(), Vec::new(), s.clone()),
+    };
+    StartFound {
+        start: f.start,
+        value: f.value,
+        x,
+        choice,
+        plane,
+        selection,
+    }
+}
+
+/// A [`StartFound`] of one of `seeds` back as a start's result, checked against the search
+/// space: dimensions, indices and numbers.
+fn found_of(prep: &Prepared, seeds: &[Seed], f: &StartFound) -> Result<Found, PlacementError> {
+    let bad = |what: &str| Err(PlacementError::Starts(format!("{:?}: {what}", f.start)));
+    let seed = match f.start {
+        Start::Random { index } => Seed::Random(index),
+        Start::Preset { preset, .. } => Seed::Preset(preset),
+    };
+    if !seeds.contains(&seed) || !f.value.is_finite() {
+        return bad("not a start of this range, or its criterion is not finite");
+    }
+    let solution = match &prep.search {
+        Search::Continuous(space) => {
+            let choices = match &space.axes {
+                super::space::AxisFreedom::Set(s) => s.len(),
+                _ => 1,
+            };
+            let units = space.units;
+            if f.x.len() != units * space.unit_params()
+                || f.choice.len() != units
+                || f.plane.len() != units
+                || !f.selection.is_empty()
+            {
+                return bad("the point has the dimensions of another search");
+            }
+            if f.x.iter().any(|v| !v.is_finite())
+                || f.choice.iter().any(|&c| c >= choices)
+                || f.plane.iter().any(|&p| p >= space.map.planes())
+            {
+                return bad("the point is outside the search space");
+            }
+            Solution::Point(Point {
+                x: f.x.clone(),
+                choice: f.choice.clone(),
+                plane: f.plane.clone(),
+            })
+        }
+        Search::Discrete(pool) => {
+            if f.selection.len() != pool.count
+                || f.selection.iter().any(|&u| u >= pool.units.len())
+                || !(f.x.is_empty() && f.choice.is_empty() && f.plane.is_empty())
+            {
+                return bad("the selection is not one of these candidates");
+            }
+            Solution::Selection(f.selection.clone())
+        }
+    };
+    Ok(Found {
+        solution,
+        value: f.value,
+        start: f.start,
     })
 }
 
