@@ -13,7 +13,17 @@ use leverarm::error::SolveError;
 use leverarm::solve::Mode;
 
 /// The estimator mode as a command-line value (`gyro-free`, `gyro-aided`, `fused`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModeArg {
     /// Accelerometers only; f and the centripetal terms are nuisance parameters.

@@ -84,6 +84,12 @@ pub enum Command {
     /// minimise the error of ω̇; writes the layout file (and an SVG of it).
     #[command(alias = "design")]
     Place(cmd::place::Args),
+    /// Monte Carlo of the estimator: seeded trials of the sensor errors, the sample mean
+    /// and covariance of its errors beside the analytic budget (--shard K/N: one part).
+    Montecarlo(cmd::montecarlo::Args),
+    /// Merge the partial results of a run split with --shard K/N into what the whole run
+    /// writes.
+    Merge(cmd::merge::Args),
 }
 
 /// Run one parsed command line.
@@ -98,6 +104,8 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Compensate(args) => cmd::compensate::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Place(args) => cmd::place::run(args),
+        Command::Montecarlo(args) => cmd::montecarlo::run(args),
+        Command::Merge(args) => cmd::merge::run(args),
     }
 }
 

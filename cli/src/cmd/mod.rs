@@ -5,6 +5,8 @@
 pub mod budget;
 pub mod compensate;
 pub mod layout;
+pub mod merge;
+pub mod montecarlo;
 pub mod place;
 pub mod simulate;
 pub mod solve;

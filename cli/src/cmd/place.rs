@@ -14,6 +14,10 @@
 //! second Ctrl-C ends the process at once, leaving no file. The outputs are checked (never an
 //! input, never each other) before the search starts.
 
+mod spec;
+
+pub use spec::{EnvelopeSpec, Spec};
+
 use crate::CliError;
 use crate::design::{GyroArgs, ModeArg};
 use crate::json::{arr3, rows};
@@ -22,16 +26,17 @@ use crate::options::{ACCEL_STD, ARM, RATE, parse_finite};
 use crate::output::{Input, Output};
 use crate::picture::layout_svg;
 use crate::text::quote;
-use leverarm::array::{AccelArray, Layout};
+use leverarm::array::AccelArray;
 use leverarm::placement::{
-    Axes, Criterion, Envelope, PlacementError, PlacementMode, PlacementProblem, PlacementResult,
-    Progress, RunOptions, SensorSpec, Start, Stop,
+    PlacementError, PlacementProblem, PlacementResult, Progress, RunOptions, Start, StartsResult,
+    Stop,
 };
 use leverarm_tools::Num;
 use leverarm_tools::interrupt::Interrupts;
 use leverarm_tools::json::pretty;
+use leverarm_tools::shard::{FORMAT, Partial, Shard};
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -117,7 +122,8 @@ pub fn parse_envelope(s: &str) -> Result<EnvelopeArg, String> {
 }
 
 /// How the sensing axes may point: `--axes`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum AxesArg {
     /// Any unit vector.
     #[default]
@@ -129,7 +135,7 @@ pub enum AxesArg {
 }
 
 /// What to minimise: `--criterion`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CriterionArg {
     /// A-optimal: the trace of Cov(ω̇), rad²/s⁴.
@@ -198,6 +204,10 @@ pub struct Args {
     /// and the envelope.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// Run shard K of N (1-based) of the starts only and write a partial result to --output
+    /// for `leverarm merge` (no --svg, no --max-time).
+    #[arg(long, value_name = "K/N", value_parser = Shard::parse)]
+    pub shard: Option<Shard>,
 }
 
 fn parse_count(s: &str, min: usize, max: usize) -> Result<usize, String> {
@@ -309,7 +319,7 @@ fn start_words(start: &Start) -> String {
 }
 
 impl Summary {
-    fn of(args: &Args, fixed: usize, r: &PlacementResult) -> Self {
+    fn of(args: &Spec, fixed: usize, r: &PlacementResult) -> Self {
         let e = &r.evaluation;
         let c = &e.wdot_covariance;
         Summary {
@@ -324,10 +334,7 @@ impl Summary {
             trace_bound: e.trace_bound,
             wdot_std: arr3(&Vector3::from_fn(|i, _| c[(i, i)].max(0.0).sqrt())),
             wdot_covariance: rows(c),
-            omega: args
-                .omega
-                .filter(|_| args.mode == ModeArg::Fused)
-                .map(|w| arr3(&w)),
+            omega: args.omega.filter(|_| args.mode == ModeArg::Fused),
             omega_std: e
                 .omega_covariance
                 .map(|o| arr3(&Vector3::from_fn(|i, _| o[(i, i)].max(0.0).sqrt()))),
@@ -390,40 +397,16 @@ fn placement_error(e: PlacementError, fixed: Option<&Path>) -> CliError {
 }
 
 impl Args {
-    /// The placement's mode.
-    fn placement_mode(&self) -> Result<PlacementMode, CliError> {
-        match self.mode {
-            ModeArg::GyroFree => Ok(PlacementMode::GyroFree),
-            ModeArg::GyroAided => Ok(PlacementMode::GyroAided),
-            ModeArg::Fused => {
-                if self.gyro.without_gyro {
-                    return Err(CliError::option(
-                        "--without-gyro",
-                        "the fused designer needs a gyro triad: give --gyro-noise",
-                    ));
-                }
-                let Some(rate) = self.omega else {
-                    return Err(CliError::option(
-                        "--omega",
-                        "--mode fused designs for a rate: give --omega WX,WY,WZ (rad/s)",
-                    ));
-                };
-                if self.gyro.gyro_noise.is_none() {
-                    return Err(CliError::option(
-                        "--gyro-noise",
-                        "--mode fused designs for a gyro: give its white-noise std per sample, \
-                         rad/s",
-                    ));
-                }
-                let gyro = self.gyro.triads()?.remove(0);
-                Ok(PlacementMode::fused(rate, gyro))
-            }
-        }
-    }
-
-    /// Refuse the fused mode's options in the other modes.
+    /// Refuse the fused mode's options in the other modes, and a fused design without a
+    /// gyro.
     fn check_fused_options(&self) -> Result<(), CliError> {
         if self.mode == ModeArg::Fused {
+            if self.gyro.without_gyro {
+                return Err(CliError::option(
+                    "--without-gyro",
+                    "the fused designer needs a gyro triad: give --gyro-noise",
+                ));
+            }
             return Ok(());
         }
         self.gyro.check_unused(self.mode)?;
@@ -438,62 +421,38 @@ impl Args {
         Ok(())
     }
 
-    /// The envelope, loading a candidates file.
-    fn envelope(&self) -> Result<Envelope, CliError> {
-        let e = match &self.envelope {
-            EnvelopeArg::Box(h) => Envelope::cuboid(*h),
-            EnvelopeArg::Ball(r) => Envelope::ball(*r),
-            EnvelopeArg::Board(hx, hy) => Envelope::board(*hx, *hy),
-            EnvelopeArg::TwoBoards(hx, hy, sep) => Envelope::two_boards(*hx, *hy, *sep),
-            EnvelopeArg::Candidates(path) => {
-                let layout = load_layout(&LayoutSource::File(path.clone()))?;
-                return Ok(Envelope::candidates_from(&layout));
-            }
-        };
-        e.map_err(|e| placement_error(e, None))
-    }
-
-    /// The problem the options describe.
-    fn problem(&self) -> Result<(PlacementProblem, usize), CliError> {
+    /// The problem the options describe, the files read.
+    fn spec(&self) -> Result<Spec, CliError> {
         self.check_fused_options()?;
-        let (sensors, fixed) = match &self.fixed {
-            Some(path) => {
-                let layout: Layout = load_layout(&LayoutSource::File(path.clone()))?;
-                let n = layout.len();
-                (
-                    SensorSpec::Add {
-                        fixed: layout.sensors().to_vec(),
-                        count: self.sensors,
-                    },
-                    n,
-                )
+        let fixed = match &self.fixed {
+            Some(path) => Some(load_layout(&LayoutSource::File(path.clone()))?),
+            None => None,
+        };
+        let envelope = match &self.envelope {
+            EnvelopeArg::Box(h) => EnvelopeSpec::Box([h.x, h.y, h.z]),
+            EnvelopeArg::Ball(r) => EnvelopeSpec::Ball(*r),
+            EnvelopeArg::Board(hx, hy) => EnvelopeSpec::Board([*hx, *hy]),
+            EnvelopeArg::TwoBoards(hx, hy, sep) => EnvelopeSpec::Boards([*hx, *hy, *sep]),
+            EnvelopeArg::Candidates(path) => {
+                EnvelopeSpec::Candidates(load_layout(&LayoutSource::File(path.clone()))?)
             }
-            None => (SensorSpec::Count(self.sensors), 0),
         };
-        let axes = match self.axes {
-            AxesArg::Any => Axes::Any,
-            AxesArg::Board => Axes::board(),
-            AxesArg::Triads => Axes::Triads,
-        };
-        let criterion = match self.criterion {
-            CriterionArg::A => Criterion::A,
-            CriterionArg::D => Criterion::D,
-            CriterionArg::E => Criterion::E,
-        };
-        let mut problem = PlacementProblem::new(sensors, self.envelope()?)
-            .with_axes(axes)
-            .with_mode(self.placement_mode()?)
-            .with_criterion(criterion)
-            .with_tolerate_failures(self.tolerate_failures)
-            .with_seed(self.seed)
-            .with_starts(self.starts);
-        if let Some(s) = self.accel_noise {
-            problem = problem.with_noise_std(s);
-        }
-        problem
-            .validate()
-            .map_err(|e| placement_error(e, self.fixed.as_deref()))?;
-        Ok((problem, fixed))
+        Ok(Spec {
+            version: env!("CARGO_PKG_VERSION").to_owned(),
+            sensors: self.sensors,
+            fixed,
+            envelope,
+            axes: self.axes,
+            mode: self.mode,
+            omega: self.omega.map(|w| arr3(&w)),
+            gyro_noise: self.gyro.gyro_noise,
+            gyro_range: self.gyro.gyro_range,
+            criterion: self.criterion,
+            tolerate_failures: self.tolerate_failures,
+            seed: self.seed,
+            starts: self.starts,
+            accel_noise: self.accel_noise,
+        })
     }
 
     /// The input files, for the outputs' same-file check.
@@ -546,15 +505,20 @@ fn progress_bar() -> indicatif::ProgressBar {
     bar
 }
 
-/// Run the design and write its outputs.
+/// Run the design and write its outputs (with `--shard`, its share of the starts and the
+/// partial result).
 ///
 /// # Errors
 /// Option errors naming the option (a problem that cannot have an identifiable layout, N too
 /// small for the mode), layout-file errors, an output that is an input or the other output,
 /// [`PlacementError::NoFeasibleLayout`] as [`CliError::compute`] (exit 1), write errors.
 pub fn run(args: &Args) -> Result<(), CliError> {
-    let (problem, fixed) = args.problem()?;
+    let spec = args.spec()?;
+    let (problem, fixed) = spec.problem(args.fixed.as_deref())?;
     let inputs = args.inputs();
+    if let Some(shard) = args.shard {
+        return run_shard(args, &spec, &problem, shard, &inputs);
+    }
     if let Some(svg) = &args.svg
         && same_target(svg, &args.output)
     {
@@ -568,20 +532,14 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         ));
     }
     // the outputs are checked, and their temporary files made, before the search
-    let mut layout_out = Output::create("--output", &args.output, &inputs)?;
-    let mut svg_out = match &args.svg {
+    let layout_out = Output::create("--output", &args.output, &inputs)?;
+    let svg_out = match &args.svg {
         Some(p) => Some(Output::create("--svg", p, &inputs)?),
         None => None,
     };
 
     let bar = progress_bar();
-    let mut on_progress = |p: &Progress| {
-        bar.set_length(p.starts_total as u64);
-        bar.set_position(p.starts_done as u64);
-        if let Some(r) = p.best_ratio {
-            bar.set_message(format!("best ratio to the bound {r:.4}"));
-        }
-    };
+    let mut on_progress = |p: &Progress| show_progress(&bar, p);
     let cancel = Interrupts::soft();
     let mut options = RunOptions::default()
         .with_cancel(cancel)
@@ -592,15 +550,44 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let result = problem.run_with(options);
     Interrupts::hard();
     bar.finish_and_clear();
-    let result = result.map_err(|e| match e {
+    let result = result.map_err(|e| search_error(e, args.fixed.as_deref()))?;
+    write_outputs(&spec, fixed, &problem, &result, layout_out, svg_out)
+}
+
+/// The progress of a search on the bar.
+fn show_progress(bar: &indicatif::ProgressBar, p: &Progress) {
+    bar.set_length(p.starts_total as u64);
+    bar.set_position(p.starts_done as u64);
+    if let Some(r) = p.best_ratio {
+        bar.set_message(format!("best ratio to the bound {r:.4}"));
+    }
+}
+
+/// The [`CliError`] of a failed search.
+fn search_error(e: PlacementError, fixed: Option<&Path>) -> CliError {
+    match e {
         PlacementError::NoFeasibleLayout { .. } => CliError::compute(format!(
             "design: {e}; nothing was written (try more --starts, a larger --envelope, or \
              another --mode)"
         )),
-        e => placement_error(e, args.fixed.as_deref()),
-    })?;
+        e => placement_error(e, fixed),
+    }
+}
 
-    let summary = Summary::of(args, fixed, &result);
+/// Write the layout found, its picture and the summary (on stdout): what `leverarm place`
+/// writes, and `leverarm merge` of its shards.
+///
+/// # Errors
+/// A criterion that is not finite; write errors.
+pub fn write_outputs(
+    spec: &Spec,
+    fixed: usize,
+    problem: &PlacementProblem,
+    result: &PlacementResult,
+    mut layout_out: Output,
+    mut svg_out: Option<Output>,
+) -> Result<(), CliError> {
+    let summary = Summary::of(spec, fixed, result);
     let json = pretty(&summary)?;
     if !summary.ratio.is_finite() || !summary.criterion_value.is_finite() {
         return Err(CliError::compute(
@@ -634,4 +621,96 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let mut stdout = Output::stdout();
     stdout.emit(format_args!("{json}\n"))?;
     stdout.finish()
+}
+
+/// The command name in partial results.
+pub const COMMAND: &str = "place";
+
+/// Run shard `shard` of the starts and write the partial result.
+fn run_shard(
+    args: &Args,
+    spec: &Spec,
+    problem: &PlacementProblem,
+    shard: Shard,
+    inputs: &[Input<'_>],
+) -> Result<(), CliError> {
+    for (option, given) in [
+        ("--svg", args.svg.is_some()),
+        ("--max-time", args.max_time.is_some()),
+    ] {
+        if given {
+            return Err(CliError::option(
+                option,
+                "does not apply to a shard (--shard): a shard runs its starts to the end, \
+                 and `leverarm merge --svg` draws the merged layout",
+            ));
+        }
+    }
+    let mut out = Output::create("--output", &args.output, inputs)?;
+    let total = problem
+        .start_count()
+        .map_err(|e| placement_error(e, args.fixed.as_deref()))?;
+    let bar = progress_bar();
+    let mut on_progress = |p: &Progress| show_progress(&bar, p);
+    let cancel = Interrupts::soft();
+    let options = RunOptions::default()
+        .with_cancel(cancel)
+        .with_progress(&mut on_progress);
+    let result = problem.run_starts(shard.range(total), options);
+    Interrupts::hard();
+    bar.finish_and_clear();
+    let result = result.map_err(|e| placement_error(e, args.fixed.as_deref()))?;
+    if !result.complete {
+        return Err(CliError::compute(format!(
+            "design: shard {shard} stopped by Ctrl-C after {} starts; a shard writes nothing \
+             unless every start of its share ran",
+            result.starts_run
+        )));
+    }
+    let options = serde_json::to_value(spec)
+        .map_err(|e| CliError::compute(format!("cannot serialise the options: {e}")))?;
+    let part = Partial {
+        format: FORMAT.to_owned(),
+        command: COMMAND.to_owned(),
+        options,
+        shard,
+        result,
+    };
+    out.emit(format_args!("{}\n", pretty(&part)?))?;
+    out.finish()
+}
+
+/// Merge the shards of one search (checked to belong together, in shard order): the
+/// refinement and the final check, then what the search in one piece writes.
+///
+/// # Errors
+/// Options or parts that are not a place run's (naming the file), results that do not fit
+/// the problem, the errors of [`write_outputs`].
+pub fn merge(
+    options: serde_json::Value,
+    parts: Vec<(PathBuf, serde_json::Value)>,
+    layout_out: Output,
+    svg_out: Option<Output>,
+) -> Result<(), CliError> {
+    let spec: Spec = serde_json::from_value(options)
+        .map_err(|e| CliError::compute(format!("merge: not the options of a place run: {e}")))?;
+    let (problem, fixed) = spec.problem(None)?;
+    let results = parts
+        .into_iter()
+        .map(|(path, v)| {
+            serde_json::from_value(v).map_err(|e| {
+                CliError::compute(format!(
+                    "merge: `{}`: not the result of place starts: {e}",
+                    path.display()
+                ))
+            })
+        })
+        .collect::<Result<Vec<StartsResult>, CliError>>()?;
+    let bar = progress_bar();
+    let mut on_progress = |p: &Progress| show_progress(&bar, p);
+    let options = RunOptions::default().with_progress(&mut on_progress);
+    let result = problem.finish(&results, options);
+    bar.finish_and_clear();
+    let result = result.map_err(|e| search_error(e, None))?;
+    write_outputs(&spec, fixed, &problem, &result, layout_out, svg_out)
 }
