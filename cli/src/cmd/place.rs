@@ -23,6 +23,7 @@ use crate::design::{GyroArgs, ModeArg};
 use crate::json::{arr3, rows};
 use crate::layouts::{LayoutSource, load_layout};
 use crate::options::{ACCEL_STD, ARM, RATE, parse_finite};
+use crate::output::same_target;
 use crate::output::{Input, Output};
 use crate::picture::layout_svg;
 use crate::text::quote;
@@ -474,24 +475,6 @@ impl Args {
     }
 }
 
-/// Whether two output paths name the same file (existing or not): same directory, same name.
-fn same_target(a: &Path, b: &Path) -> bool {
-    let resolve = |p: &Path| {
-        let dir = match p.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        std::fs::canonicalize(dir)
-            .ok()
-            .zip(p.file_name())
-            .map(|(d, n)| d.join(n))
-    };
-    match (resolve(a), resolve(b)) {
-        (Some(x), Some(y)) => x == y,
-        _ => a == b,
-    }
-}
-
 /// The progress bar on stderr (hidden when stderr is not a terminal).
 fn progress_bar() -> indicatif::ProgressBar {
     let bar =
@@ -594,7 +577,9 @@ pub fn write_outputs(
             "design: the criterion of the result is not finite; nothing was written".to_owned(),
         ));
     }
-    let layout_json = pretty(&result.layout)?;
+    // the fixed board's gyro triads stay with it
+    let gyros = fixed.map(|f| f.gyros().to_vec()).unwrap_or_default();
+    let layout_json = pretty(&result.layout.clone().with_gyros(gyros))?;
     layout_out.emit(format_args!("{layout_json}\n"))?;
     if let Some(out) = &mut svg_out {
         let picture = layout_svg(&result.layout, &problem.envelope);
