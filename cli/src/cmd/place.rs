@@ -578,7 +578,11 @@ pub fn write_outputs(
         ));
     }
     // the fixed board's gyro triads stay with it
-    let gyros = fixed.map(|f| f.gyros().to_vec()).unwrap_or_default();
+    let gyros = spec
+        .fixed
+        .as_ref()
+        .map(|f| f.gyros().to_vec())
+        .unwrap_or_default();
     let layout_json = pretty(&result.layout.clone().with_gyros(gyros))?;
     layout_out.emit(format_args!("{layout_json}\n"))?;
     if let Some(out) = &mut svg_out {
