@@ -1,9 +1,9 @@
 //! The one error every fallible public function's error converts into, [`Error`].
 
 #[cfg(feature = "design")]
-use crate::error::SolveError;
-#[cfg(feature = "design")]
 use crate::calibration::CalibrationError;
+#[cfg(feature = "design")]
+use crate::error::SolveError;
 use crate::error::{CorrectionError, LayoutError, ParameterError, ShapeError};
 #[cfg(feature = "design")]
 use crate::placement::PlacementError;

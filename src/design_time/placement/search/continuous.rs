@@ -502,6 +502,8 @@ pub(super) fn continuous(
             let mut rng = SplitMix64::for_start(base_seed, u64::MAX - p as u64);
             (preset_point(space, p, &mut rng)?, &TAUS[TAUS.len() - 1..])
         }
+        // only a candidate list is searched exhaustively
+        Seed::Exhaustive => return None,
     };
     let ramp = ramp(spec);
     let early = Lbfgs {
