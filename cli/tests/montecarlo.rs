@@ -298,7 +298,7 @@ fn a_killed_shard_leaves_nothing_merge_accepts() {
         }
         // whatever SIGKILL left is refused
         for f in left {
-            let o = merge(d, &[f.clone()], "out.json");
+            let o = merge(d, std::slice::from_ref(&f), "out.json");
             assert_eq!(o.status.code(), Some(1), "{f}: {}", stderr(&o));
             assert!(!d.join("out.json").exists());
         }

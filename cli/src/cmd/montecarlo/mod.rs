@@ -150,7 +150,9 @@ fn prepare(args: &Args) -> Result<(TrialModel, Reference, leverarm::array::Layou
     let noise_std = linear.noise_std().to_vec();
     let estimator = match args.design.mode {
         ModeArg::Fused => Estimator::Fused {
-            estimator: fused_design(&args.design, &args.gyro, &layout, &source)?.into_estimator(),
+            estimator: Box::new(
+                fused_design(&args.design, &args.gyro, &layout, &source)?.into_estimator(),
+            ),
             gyro_noise: args
                 .gyro
                 .gyro_noise
@@ -158,7 +160,7 @@ fn prepare(args: &Args) -> Result<(TrialModel, Reference, leverarm::array::Layou
                 .unwrap_or(0.0),
             gyro_range: args.gyro.gyro_range,
         },
-        _ => Estimator::Linear(linear.into_estimator()),
+        _ => Estimator::Linear(Box::new(linear.into_estimator())),
     };
     let model = TrialModel::new(
         &layout,

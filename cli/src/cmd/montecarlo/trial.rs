@@ -20,15 +20,15 @@ use nalgebra::Vector3;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-/// The estimator under test.
+/// The estimator under test (each on the heap: they differ in size by hundreds of bytes).
 #[derive(Debug)]
 pub enum Estimator {
     /// The linear estimator of `--mode gyro-free` or `gyro-aided`.
-    Linear(DynEstimator<f64>),
-    /// The fused estimator; `gyros` is 1, or 0 with `--without-gyro`.
+    Linear(Box<DynEstimator<f64>>),
+    /// The fused estimator, with one gyro triad or none (`--without-gyro`).
     Fused {
         /// The estimator.
-        estimator: DynFusedEstimator<f64>,
+        estimator: Box<DynFusedEstimator<f64>>,
         /// The gyro's white-noise std per axis, rad/s (0 without a gyro).
         gyro_noise: f64,
         /// The gyro's range per channel, rad/s (`None`: never saturates).
