@@ -1,8 +1,9 @@
 //! The array's columns of an input CSV, with the layout's calibration applied: the readings
-//! `a1..aN` corrected for each sensor's scale and bias ([`AccelCorrection`]), and the body
-//! rate either from `wx,wy,wz` or, for a layout with gyro triads and an input that has their
-//! columns `g1x,g1y,g1z, …`, from the calibrated triads combined ([`GyroCombination`],
-//! clipped channels left out).
+//! `a1..aN` corrected for each sensor's scale and bias
+//! ([`AccelCorrection`](leverarm::correction::AccelCorrection)), and the body rate either
+//! from `wx,wy,wz` or, for a layout with gyro triads and an input that has their columns
+//! `g1x,g1y,g1z, …`, from the calibrated triads combined
+//! ([`GyroCombination`](leverarm::correction::GyroCombination), clipped channels left out).
 //!
 //! A nominal layout's correction is the identity, bit for bit: its outputs are those of the
 //! uncorrected readings.

@@ -1,4 +1,4 @@
-//! The statistics JSON of `leverarm montecarlo` ([`write`]) from the run's [`Reference`]
+//! The statistics JSON of `leverarm montecarlo` ([`write()`]) from the run's [`Reference`]
 //! and its [`Moments`].
 //!
 //! Keys, in this order: `mode`, `sensors`, `trials`, `seed`, `unconverged` (fused trials
