@@ -20,7 +20,7 @@ mod presets;
 #[cfg(all(feature = "serde", feature = "std"))]
 mod serde_impl;
 
-pub use gyro::{GyroTriad, GyroUncertainty};
+pub use gyro::{GyroTriad, GyroUncertainty, MAX_GAIN_CONDITION, ROTATION_TOL};
 #[cfg(feature = "std")]
 pub use presets::{Preset, UnknownPreset, config1, config2, tetrahedron, triad};
 
