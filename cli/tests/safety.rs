@@ -412,6 +412,21 @@ const LONG_SIMULATION: [&str; 15] = [
     "out.csv",
 ];
 
+/// Whether `child`, which should still be running, ended because its output would not fit
+/// on the file system (the machine's disk is nearly full): the test then says it skips.
+fn ended_for_lack_of_space(child: &mut std::process::Child) -> bool {
+    if child.try_wait().unwrap().is_none() {
+        return false;
+    }
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut err);
+    }
+    assert!(err.contains("free"), "the run ended early: {err}");
+    eprintln!("skipped: the long simulation needs about 2 GB free: {err}");
+    true
+}
+
 /// Start a long simulation into `dir/out.csv` (5 million rows, about 2 GB if it ran to the
 /// end: small enough to pass the free-space check), wait for its temporary file, send
 /// `signal` and check that nothing is left behind.
@@ -428,7 +443,9 @@ fn interrupt(signal: &str) {
     // the output is staged in an unnamed file where the file system allows, so there is
     // nothing to wait for in the directory: give the run time to start writing
     std::thread::sleep(Duration::from_millis(1000));
-    assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+    if ended_for_lack_of_space(&mut child) {
+        return;
+    }
     let pid = child.id().to_string();
     let status = Command::new("kill").args([signal, &pid]).status().unwrap();
     assert!(status.success());
@@ -529,7 +546,7 @@ fn spawn(dir: &Path, args: &[&str]) -> std::process::Child {
         .args(args)
         .current_dir(dir)
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap()
 }
@@ -552,7 +569,9 @@ fn names_seen_until_killed(
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+    if ended_for_lack_of_space(&mut child) {
+        return Vec::new();
+    }
     child.kill().unwrap();
     let _ = child.wait();
     for f in files(dir) {
