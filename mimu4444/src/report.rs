@@ -353,6 +353,7 @@ pub fn markdown(s: &Summary) -> String {
         );
     }
     m.push_str(&diagnosis_markdown(&s.diagnosis));
+    m.push_str(&bounds_markdown(s));
     m
 }
 
@@ -705,4 +706,119 @@ fn delay_figure(s: &Summary) -> Result<String, MimuError> {
         (1, 1),
         &[panel],
     )?)
+}
+
+/// What bounds each figure, in words, from the run's own numbers.
+fn bounds_markdown(s: &Summary) -> String {
+    let span = |v: Vec<f64>, scale: f64, digits: usize| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min) * scale;
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max) * scale;
+        format!("{}–{}", f(lo, digits), f(hi, digits))
+    };
+    let d = &s.diagnosis;
+    let mut m = String::new();
+    let _ = writeln!(m, "\n## What bounds what\n");
+    let _ = writeln!(
+        m,
+        "- **At rest** the calibrated residual is {}x the white noise at rest (median over the \
+         calibrations, each judged on the other logs), and ω̇ at rest is {} of its budget σ: \
+         the noise bounds both.",
+        f(s.overall(|t| t.static_ratio), 3),
+        f(
+            median(
+                &s.targets
+                    .iter()
+                    .flat_map(|t| t.wdot_ratio)
+                    .collect::<Vec<_>>()
+            ),
+            2
+        )
+    );
+    let _ =
+        writeln!(
+            m,
+            "- **In motion** the calibrated residual is {}x the nominal model's. The chips do not \
+         sample together: their gyros disagree {} times their noise, {} of it along ω̇ (a \
+         third by chance), and a per-sample jerk entering each chip by its gyro-derived delay \
+         removes {} % of the residual's energy where |ω̇| is large (the same nuisance with \
+         shuffled delays or random weights: {} % and {} %). None of the other effects \
+         removes more than {} %. The asynchrony bounds the residual in motion.",
+            f(s.overall(|t| t.motion_ratio), 3),
+            span(
+                d.iter()
+                    .map(|x| x.asynchrony.disagreement / x.asynchrony.noise)
+                    .collect(),
+                1.0,
+                0
+            ),
+            span(d.iter().map(|x| x.asynchrony.along_wdot).collect(), 1.0, 2),
+            span(
+                d.iter().map(|x| x.asynchrony.jerk_explained).collect(),
+                100.0,
+                0
+            ),
+            span(
+                d.iter()
+                    .map(|x| 1.0
+                        - (x.asynchrony.jerk_shuffled_rms / x.asynchrony.jerk_base_rms).powi(2))
+                    .collect(),
+                100.0,
+                0
+            ),
+            span(
+                d.iter()
+                    .map(|x| 1.0
+                        - (x.asynchrony.jerk_random_rms / x.asynchrony.jerk_base_rms).powi(2))
+                    .collect(),
+                100.0,
+                0
+            ),
+            f(
+                d.iter()
+                    .flat_map(|x| x.effects.iter().map(|e| e.explained))
+                    .fold(f64::NEG_INFINITY, f64::max)
+                    * 100.0,
+                0
+            ),
+        );
+    let _ = writeln!(
+        m,
+        "- **The tilt closure** ({}° median over the calibrations) is common to all chips: their \
+         own closures spread {}° about their mean (median per log). The rate jumps by up to {} \
+         °/s between two reads, and such steps at unknown times within a read predict a \
+         closure RMS of {}° against {}° observed (correlation {} over the transitions): the \
+         sampling of the rate bounds the closure, not the calibration.",
+        f(s.overall(|t| t.closure_median_deg), 3),
+        span(
+            d.iter()
+                .map(|x| median(&x.closure.chip_spread_deg))
+                .collect(),
+            1.0,
+            2
+        ),
+        span(
+            d.iter()
+                .map(|x| x
+                    .closure
+                    .largest_step_deg_s
+                    .iter()
+                    .copied()
+                    .fold(0.0, f64::max))
+                .collect(),
+            1.0,
+            0
+        ),
+        span(
+            d.iter().map(|x| x.closure.predicted_rms_deg).collect(),
+            1.0,
+            2
+        ),
+        span(
+            d.iter().map(|x| x.closure.observed_rms_deg).collect(),
+            1.0,
+            2
+        ),
+        span(d.iter().map(|x| x.closure.correlation).collect(), 1.0, 2),
+    );
+    m
 }
