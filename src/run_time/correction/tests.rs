@@ -106,6 +106,25 @@ fn stacked(
     Vector3::new(x[0], x[1], x[2])
 }
 
+/// `Σ w (g − G ω − c)²` over the channels `keep` keeps.
+fn weighted_cost(
+    triads: &[TriadModel<f64>],
+    g: &[[f64; 3]],
+    keep: impl Fn(usize, usize) -> bool,
+    w: &Vector3<f64>,
+) -> f64 {
+    let mut cost = 0.0;
+    for (j, t) in triads.iter().enumerate() {
+        for (k, row) in t.gain.iter().enumerate() {
+            if keep(j, k) {
+                let e = g[j][k] - t.bias[k] - Vector3::from(*row).dot(w);
+                cost += t.weight * e * e;
+            }
+        }
+    }
+    cost
+}
+
 fn triad(gain: Matrix3<f64>, bias: [f64; 3], sigma: f64, range: Option<f64>) -> TriadModel<f64> {
     TriadModel {
         gain: core::array::from_fn(|r| core::array::from_fn(|c| gain[(r, c)])),
@@ -161,8 +180,16 @@ proptest! {
             && DMatrix::from_fn(kept.len(), 3, |r, c| kept[r][c]).rank(1e-6) == 3;
         match got {
             Some(got) => {
+                // as good a least-squares fit as the SVD's: its weighted cost no higher, to
+                // rounding of the data's energy (the two can differ along a direction the
+                // kept channels barely see)
                 let want = stacked(&triads, &readings, range);
-                prop_assert!((got - want).norm() <= 1e-9 * (1.0 + want.norm()), "{got} vs {want}");
+                let cost = |w: &Vector3<f64>| weighted_cost(&triads, &readings, range, w);
+                let energy = weighted_cost(&triads, &readings, range, &Vector3::zeros());
+                prop_assert!(
+                    cost(&got) <= cost(&want) + 1e-12 * (1.0 + energy),
+                    "{got} ({}) vs {want} ({})", cost(&got), cost(&want)
+                );
             }
             None => prop_assert!(!spans, "no rate although the channels in range span"),
         }
