@@ -734,8 +734,7 @@ fn bounds_markdown(s: &Summary) -> String {
             2
         )
     );
-    let _ =
-        writeln!(
+    let _ = writeln!(
             m,
             "- **In motion** the calibrated residual is {}x the nominal model's. The chips do not \
          sample together: their gyros disagree {} times their noise, {} of it along ω̇ (a \
