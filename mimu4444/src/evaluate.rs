@@ -66,7 +66,7 @@ pub fn wdot_at_rest(
     log: &CalibrationLog,
     rest: &RestSummary,
 ) -> Result<WdotAtRest, MimuError> {
-    let design = Design::gyro_aided(layout, &AccelNoise::default())?;
+    let design = Design::gyro_aided(layout, &AccelNoise::FromLayout)?;
     let cov = wdot_covariance(&design);
     let correction = DynAccelCorrection::from_layout(layout);
     let gyros = DynGyroCombination::from_layout(layout)?;
