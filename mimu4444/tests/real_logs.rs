@@ -1,5 +1,5 @@
-//! The whole run on the real MIMU4444 logs, where `../shared/datasets/mimu4444` exists beside
-//! the repository (CI has it; a user's clone does not, and the test says so and passes): every
+//! The whole run on the real MIMU4444 logs, where the data set is found ([`data`]: CI has
+//! it; a user's clone does not, and the test says so and passes): every
 //! file is written, and the targets the calibration meets are checked (static residual at most
 //! 1.1x the noise floor, ω̇ at rest within 0.7–1.5 of its budget, positions agreeing over the
 //! four logs to 0.2 mm with a reported σ within 2x of that spread). The rest is printed.
@@ -9,12 +9,17 @@ use leverarm_mimu4444::run::FILES;
 use leverarm_mimu4444::{RunOptions, run};
 use std::path::PathBuf;
 
-/// `../shared/datasets/mimu4444` beside the repository, or the directory `MIMU4444_DATA`
-/// names (for a work tree that is not beside it).
+/// Where CI keeps the data set, relative to the repository's parent directory.
+const CI_DATA: &str = "shared/datasets/mimu4444";
+
+/// The directory of the four logs: the environment variable `MIMU4444_DATA`, else the data
+/// set where CI keeps it beside the repository ([`CI_DATA`]).
 fn data() -> Option<PathBuf> {
-    let beside = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/datasets/mimu4444");
+    let beside = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(CI_DATA);
     let named = std::env::var_os("MIMU4444_DATA").map(PathBuf::from);
-    [Some(beside), named]
+    [named, Some(beside)]
         .into_iter()
         .flatten()
         .find(|d| d.join("exp_1.bin").is_file())
@@ -24,8 +29,8 @@ fn data() -> Option<PathBuf> {
 fn the_four_logs_calibrate_and_cross_validate() {
     let Some(dir) = data() else {
         eprintln!(
-            "skipped: no ../shared/datasets/mimu4444 beside the repository and no \
-             MIMU4444_DATA (CI has the data set; the test passes without it)"
+            "skipped: no MIMU4444 logs (set MIMU4444_DATA to their directory; CI has \
+             the data set beside the repository; the test passes without it)"
         );
         return;
     };
