@@ -170,38 +170,7 @@ fn tolerating_a_failure_reports_its_price() {
 fn candidates_and_fixed_sensors() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // twelve footprints: the corners of a 10 cm cube and four edge midpoints, mixed axes
-    let mut text = String::from("{\"accelerometers\": [");
-    for (k, (x, y, z)) in [
-        (1, 1, 1),
-        (1, 1, -1),
-        (1, -1, 1),
-        (1, -1, -1),
-        (-1, 1, 1),
-        (-1, 1, -1),
-        (-1, -1, 1),
-        (-1, -1, -1),
-        (0, 1, 1),
-        (0, -1, -1),
-        (1, 0, -1),
-        (-1, 0, 1),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        let axis = ["[1, 0, 0]", "[0, 1, 0]", "[0, 0, 1]"][k % 3];
-        if k > 0 {
-            text += ",";
-        }
-        text += &format!(
-            "{{\"position\": [{}, {}, {}], \"axis\": {axis}}}",
-            0.05 * f64::from(x),
-            0.05 * f64::from(y),
-            0.05 * f64::from(z)
-        );
-    }
-    text += "]}";
-    write(d, "cand.json", &text);
+    write(d, "cand.json", &common::data::cube_candidates_json());
     let candidates = layout_file(&d.join("cand.json"));
     ok(&leverarm(
         d,

@@ -61,35 +61,7 @@ const BOX: &[&str] = &[
 
 /// Twelve footprints on a 10 cm cube with mixed axes.
 fn candidates(d: &Path) {
-    let mut text = String::from("{\"accelerometers\": [");
-    let corners = [
-        (1, 1, 1),
-        (1, 1, -1),
-        (1, -1, 1),
-        (1, -1, -1),
-        (-1, 1, 1),
-        (-1, 1, -1),
-        (-1, -1, 1),
-        (-1, -1, -1),
-        (0, 1, 1),
-        (0, -1, -1),
-        (1, 0, -1),
-        (-1, 0, 1),
-    ];
-    for (k, (x, y, z)) in corners.into_iter().enumerate() {
-        let axis = ["[1, 0, 0]", "[0, 1, 0]", "[0, 0, 1]"][k % 3];
-        if k > 0 {
-            text += ",";
-        }
-        text += &format!(
-            "{{\"position\": [{}, {}, {}], \"axis\": {axis}}}",
-            0.05 * f64::from(x),
-            0.05 * f64::from(y),
-            0.05 * f64::from(z)
-        );
-    }
-    text += "]}";
-    write(d, "cand.json", &text);
+    write(d, "cand.json", &common::data::cube_candidates_json());
 }
 
 const CANDIDATES: &[&str] = &[

@@ -94,3 +94,36 @@ pub fn mat3(v: &serde_json::Value) -> [[f64; 3]; 3] {
 pub fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(a.abs())
 }
+
+/// A candidates layout file's text: twelve footprints, the corners of a 10 cm cube and four
+/// edge midpoints, with mixed axes.
+pub fn cube_candidates_json() -> String {
+    let corners = [
+        (1, 1, 1),
+        (1, 1, -1),
+        (1, -1, 1),
+        (1, -1, -1),
+        (-1, 1, 1),
+        (-1, 1, -1),
+        (-1, -1, 1),
+        (-1, -1, -1),
+        (0, 1, 1),
+        (0, -1, -1),
+        (1, 0, -1),
+        (-1, 0, 1),
+    ];
+    let mut text = String::from("{\"accelerometers\": [");
+    for (k, (x, y, z)) in corners.into_iter().enumerate() {
+        let axis = ["[1, 0, 0]", "[0, 1, 0]", "[0, 0, 1]"][k % 3];
+        if k > 0 {
+            text += ",";
+        }
+        text += &format!(
+            "{{\"position\": [{}, {}, {}], \"axis\": {axis}}}",
+            0.05 * f64::from(x),
+            0.05 * f64::from(y),
+            0.05 * f64::from(z)
+        );
+    }
+    text + "]}"
+}
