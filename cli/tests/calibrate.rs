@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::data::layout_file;
 use common::{files, leverarm, ok, stderr};
 use leverarm::array::{Accelerometer, GyroTriad, Layout};
 use leverarm::calibration::CalibrationLog;
@@ -112,9 +113,7 @@ fn calibrates_and_every_command_reads_the_result() {
         "report.json",
     ];
     ok(&leverarm(dir.path(), &args));
-    let cal: Layout =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("cal.json")).unwrap())
-            .unwrap();
+    let cal = layout_file(&dir.path().join("cal.json"));
     assert_eq!(cal.sensors().len(), nominal.sensors().len());
     assert_eq!(cal.gyros().len(), 2);
     // the biases are found (truth up to 0.1 g): within 5 sigma of the truth
@@ -167,9 +166,7 @@ fn calibrates_and_every_command_reads_the_result() {
         "placed.json",
     ];
     ok(&leverarm(dir.path(), &args));
-    let placed: Layout =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("placed.json")).unwrap())
-            .unwrap();
+    let placed = layout_file(&dir.path().join("placed.json"));
     assert_eq!(placed.gyros(), cal.gyros());
     assert_eq!(&placed.sensors()[..cal.sensors().len()], cal.sensors());
 

@@ -2,19 +2,15 @@
 //! the other commands, the picture, determinism, failures, candidates, fixed sensors, the
 //! time limit and Ctrl-C, and the one-line errors of bad options.
 
-use leverarm::array::{AccelArray, Layout, config1};
-use std::path::Path;
+use leverarm::array::{AccelArray, config1};
 use std::process::{Command, Stdio};
 
 mod common;
+use common::data::layout_file;
 use common::{files, input_error, leverarm, ok, stderr, write};
 
 fn json(text: &str) -> serde_json::Value {
     serde_json::from_str(text).unwrap()
-}
-
-fn layout_file(path: &Path) -> Layout {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]

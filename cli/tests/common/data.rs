@@ -127,3 +127,8 @@ pub fn cube_candidates_json() -> String {
     }
     text + "]}"
 }
+
+/// The layout a command wrote to `path` (JSON).
+pub fn layout_file(path: &std::path::Path) -> Layout {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
