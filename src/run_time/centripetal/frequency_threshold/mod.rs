@@ -422,24 +422,38 @@ fn prefer_mechanical<T: RealField + Copy>(
     let r = &p.lever_arm;
     let noise = noise_residual(e.noise_variance, r);
     let covariance = covariance_terms(&e.rate_covariance, r);
-    // squared norms (|e_L|², |e_M|²) of hypothesis v
-    let norms = |v: usize| {
-        let dw = &p.hypotheses[v];
-        let m = e.mean_rate - dw;
-        let low_pass = low_pass_residual_with(&covariance, &m, r);
-        let mechanical = mechanical_residual_with(&m, dw, r, &p.own_terms[v]) + noise;
-        (low_pass.norm_squared(), mechanical.norm_squared())
-    };
-    match mode {
-        CentripetalMode::LowPass => (0..8).all(|v| {
-            let (l, m) = norms(v);
-            l > p.up * m
-        }),
-        _ => !(0..8).any(|v| {
-            let (l, m) = norms(v);
-            l < p.down * m
-        }),
+    for v in 0..8 {
+        let (l, m) = hypothesis_norms(p, e, &covariance, &noise, v);
+        match mode {
+            // low-pass stays unless every hypothesis prefers mechanical by the margin
+            CentripetalMode::LowPass if !(l > p.up * m) => return false,
+            // mechanical stays unless some hypothesis prefers low-pass by the margin
+            CentripetalMode::LowPass => {}
+            _ if l < p.down * m => return false,
+            _ => {}
+        }
     }
+    true
+}
+
+/// The squared norms `(|e_L|², |e_M|²)` of the residuals under hypothesis `v`, with the
+/// decision's hypothesis-free terms `covariance` ([`covariance_terms`]) and `noise`
+/// ([`noise_residual`]) given. Inlined into the decision, so that the estimate and the
+/// terms stay in registers across the hypotheses.
+#[inline(always)]
+fn hypothesis_norms<T: RealField + Copy>(
+    p: &Params<T>,
+    e: &VibrationEstimate<T>,
+    covariance: &Vector3<T>,
+    noise: &Vector3<T>,
+    v: usize,
+) -> (T, T) {
+    let r = &p.lever_arm;
+    let dw = &p.hypotheses[v];
+    let m = e.mean_rate - dw;
+    let low_pass = low_pass_residual_with(covariance, &m, r);
+    let mechanical = mechanical_residual_with(&m, dw, r, &p.own_terms[v]) + noise;
+    (low_pass.norm_squared(), mechanical.norm_squared())
 }
 
 impl<T: RealField + Copy> FrequencyThreshold<T> {

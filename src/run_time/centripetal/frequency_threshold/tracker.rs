@@ -165,6 +165,14 @@ pub(super) struct Tracker<T: RealField + Copy> {
     pub(super) estimate: Option<VibrationEstimate<T>>,
 }
 
+/// The third difference `x_k − 3x_{k−1} + 3x_{k−2} − x_{k−3}` of the tracked component from
+/// `x_k` and the history `[x_{k−1}, x_{k−2}, x_{k−3}]`.
+#[inline(always)]
+fn third_difference<T: RealField + Copy>(x: T, h1: T, h2: T, h3: T) -> T {
+    let three: T = nalgebra::convert(3.0);
+    (x - h3) - three * (h1 - h2)
+}
+
 /// `n` as `T`.
 fn count<T: RealField + Copy>(n: u64) -> T {
     nalgebra::convert(n as f64)
@@ -201,7 +209,8 @@ impl<T: RealField + Copy> Tracker<T> {
             prev: z,
             since: Sums::zero(),
             samples: 0,
-            next_event: FIRST_REFRESH,
+            // the first sample takes the full step, which initialises the history
+            next_event: 0,
             period: Sums::zero(),
             boot: Sums::zero(),
             pending: None,
@@ -227,23 +236,67 @@ impl<T: RealField + Copy> Tracker<T> {
 
     /// One finite gyro sample (rad/s): the per-sample work of the module docs, and the
     /// boundary and timer work when due.
+    ///
+    /// Most samples are quiet: no crossing, no boundary, no arming, no timer. Those take a
+    /// path with no call and no decision in it; any sample that might be another kind (the
+    /// test is conservative: it may send a quiet sample too) is stepped by
+    /// [`Self::step_any`], which does the same arithmetic in the same order, so which path a
+    /// sample takes changes no bit of the state.
     #[inline(always)]
     pub(super) fn step(&mut self, p: &Params<T>, w: &Vector3<T>) -> Event {
         let k = self.samples;
-        self.samples = k + 1;
         let d = w - self.reference;
-        // a select rather than an index, so that `d` stays in registers
-        let xa = match self.axis {
+        let xa = self.tracked(&d);
+        let py = self.y;
+        let y = py + self.alpha * (xa - self.level - py);
+        // armed: a crossing needs py ≤ 0 < y and a boundary y > band ≥ 0, so any y above
+        // this limit may be either; disarmed: y below −band may arm the trigger. The first
+        // sample is due at once (`next_event` starts at 0).
+        let zero = T::zero();
+        let limit = if py <= zero { zero } else { self.band };
+        let eventful = if self.armed {
+            y > limit
+        } else {
+            y < -self.band
+        };
+        if eventful | (k + 1 >= self.next_event) {
+            return self.step_any(p, w.x, w.y, w.z);
+        }
+        self.samples = k + 1;
+        let [h1, h2, h3] = self.hist;
+        let dd = third_difference(xa, h1, h2, h3);
+        self.hist = [xa, h1, h2];
+        self.y = y;
+        self.since.add(&d, dd);
+        self.prev = d;
+        Event::Quiet
+    }
+
+    /// The tracked component of `d`, a select rather than an index so that `d` stays in
+    /// registers.
+    #[inline(always)]
+    fn tracked(&self, d: &Vector3<T>) -> T {
+        match self.axis {
             0 => d.x,
             1 => d.y,
             _ => d.z,
-        };
+        }
+    }
+
+    /// [`Self::step`] for any sample: the first, a crossing, a boundary or a timer event.
+    #[cold]
+    #[inline(never)]
+    fn step_any(&mut self, p: &Params<T>, wx: T, wy: T, wz: T) -> Event {
+        // the rate by components: passed in registers, so the quiet path never stores it
+        let k = self.samples;
+        self.samples = k + 1;
+        let d = Vector3::new(wx, wy, wz) - self.reference;
+        let xa = self.tracked(&d);
         if k == 0 {
             self.hist = [xa; 3];
         }
         let [h1, h2, h3] = self.hist;
-        let three: T = nalgebra::convert(3.0);
-        let dd = (xa - h3) - three * (h1 - h2);
+        let dd = third_difference(xa, h1, h2, h3);
         self.hist = [xa, h1, h2];
         let py = self.y;
         let y = py + self.alpha * (xa - self.level - py);
