@@ -14,7 +14,8 @@
 //! buffer and sums it (the floor any per-sample function pays), `baseline/level` levels every
 //! triad reading (eq. 3: two `atan2` and a square root), the cost that
 //! `CompensatorOutput::level` adds on demand; `…/array_config1+level` is a step followed by
-//! levelling its output.
+//! levelling its output. `paired/…` alternates `frequency_threshold_order2` and
+//! `mechanical_low_pass_order2` (array source) pass by pass, as in the conical group below.
 //!
 //! Group `compensate_conical_{f64|f32}`: the threshold switch in the motion it is for, beside
 //! the strategy it runs there. A 2 Hz conical vibration, ω = (0.3 sin 4πt, 0.3 cos 4πt, 0.01)
@@ -288,6 +289,18 @@ fn bench_type<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name: &s
         &array,
         bufs,
     );
+    let stream = Stream::new(lever_arm().cast::<T>(), FS).expect("valid stream");
+    let thr =
+        LeverArmCompensator::new(stream, cfg2, array.clone()).expect("consistent configuration");
+    let mech = LeverArmCompensator::new(stream, MechanicalLowPassConfig::new(lpf2), array)
+        .expect("consistent configuration");
+    let (mut st_t, mut st_m) = (thr.init(), mech.init());
+    paired(
+        &mut g,
+        &format!("compensate_step_{name}"),
+        || run(&thr, &mut st_t, &with_array),
+        || run(&mech, &mut st_m, &with_array),
+    );
     g.finish();
 }
 
@@ -319,19 +332,37 @@ fn bench_conical<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name:
             bch.iter(|| run_plain(&thr, &mut st, &buf))
         },
     );
-    // the two interleaved pass by pass, so that the load of a shared machine hits both alike
+    let (mut st_m, mut st_t) = (mech.init(), thr.init());
+    paired(
+        &mut g,
+        &format!("compensate_conical_{name}"),
+        || run_plain(&thr, &mut st_t, &buf),
+        || run_plain(&mech, &mut st_m, &buf),
+    );
+    g.finish();
+}
+
+/// `paired/threshold_then_mechanical_low_pass`: the threshold's pass (`threshold`) and
+/// mechanical + low-pass's (`mechanical_low_pass`) run alternately, each timed on its own,
+/// so that the load of a shared machine hits both alike; prints the median ratio of the
+/// threshold's time to mechanical + low-pass's over criterion's batches.
+fn paired<T: RealField + Copy>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    group: &str,
+    mut threshold: impl FnMut() -> Vector3<T>,
+    mut mechanical_low_pass: impl FnMut() -> Vector3<T>,
+) {
     let mut ratios = Vec::new();
     g.bench_function(
         BenchmarkId::new("paired", "threshold_then_mechanical_low_pass"),
         |bch| {
-            let (mut st_m, mut st_t) = (mech.init(), thr.init());
             bch.iter_custom(|iters| {
                 let (mut tm, mut tt) = (Duration::ZERO, Duration::ZERO);
                 for _ in 0..iters {
                     let t0 = Instant::now();
-                    black_box(run_plain(&thr, &mut st_t, &buf));
+                    black_box(threshold());
                     let t1 = Instant::now();
-                    black_box(run_plain(&mech, &mut st_m, &buf));
+                    black_box(mechanical_low_pass());
                     tt += t1 - t0;
                     tm += t1.elapsed();
                 }
@@ -340,11 +371,10 @@ fn bench_conical<T: RealField + Copy + SupersetOf<f64>>(c: &mut Criterion, name:
             })
         },
     );
-    g.finish();
     ratios.sort_by(f64::total_cmp);
     if let (Some(lo), Some(hi)) = (ratios.first(), ratios.last()) {
         println!(
-            "compensate_conical_{name}/paired: threshold ÷ mechanical + low-pass, median {:.3} \
+            "{group}/paired: threshold ÷ mechanical + low-pass, median {:.3} \
              (min {lo:.3}, max {hi:.3}, {} batches of passes)",
             ratios[ratios.len() / 2],
             ratios.len()
