@@ -422,18 +422,17 @@ fn prefer_mechanical<T: RealField + Copy>(
     let r = &p.lever_arm;
     let noise = noise_residual(e.noise_variance, r);
     let covariance = covariance_terms(&e.rate_covariance, r);
-    for v in 0..8 {
-        let (l, m) = hypothesis_norms(p, e, &covariance, &noise, v);
-        match mode {
-            // low-pass stays unless every hypothesis prefers mechanical by the margin
-            CentripetalMode::LowPass if !(l > p.up * m) => return false,
-            // mechanical stays unless some hypothesis prefers low-pass by the margin
-            CentripetalMode::LowPass => {}
-            _ if l < p.down * m => return false,
-            _ => {}
-        }
+    let norms = |v: usize| hypothesis_norms(p, e, &covariance, &noise, v);
+    match mode {
+        CentripetalMode::LowPass => (0..8).all(|v| {
+            let (l, m) = norms(v);
+            l > p.up * m
+        }),
+        _ => !(0..8).any(|v| {
+            let (l, m) = norms(v);
+            l < p.down * m
+        }),
     }
-    true
 }
 
 /// The squared norms `(|e_L|², |e_M|²)` of the residuals under hypothesis `v`, with the
