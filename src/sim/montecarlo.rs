@@ -95,11 +95,11 @@ pub struct MonteCarlo {
     trials: usize,
 }
 
-/// Trials per block of [`MonteCarlo::map_reduce`]: each block is reduced in trial order, then
-/// the blocks in block order, so the grouping never depends on the thread count.
-const REDUCE_BLOCK: usize = 16;
-
 impl MonteCarlo {
+    /// Trials per block of [`MonteCarlo::map_reduce`]: each block is reduced in trial order,
+    /// then the blocks in block order, so the grouping never depends on the thread count.
+    pub const BLOCK_TRIALS: usize = 16;
+
     /// `trials` trials under `base_seed`.
     pub const fn new(base_seed: u64, trials: usize) -> Self {
         Self { base_seed, trials }
@@ -138,25 +138,18 @@ impl MonteCarlo {
         F: Fn(Trial) -> T + Sync,
         P: Fn(usize, usize) + Sync,
     {
-        let done = AtomicUsize::new(0);
-        let total = self.trials;
-        (0..total)
-            .into_par_iter()
-            .map(|i| {
-                let r = f(self.trial(i));
-                progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                r
-            })
-            .collect()
+        self.map_range_with_progress(0..self.trials, f, progress)
     }
 
     /// Map every trial with `f` and combine the results with `reduce`, starting from
     /// `identity()`; 0 trials give `identity()`.
     ///
     /// `reduce` should be associative with `identity()` as its neutral element (a sum, a
-    /// running-moments merge); the grouping is fixed (blocks of 16 consecutive trials, each
-    /// folded in order, then the blocks folded in order), so even a floating-point sum is
-    /// bit-identical for any thread count.
+    /// running-moments merge); the grouping is fixed (blocks of
+    /// [`MonteCarlo::BLOCK_TRIALS`] consecutive trials, each folded in order, then the blocks
+    /// folded in order), so even a floating-point sum is bit-identical for any thread count.
+    /// It is [`MonteCarlo::map_reduce_blocks`] over every block followed by
+    /// [`MonteCarlo::fold_blocks`].
     pub fn map_reduce<T, F, I, R>(&self, f: F, identity: I, reduce: R) -> T
     where
         T: Send,
@@ -183,22 +176,108 @@ impl MonteCarlo {
         R: Fn(T, T) -> T + Sync,
         P: Fn(usize, usize) + Sync,
     {
+        let blocks = self.map_reduce_blocks(0..self.blocks(), f, &identity, &reduce, progress);
+        Self::fold_blocks(blocks, identity, reduce)
+    }
+
+    /// The number of blocks of [`MonteCarlo::map_reduce`]: `⌈trials / BLOCK_TRIALS⌉`.
+    pub const fn blocks(&self) -> usize {
+        self.trials.div_ceil(Self::BLOCK_TRIALS)
+    }
+
+    /// The trials of block `block`: `16 b .. min(16 (b + 1), trials)`.
+    pub fn block_trials(&self, block: usize) -> core::ops::Range<usize> {
+        let start = (block * Self::BLOCK_TRIALS).min(self.trials);
+        start..((block + 1) * Self::BLOCK_TRIALS).min(self.trials)
+    }
+
+    /// The first half of [`MonteCarlo::map_reduce`] for the blocks `blocks` only: each block's
+    /// trials mapped with `f` and folded in trial order from `identity()` with `reduce`; the
+    /// block accumulators in block order. `progress(done, total)` as in
+    /// [`MonteCarlo::map_with_progress`], `total` = the trials of these blocks.
+    ///
+    /// Folding the accumulators of all blocks, in order, with [`MonteCarlo::fold_blocks`] is
+    /// [`MonteCarlo::map_reduce`] bit for bit, however the blocks were split into calls (or
+    /// processes: the shards of `docs/scale-out.md`).
+    ///
+    /// # Panics
+    /// When `blocks` reaches beyond [`MonteCarlo::blocks`].
+    pub fn map_reduce_blocks<T, F, I, R, P>(
+        &self,
+        blocks: core::ops::Range<usize>,
+        f: F,
+        identity: I,
+        reduce: R,
+        progress: P,
+    ) -> Vec<T>
+    where
+        T: Send,
+        F: Fn(Trial) -> T + Sync,
+        I: Fn() -> T + Sync,
+        R: Fn(T, T) -> T + Sync,
+        P: Fn(usize, usize) + Sync,
+    {
+        assert!(
+            blocks.end <= self.blocks(),
+            "blocks {blocks:?} of {}",
+            self.blocks()
+        );
         let done = AtomicUsize::new(0);
-        let total = self.trials;
-        let blocks = total.div_ceil(REDUCE_BLOCK);
-        let partial: Vec<T> = (0..blocks)
+        let total = blocks.clone().map(|b| self.block_trials(b).len()).sum();
+        blocks
             .into_par_iter()
             .map(|b| {
-                let end = ((b + 1) * REDUCE_BLOCK).min(total);
                 let mut acc = identity();
-                for i in b * REDUCE_BLOCK..end {
+                for i in self.block_trials(b) {
                     acc = reduce(acc, f(self.trial(i)));
                     progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 }
                 acc
             })
-            .collect();
-        partial.into_iter().fold(identity(), &reduce)
+            .collect()
+    }
+
+    /// The second half of [`MonteCarlo::map_reduce`]: the block accumulators folded left to
+    /// right from `identity()` with `reduce`.
+    pub fn fold_blocks<T, I, R>(blocks: impl IntoIterator<Item = T>, identity: I, reduce: R) -> T
+    where
+        I: Fn() -> T,
+        R: Fn(T, T) -> T,
+    {
+        blocks.into_iter().fold(identity(), reduce)
+    }
+
+    /// As [`MonteCarlo::map_with_progress`] for the trials of `range` only: the results in
+    /// trial order, so the ranges of a split concatenated are [`MonteCarlo::map`].
+    ///
+    /// # Panics
+    /// When `range` reaches beyond the trials.
+    pub fn map_range_with_progress<T, F, P>(
+        &self,
+        range: core::ops::Range<usize>,
+        f: F,
+        progress: P,
+    ) -> Vec<T>
+    where
+        T: Send,
+        F: Fn(Trial) -> T + Sync,
+        P: Fn(usize, usize) + Sync,
+    {
+        assert!(
+            range.end <= self.trials,
+            "trials {range:?} of {}",
+            self.trials
+        );
+        let done = AtomicUsize::new(0);
+        let total = range.len();
+        range
+            .into_par_iter()
+            .map(|i| {
+                let r = f(self.trial(i));
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                r
+            })
+            .collect()
     }
 }
 
@@ -291,6 +370,16 @@ impl MeanSquare {
         Self {
             n: a.n + b.n,
             sum: a.sum + b.sum,
+        }
+    }
+
+    /// The accumulator of `count` errors whose squares sum to `sum_of_squares`: the inverse of
+    /// [`MeanSquare::count`] and [`MeanSquare::sum_of_squares`], so an accumulator written out
+    /// exactly (a shard's partial result, `docs/scale-out.md`) is read back bit for bit.
+    pub const fn from_parts(count: f64, sum_of_squares: f64) -> Self {
+        Self {
+            n: count,
+            sum: sum_of_squares,
         }
     }
 
@@ -390,6 +479,49 @@ mod tests {
             |_, _| {},
         );
         assert_eq!(order, (0..5000).collect::<Vec<u64>>());
+    }
+
+    #[test]
+    fn blocks_split_anyhow_fold_to_map_reduce_bit_for_bit() {
+        // a floating-point sum whose value depends on the grouping
+        let draw = |t: Trial| t.user_rng().random::<f64>() * 10f64.powi((t.index() % 17) as i32);
+        for trials in [0, 1, 15, 16, 17, 100, 203] {
+            let mc = MonteCarlo::new(11, trials);
+            assert_eq!(mc.blocks(), trials.div_ceil(16));
+            let whole = mc.map_reduce(draw, || 0.0, |a, b| a + b);
+            let blocks = mc.blocks();
+            for cuts in [
+                vec![],
+                vec![blocks / 2],
+                vec![1.min(blocks), blocks / 3, blocks],
+            ] {
+                let mut acc = Vec::new();
+                let mut start = 0;
+                for end in cuts.into_iter().chain([blocks]) {
+                    let end = end.max(start);
+                    acc.extend(mc.map_reduce_blocks(
+                        start..end,
+                        draw,
+                        || 0.0,
+                        |a, b| a + b,
+                        |_, _| {},
+                    ));
+                    start = end;
+                }
+                assert_eq!(acc.len(), blocks);
+                let folded = MonteCarlo::fold_blocks(acc, || 0.0, |a, b| a + b);
+                assert_eq!(folded.to_bits(), whole.to_bits(), "{trials} trials");
+            }
+            let covered: usize = (0..blocks).map(|b| mc.block_trials(b).len()).sum();
+            assert_eq!(covered, trials);
+            let values = mc.map(draw);
+            let mut split = mc.map_range_with_progress(0..trials / 3, draw, |_, _| {});
+            split.extend(mc.map_range_with_progress(trials / 3..trials, draw, |_, _| {}));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&split), bits(&values));
+        }
+        let m = MeanSquare::from_parts(3.0, 14.0);
+        assert_eq!((m.count(), m.sum_of_squares()), (3.0, 14.0));
     }
 
     #[test]
