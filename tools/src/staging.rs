@@ -10,6 +10,9 @@
 //! the destination are left alone. On a failure or an interruption (SIGINT, SIGTERM; see
 //! [`interrupt`](crate::interrupt)) the staging directory is removed and the destination is
 //! as it was.
+//!
+//! A single file ([`StagedFile`], a shard's partial result) is staged the same way: a hidden
+//! file `.<name>.<random>.tmp` beside it, renamed onto it when it is whole.
 
 use crate::interrupt::Pending;
 use std::path::{Path, PathBuf};
@@ -248,6 +251,100 @@ impl Staging {
     }
 }
 
+/// One file written whole or not at all (module docs): checked and staged before anything
+/// is computed, renamed onto its destination by [`StagedFile::commit`]. Dropped uncommitted
+/// (an error on the way) or interrupted, the staging file is removed and the destination is
+/// as it was; a run killed outright leaves at most its hidden staging file, never a
+/// destination half written.
+#[derive(Debug)]
+pub struct StagedFile {
+    /// `None` once committed.
+    file: Option<tempfile::NamedTempFile>,
+    dest: PathBuf,
+}
+
+impl Drop for StagedFile {
+    fn drop(&mut self) {
+        // abandoned: remove the file, then forget it
+        if let Some(file) = self.file.take() {
+            let path = file.path().to_path_buf();
+            let mut pending = Pending::lock();
+            drop(file);
+            pending.remove(&path);
+        }
+    }
+}
+
+impl StagedFile {
+    /// Stage a file for `dest`: its directory must exist and `dest` must be absent or a
+    /// regular file.
+    ///
+    /// # Errors
+    /// [`StageError`] naming `dest`.
+    pub fn create(dest: &Path) -> Result<Self, StageError> {
+        let err = write_error(dest.to_path_buf());
+        if let Ok(m) = std::fs::metadata(dest)
+            && !m.is_file()
+        {
+            let what = if m.is_dir() {
+                "a directory"
+            } else {
+                "not a regular file"
+            };
+            return Err(err(std::io::Error::other(format!(
+                "it is {what}, expected a file"
+            ))));
+        }
+        let dir = match dest.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "output".to_owned());
+        let prefix = format!(".{name}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // a temporary file is private (0o600); the result should not be
+            builder.permissions(std::fs::Permissions::from_mode(0o644));
+        }
+        let mut pending = Pending::lock();
+        let file = builder.tempfile_in(dir).map_err(err)?;
+        pending.add(file.path());
+        Ok(Self {
+            file: Some(file),
+            dest: dest.to_path_buf(),
+        })
+    }
+
+    /// Write `contents`, sync and rename the file onto the destination.
+    ///
+    /// # Errors
+    /// [`StageError`] naming the destination; it is as it was and the staging file removed.
+    pub fn commit(mut self, contents: &str) -> Result<(), StageError> {
+        use std::io::Write as _;
+        let err = write_error(self.dest.clone());
+        let Some(file) = self.file.as_mut() else {
+            return Ok(());
+        };
+        file.write_all(contents.as_bytes()).map_err(&err)?;
+        file.as_file().sync_all().map_err(&err)?;
+        let Some(file) = self.file.take() else {
+            return Ok(());
+        };
+        let mut pending = Pending::lock();
+        let staged = file.path().to_path_buf();
+        let result = file.persist(&self.dest);
+        pending.remove(&staged);
+        // a failed rename hands the file back; dropping it removes it
+        result.map(drop).map_err(|e| err(e.error))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -315,5 +412,31 @@ mod tests {
             "old"
         );
         assert_eq!(std::fs::read_dir(&dest).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn a_staged_file_appears_whole_or_not_at_all() {
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("part.json");
+        let f = StagedFile::create(&dest).unwrap();
+        let staged = f.file.as_ref().unwrap().path().to_path_buf();
+        assert!(Pending::lock().contains(&staged));
+        assert!(!dest.exists());
+        f.commit("{}\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&dest).unwrap(), "{}\n");
+        assert!(!Pending::lock().contains(&staged));
+        // replaced whole; abandoned, the old file stays and nothing is left beside it
+        StagedFile::create(&dest).unwrap().commit("2").unwrap();
+        assert_eq!(std::fs::read_to_string(&dest).unwrap(), "2");
+        let f = StagedFile::create(&dest).unwrap();
+        let staged = f.file.as_ref().unwrap().path().to_path_buf();
+        drop(f);
+        assert!(!Pending::lock().contains(&staged));
+        assert_eq!(std::fs::read_to_string(&dest).unwrap(), "2");
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+        // a directory in the way, a missing directory
+        let e = StagedFile::create(root.path()).unwrap_err().to_string();
+        assert!(e.contains("a directory"), "{e}");
+        assert!(StagedFile::create(&root.path().join("no/such/part.json")).is_err());
     }
 }
