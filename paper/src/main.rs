@@ -30,6 +30,14 @@
 //! alone. On a failure or an interruption (SIGINT, SIGTERM) the staging directory is removed
 //! and `DIR` is as it was.
 //!
+//! **Shards** (`docs/scale-out.md`, *The paper reproduction*). `--shard K/N --out PART.json`
+//! runs shard K's share of every Monte Carlo point ([`points`]: whole blocks of 16 trials,
+//! the same at every point) and writes a partial result ([`partial`]) through a
+//! [`StagedFile`]; `leverarm-paper merge PARTS... --out DIR` checks that the parts are every
+//! shard of one run, folds their blocks as the whole run does and computes the rest (the
+//! single runs, fig. 2 and 6, the figures, the summary), writing the directory the run in one
+//! piece writes, byte for byte, through [`Staging`] as above.
+//!
 //! **Cost.** About 200 million simulated samples for the full run; trials run in parallel on
 //! rayon's pool. `--quick` keeps every figure and key but lowers sample rates, shortens the
 //! vibration runs and uses 16 trials (for tests; its numbers are not a reproduction).
@@ -38,8 +46,11 @@ mod attitude;
 mod centripetal;
 mod common;
 mod error;
+mod partial;
+mod points;
 mod ramps;
 mod ratio;
+mod reproduce;
 mod summary;
 mod table;
 mod vibration;
@@ -48,12 +59,17 @@ pub use error::PaperError;
 
 use clap::Parser;
 use common::Progress;
+use leverarm::sim::MonteCarlo;
 use leverarm_tools::plot;
 use leverarm_tools::report;
+use leverarm_tools::shard::Shard;
+use leverarm_tools::staging::StagedFile;
 pub use leverarm_tools::staging::Staging;
+use points::Points;
+use reproduce::Stages;
 use serde::Serialize;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use summary::FILES;
@@ -66,14 +82,24 @@ pub const DEFAULT_TRIALS: usize = 200;
 pub const QUICK_TRIALS: usize = 16;
 
 /// Reproduce the figures and numbers of Tan et al. 2020 (SVG, CSV, summary.json/md) into a
-/// directory.
+/// directory; or one shard of its Monte Carlo points (`--shard K/N`), merged afterwards with
+/// `leverarm-paper merge`.
 #[derive(Debug, Clone, Parser)]
-#[command(name = "leverarm-paper", version)]
+#[command(
+    name = "leverarm-paper",
+    version,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
 pub struct Args {
+    /// Merge the partial results of a sharded run instead.
+    #[command(subcommand)]
+    pub command: Option<Command>,
     /// Directory for the figures (SVG + CSV) and summary.json / summary.md; created if it
-    /// does not exist (its parent must), files of the same names in it are replaced.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
+    /// does not exist (its parent must), files of the same names in it are replaced. With
+    /// --shard, the partial result's file (JSON), written whole or not at all.
+    #[arg(long, value_name = "DIR", required = true)]
+    pub out: Option<PathBuf>,
     /// Monte Carlo trials per point (default 200; at least 200 unless --quick).
     #[arg(long, value_name = "N", value_parser = parse_trials)]
     pub trials: Option<usize>,
@@ -84,6 +110,30 @@ pub struct Args {
     /// tests, not a reproduction.
     #[arg(long)]
     pub quick: bool,
+    /// Run shard K of N (1-based) of every Monte Carlo point only (whole blocks of 16
+    /// trials, so N is at most ⌈trials/16⌉) and write its partial result to --out, for
+    /// `leverarm-paper merge` (docs/scale-out.md).
+    #[arg(long, value_name = "K/N", value_parser = Shard::parse)]
+    pub shard: Option<Shard>,
+}
+
+/// The subcommands.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum Command {
+    /// Merge the partial results of `--shard K/N` runs into the directory the run in one
+    /// piece writes, byte for byte; the parts must be every shard of one run.
+    Merge(MergeArgs),
+}
+
+/// Options of `leverarm-paper merge`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MergeArgs {
+    /// The partial results, one per shard, in any order.
+    #[arg(value_name = "PARTS", required = true)]
+    pub parts: Vec<PathBuf>,
+    /// Directory for what the unsharded run writes to its --out.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 fn parse_trials(s: &str) -> Result<usize, String> {
@@ -226,9 +276,15 @@ impl Settings {
         (self.ramp_duration_s * self.ramp_rate_hz).floor() as u64 + 1
     }
 
-    /// The work of the whole run in simulated samples (for the progress bar).
-    fn work(&self) -> u64 {
-        let t = self.trials as u64;
+    /// The work outside the Monte Carlo points in simulated samples (for the progress bar):
+    /// the single runs (fig. 7: two scenarios, two arrays) and the gyro-only 650 s run.
+    fn single_work(&self) -> u64 {
+        4 * self.ramp_samples() + 2 * 651
+    }
+
+    /// The work of one trial of every Monte Carlo point in simulated samples: the low- and
+    /// high-dynamic Monte Carlo, fig. 9, the 650 s runs, fig. 8, the ratio.
+    fn trial_work(&self) -> u64 {
         let ramp = self.ramp_samples();
         let arm_samples = (self.ramp_duration_s * self.inner_arm_rate_hz).floor() as u64 + 1;
         let arms = self.inner_arms_cm.len() as u64 * arm_samples;
@@ -240,35 +296,50 @@ impl Settings {
             .map(|r| (self.ratio_duration_s * r).floor() as u64 + 1)
             .sum::<u64>()
             * self.ratio_densities_deg_s_sqrt_hz.len() as u64;
-        // single runs (fig. 7: two scenarios, two arrays) and the gyro-only 650 s run, then per
-        // trial: the low- and high-dynamic Monte Carlo, fig. 9, the 650 s runs, fig. 8, ratio
-        4 * ramp + 2 * 651 + t * (4 * ramp + 2 * arms + 2 * 651 + 2 * vib * freqs + ratio)
+        4 * ramp + 2 * arms + 2 * 651 + 2 * vib * freqs + ratio
     }
 }
 
-/// Run the reproduction.
+/// Run the reproduction, one shard of it, or a merge.
 ///
 /// # Errors
-/// an option error for too few trials, [`PaperError::Write`] when `--out` cannot be
-/// written (checked before any computation), [`PaperError::compute`] if a figure cannot be
-/// drawn.
+/// an option error for too few trials or too many shards, [`PaperError::Write`] when `--out`
+/// cannot be written (checked before any computation), a merge's parts that do not belong
+/// together (nothing is written), [`PaperError::compute`] if a figure cannot be drawn.
 pub fn run(args: &Args) -> Result<(), PaperError> {
+    if let Some(Command::Merge(m)) = &args.command {
+        return merge(m);
+    }
     let settings = Settings::from_args(args)?;
-    let mut staging = Staging::create(&args.out, &FILES)?;
-    let start = Instant::now();
-    let progress = Progress::new(settings.work());
+    let out = args
+        .out
+        .as_deref()
+        .ok_or_else(|| PaperError::from(leverarm_tools::Error::option("--out", "is required")))?;
+    match args.shard {
+        Some(shard) => run_shard(&settings, shard, out),
+        None => {
+            let staging = Staging::create(out, &FILES)?;
+            let points = Points::whole(&settings);
+            reproduce(&settings, &points, staging, Instant::now())
+        }
+    }
+}
 
-    progress.stage("fig. 2: attitude error");
-    attitude::run(&settings, &mut staging)?;
-    progress.stage("fig. 6: centripetal residuals");
-    let fig6 = centripetal::run(&settings, &mut staging)?;
-    let ramps = ramps::run(&settings, &mut staging, &progress)?;
-    progress.stage("fig. 8: vibration Monte Carlo");
-    let fig8 = vibration::run(&settings, &mut staging, &progress)?;
-    progress.stage("ratio: sample rate, gyro noise");
-    let ratio = ratio::run(&settings, &mut staging, &progress)?;
-    progress.stage("summary");
-    summary::write(&settings, &fig6, &ramps, &fig8, &ratio, &mut staging)?;
+/// Compute the reproduction from `points` (whole, or a merge's), write it through `staging`
+/// and list the files on stdout.
+fn reproduce(
+    settings: &Settings,
+    points: &Points,
+    mut staging: Staging,
+    start: Instant,
+) -> Result<(), PaperError> {
+    let progress =
+        Progress::new(settings.single_work() + settings.trial_work() * points.trials_run() as u64);
+    let stages = Stages::new(settings)?;
+    let results = stages.monte_carlo(points, &progress)?.ok_or_else(|| {
+        PaperError::compute("the Monte Carlo points gave no results (a shard's points)")
+    })?;
+    stages.finish(settings, results, &mut staging, &progress)?;
     progress.finish();
 
     let files = staging.files().to_vec();
@@ -285,7 +356,60 @@ pub fn run(args: &Args) -> Result<(), PaperError> {
     for f in &files {
         text.push_str(&format!("  {}\n", dest.join(f).display()));
     }
-    // a closed stdout is an error to report, not a panic
+    print(&text)
+}
+
+/// Run shard `shard` of every Monte Carlo point and write its partial result to `out`.
+fn run_shard(settings: &Settings, shard: Shard, out: &Path) -> Result<(), PaperError> {
+    let blocks = MonteCarlo::new(settings.seed, settings.trials).blocks();
+    if shard.count > blocks {
+        return Err(leverarm_tools::Error::option(
+            "--shard",
+            format!(
+                "{} shards of {} trials: at most {blocks} (a shard holds whole blocks of {} \
+                 trials; raise --trials or lower N)",
+                shard.count,
+                settings.trials,
+                MonteCarlo::BLOCK_TRIALS
+            ),
+        )
+        .into());
+    }
+    let file = StagedFile::create(out)?;
+    let start = Instant::now();
+    let points = Points::shard(settings, shard);
+    let progress = Progress::new(settings.trial_work() * points.trials_run() as u64);
+    Stages::new(settings)?.monte_carlo(&points, &progress)?;
+    progress.finish();
+    let trials = points.trials_run();
+    let result = points.into_part().ok_or_else(|| {
+        PaperError::compute("a shard's points recorded nothing (not a shard's points)")
+    })?;
+    let range = result.trials.clone();
+    file.commit(&partial::to_text(settings, shard, result)?)?;
+    print(&format!(
+        "leverarm-paper: shard {shard} ({trials} trials, {}..{}, seed {}{}) in {} ({:.1} s)\n",
+        range.start,
+        range.end,
+        settings.seed,
+        if settings.quick { ", quick" } else { "" },
+        out.display(),
+        start.elapsed().as_secs_f64()
+    ))
+}
+
+/// `leverarm-paper merge`: check the parts, then compute everything but the Monte Carlo
+/// points and write the directory the whole run writes.
+fn merge(args: &MergeArgs) -> Result<(), PaperError> {
+    let start = Instant::now();
+    let (settings, parts) = partial::read_set(&args.parts)?;
+    let points = Points::merged(&settings, parts)?;
+    let staging = Staging::create(&args.out, &FILES)?;
+    reproduce(&settings, &points, staging, start)
+}
+
+/// Write `text` to stdout; a closed stdout is an error to report, not a panic.
+fn print(text: &str) -> Result<(), PaperError> {
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
@@ -327,10 +451,12 @@ mod tests {
     #[test]
     fn trials_are_checked() {
         let args = |trials, quick| Args {
-            out: PathBuf::from("x"),
+            command: None,
+            out: Some(PathBuf::from("x")),
             trials,
             seed: 1,
             quick,
+            shard: None,
         };
         assert_eq!(Settings::from_args(&args(None, false)).unwrap().trials, 200);
         assert_eq!(Settings::from_args(&args(None, true)).unwrap().trials, 16);

@@ -24,11 +24,12 @@ use super::Settings;
 use super::Staging;
 use super::common::{Arrays, Methods, Pair, Progress, Squares, decimation, gyro, internal, stream};
 use super::plot::{Axis, GREY, INK, Legend, PALETTE, Panel, Series, render};
+use super::points::Points;
 use super::table::Table;
 use crate::PaperError;
 use leverarm::budget::{bias_effect, differentiation_variance, gyro_induced_error};
 use leverarm::motion::AngularMotion;
-use leverarm::sim::{AccelErrorModel, GyroErrorModel, MonteCarlo, Sampling, Scenario, Trial};
+use leverarm::sim::{AccelErrorModel, GyroErrorModel, Sampling, Scenario, Trial};
 use nalgebra::Vector3;
 
 /// One inner lever arm of the low-dynamic sweep.
@@ -124,21 +125,22 @@ fn analytic(arrays: &Arrays, pair: &Pair, sigma_g: f64) -> Result<Methods, Paper
     })
 }
 
-/// Monte Carlo over `pairs` (one per inner lever arm) on the same trials: the sums of
-/// squares of each.
+/// Monte Carlo over `pairs` (one per inner lever arm) on the same trials, the point `key` of
+/// `points`: the sums of squares of each (`None` in a shard).
 fn sweep(
-    settings: &Settings,
+    key: &str,
+    points: &Points,
     arrays: &[Arrays],
     pairs: &[Pair],
     progress: &Progress,
-) -> Result<Vec<Squares>, PaperError> {
+) -> Result<Option<Vec<Squares>>, PaperError> {
     let diffs = pairs
         .iter()
         .map(Pair::differentiator)
         .collect::<Result<Vec<_>, _>>()?;
-    let mc = MonteCarlo::new(settings.seed, settings.trials);
     let n = pairs.len();
-    Ok(mc.map_reduce(
+    points.map_reduce(
+        key,
         |trial| {
             let mut out = vec![Squares::default(); n];
             for (j, ((a, p), d)) in arrays.iter().zip(pairs).zip(&diffs).enumerate() {
@@ -160,7 +162,7 @@ fn sweep(
                 .map(|(x, y)| Squares::merge(x, y))
                 .collect()
         },
-    ))
+    )
 }
 
 /// Fig. 7's single run, written as `{file}.csv` and `{file}.svg`.
@@ -309,73 +311,329 @@ fn single_figure(
     Ok(render(title, (1200, 900), (2, 1), &panels)?)
 }
 
-/// Configuration 2's error at 650 s under the paper's settings exactly.
-fn at_650(
-    settings: &Settings,
-    arrays: &Arrays,
-    progress: &Progress,
-) -> Result<(At650Partial, Squares), PaperError> {
-    let err = internal("650 s run");
-    let sampling = Sampling::new(1.0, settings.ramp_duration_s).map_err(&err)?;
-    let paper = arrays.sims(
-        &Scenario::HighDynamic,
-        sampling,
-        AccelErrorModel::from_paper(),
-        GyroErrorModel::from_paper(),
-    )?;
-    let gyro_only = arrays.sims(
-        &Scenario::HighDynamic,
-        sampling,
-        AccelErrorModel::ideal(),
-        GyroErrorModel::from_paper(),
-    )?;
-    let diff = paper.differentiator()?;
-    let last = |pair: &Pair, trial: Trial| {
-        let mut v = f64::NAN;
-        let s = stream(arrays, pair, &diff, trial, |s| v = s.config2.x);
-        (v, s)
-    };
-    let mc = MonteCarlo::new(settings.seed, settings.trials);
-    let samples = sampling.samples() as u64;
-    let values: Vec<(f64, f64)> = mc.map(|trial| {
-        let (v, s) = last(&paper, trial);
-        progress.inc(2 * samples);
-        (v, s.closed_form_deviation)
-    });
-    let trial0 = Trial::new(settings.seed, 0);
-    let (gyro_sim, s_gyro) = last(&gyro_only, trial0);
-    progress.inc(2 * samples);
-    let t = sampling.time(sampling.samples() - 1);
-    let w = paper.config2.motion().rate(t);
-    let gyro_induced = gyro_induced_error(&arrays.design2, &w, &delta_omega()).x;
-    let bias0 = paper.config2.sensors().draw_errors(&trial0).array_bias;
-    let kb = bias_effect(&arrays.design2, &bias0)?.x;
-    let n = values.len() as f64;
-    let mean = values.iter().map(|v| v.0).sum::<f64>() / n;
-    let var = values.iter().map(|v| (v.0 - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    let rms = (values.iter().map(|v| v.0 * v.0).sum::<f64>() / n).sqrt();
-    let checks = Squares {
-        closed_form_deviation: values
+/// The simulations of the ramps, built once for their Monte Carlo points and their figures.
+#[derive(Debug)]
+pub struct Setup {
+    /// Per-sample gyro noise of the 650 s ramps, rad/s.
+    sigma_g: f64,
+    /// The arrays at the paper's inner lever arm.
+    paper_arm: Arrays,
+    /// Fig. 7(a)'s scenario through both arrays.
+    low: Pair,
+    /// Fig. 7(b)'s scenario through both arrays.
+    high: Pair,
+    /// The 650 s run under the paper's settings exactly (1 Hz, no white noise).
+    at650: Pair,
+    /// The same with ideal accelerometers (the gyro part alone).
+    at650_gyro_only: Pair,
+    /// Per-sample gyro noise of fig. 9's runs, rad/s.
+    sigma9: f64,
+    /// Fig. 9's arrays, one per inner lever arm.
+    arms: Vec<Arrays>,
+    /// Fig. 9's low-dynamic runs through them.
+    arm_pairs: Vec<Pair>,
+}
+
+/// The Monte Carlo results of the ramps.
+#[derive(Debug, Clone)]
+pub struct Trials {
+    /// Per trial: configuration 2's ω̇x error at 650 s and the closed-form deviation.
+    at650: Vec<(f64, f64)>,
+    /// The low-dynamic sums of squares at 5 cm.
+    low: Squares,
+    /// The high-dynamic ones.
+    high: Squares,
+    /// Fig. 9's, one per inner lever arm.
+    arms: Vec<Squares>,
+}
+
+impl Setup {
+    /// The simulations `settings` ask for.
+    ///
+    /// # Errors
+    /// Library errors (none for the fixed settings).
+    pub fn new(settings: &Settings) -> Result<Self, PaperError> {
+        let err = internal("ramp runs");
+        let rate = settings.ramp_rate_hz;
+        let sampling = Sampling::new(rate, settings.ramp_duration_s).map_err(&err)?;
+        let sigma_g = settings.gyro_noise_std(rate);
+        let accel = AccelErrorModel::from_paper();
+        let g = gyro(sigma_g)?;
+        let paper_arm = Arrays::new(settings.inner_arm_m)?;
+        let low = paper_arm.sims(&Scenario::LowDynamic, sampling, accel, g)?;
+        let high = paper_arm.sims(&Scenario::HighDynamic, sampling, accel, g)?;
+        let sampling650 = Sampling::new(1.0, settings.ramp_duration_s).map_err(&err)?;
+        let at650 = paper_arm.sims(
+            &Scenario::HighDynamic,
+            sampling650,
+            AccelErrorModel::from_paper(),
+            GyroErrorModel::from_paper(),
+        )?;
+        let at650_gyro_only = paper_arm.sims(
+            &Scenario::HighDynamic,
+            sampling650,
+            AccelErrorModel::ideal(),
+            GyroErrorModel::from_paper(),
+        )?;
+        let rate9 = settings.inner_arm_rate_hz;
+        let sampling9 = Sampling::new(rate9, settings.ramp_duration_s).map_err(&err)?;
+        let sigma9 = settings.gyro_noise_std(rate9);
+        let g9 = gyro(sigma9)?;
+        let arms = settings
+            .inner_arms_cm
             .iter()
-            .map(|v| v.1)
-            .fold(s_gyro.closed_form_deviation, f64::max),
-        ..Squares::default()
-    };
-    let value = values.first().map_or(f64::NAN, |v| v.0);
-    Ok((
-        At650Partial {
-            value,
-            mc_mean: mean,
-            mc_std: var.sqrt(),
-            mc_rms: rms,
-            gyro_induced,
-            gyro_induced_simulated: gyro_sim,
-            bias_std: Arrays::bias_std_x(&arrays.design2, AccelErrorModel::PAPER_BIAS_STD),
-            identity_deviation: (value - (kb + gyro_induced)).abs(),
-            true_rate_deg_s: w.x.to_degrees(),
-        },
-        checks,
-    ))
+            .map(|cm| Arrays::new(cm / 100.0))
+            .collect::<Result<Vec<_>, _>>()?;
+        let arm_pairs = arms
+            .iter()
+            .map(|a| a.sims(&Scenario::LowDynamic, sampling9, accel, g9))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            sigma_g,
+            paper_arm,
+            low,
+            high,
+            at650,
+            at650_gyro_only,
+            sigma9,
+            arms,
+            arm_pairs,
+        })
+    }
+
+    /// The Monte Carlo points of the ramps (`None` in a shard): configuration 2 at 650 s
+    /// per trial, the low- and high-dynamic runs at 5 cm, fig. 9's inner lever arms.
+    ///
+    /// # Errors
+    /// A merge's malformed parts.
+    pub fn monte_carlo(
+        &self,
+        points: &Points,
+        progress: &Progress,
+    ) -> Result<Option<Trials>, PaperError> {
+        progress.stage("config. 2 at 650 s (paper settings)");
+        let diff = self.at650.differentiator()?;
+        let samples = self.at650.config1.sampling().samples() as u64;
+        let at650 = points.map("ramps.config2_at_650s", |trial| {
+            let (v, s) = last_config2(&self.paper_arm, &self.at650, &diff, trial);
+            progress.inc(2 * samples);
+            (v, s.closed_form_deviation)
+        })?;
+        progress.stage("4.2.1: low-dynamic Monte Carlo");
+        let one = std::slice::from_ref(&self.paper_arm);
+        let low = sweep(
+            "ramps.low_dynamic",
+            points,
+            one,
+            std::slice::from_ref(&self.low),
+            progress,
+        )?;
+        progress.stage("fig. 7(b): high-dynamic Monte Carlo");
+        let high = sweep(
+            "ramps.high_dynamic",
+            points,
+            one,
+            std::slice::from_ref(&self.high),
+            progress,
+        )?;
+        progress.stage("fig. 9: inner-lever-arm Monte Carlo");
+        let arms = sweep(
+            "ramps.inner_arm",
+            points,
+            &self.arms,
+            &self.arm_pairs,
+            progress,
+        )?;
+        let (Some(at650), Some(low), Some(high), Some(arms)) = (at650, low, high, arms) else {
+            return Ok(None);
+        };
+        let first = |v: Vec<Squares>| v.first().copied().unwrap_or_default();
+        Ok(Some(Trials {
+            at650,
+            low: first(low),
+            high: first(high),
+            arms,
+        }))
+    }
+
+    /// Figures 7(a), 7(b) and 9 and the ramps' numbers from the Monte Carlo results
+    /// `trials`.
+    ///
+    /// # Errors
+    /// Write or drawing errors.
+    pub fn finish(
+        &self,
+        settings: &Settings,
+        trials: Trials,
+        staging: &mut Staging,
+        progress: &Progress,
+    ) -> Result<Ramps, PaperError> {
+        let (sigma_g, paper_arm) = (self.sigma_g, &self.paper_arm);
+        let seed = settings.seed;
+        let rate = settings.ramp_rate_hz;
+        let noise_note = format!(
+            "gyro: 0.2 °/s + {:.3} °/s white noise, {rate} Hz",
+            sigma_g.to_degrees()
+        );
+
+        progress.stage("fig. 7(a): low-dynamic run");
+        let (single_low, sq_low) = single_run(
+            settings,
+            paper_arm,
+            &self.low,
+            sigma_g,
+            &format!(
+                "Fig. 7(a) — low dynamic (0.01 °/s² per axis), l = 5 cm, seed {seed} trial 0 ({noise_note})"
+            ),
+            "fig7a_low_dynamic",
+            Legend::MiddleLeft,
+            staging,
+            progress,
+        )?;
+        progress.stage("fig. 7(b): high-dynamic run");
+        let (single_high, sq_high) = single_run(
+            settings,
+            paper_arm,
+            &self.high,
+            sigma_g,
+            &format!(
+                "Fig. 7(b) — high dynamic (0.5 °/s² per axis), l = 5 cm, seed {seed} trial 0 ({noise_note})"
+            ),
+            "fig7b_high_dynamic",
+            Legend::LowerLeft,
+            staging,
+            progress,
+        )?;
+
+        progress.stage("config. 2 at 650 s (paper settings)");
+        let (p650, sq650) = self.at_650(settings, &trials.at650, progress)?;
+        let low_analytic = analytic(paper_arm, &self.low, sigma_g)?;
+
+        progress.stage("fig. 9: inner-lever-arm figure");
+        let inner_arm = self.inner_arm(settings, &trials.arms, staging)?;
+
+        let mut closed_form_deviation: f64 = 0.0;
+        let mut gyro_mismatch: f64 = 0.0;
+        for s in trials
+            .arms
+            .iter()
+            .chain([&trials.low, &trials.high, &sq_low, &sq_high, &sq650])
+        {
+            closed_form_deviation = closed_form_deviation.max(s.closed_form_deviation);
+            gyro_mismatch = gyro_mismatch.max(s.gyro_mismatch);
+        }
+
+        Ok(Ramps {
+            low: trials.low.rms(),
+            low_analytic,
+            high: trials.high.rms(),
+            high_analytic: analytic(paper_arm, &self.high, sigma_g)?,
+            inner_arm,
+            at650: At650 {
+                value: p650.value,
+                with_gyro_noise: single_high.at_end.config2,
+                differentiation_with_gyro_noise: single_high.at_end.differentiation,
+                mc_mean: p650.mc_mean,
+                mc_std: p650.mc_std,
+                mc_rms: p650.mc_rms,
+                gyro_induced: p650.gyro_induced,
+                gyro_induced_simulated: p650.gyro_induced_simulated,
+                bias_std: p650.bias_std,
+                identity_deviation: p650.identity_deviation,
+                true_rate_deg_s: p650.true_rate_deg_s,
+            },
+            single_low,
+            single_high,
+            closed_form_deviation,
+            gyro_mismatch,
+        })
+    }
+
+    /// Configuration 2's error at 650 s under the paper's settings exactly, from the trials'
+    /// `values` (error, closed-form deviation).
+    fn at_650(
+        &self,
+        settings: &Settings,
+        values: &[(f64, f64)],
+        progress: &Progress,
+    ) -> Result<(At650Partial, Squares), PaperError> {
+        let arrays = &self.paper_arm;
+        let paper = &self.at650;
+        let diff = paper.differentiator()?;
+        let sampling = paper.config1.sampling();
+        let trial0 = Trial::new(settings.seed, 0);
+        let (gyro_sim, s_gyro) = last_config2(arrays, &self.at650_gyro_only, &diff, trial0);
+        progress.inc(2 * sampling.samples() as u64);
+        let t = sampling.time(sampling.samples() - 1);
+        let w = paper.config2.motion().rate(t);
+        let gyro_induced = gyro_induced_error(&arrays.design2, &w, &delta_omega()).x;
+        let bias0 = paper.config2.sensors().draw_errors(&trial0).array_bias;
+        let kb = bias_effect(&arrays.design2, &bias0)?.x;
+        let n = values.len() as f64;
+        let mean = values.iter().map(|v| v.0).sum::<f64>() / n;
+        let var = values.iter().map(|v| (v.0 - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        let rms = (values.iter().map(|v| v.0 * v.0).sum::<f64>() / n).sqrt();
+        let checks = Squares {
+            closed_form_deviation: values
+                .iter()
+                .map(|v| v.1)
+                .fold(s_gyro.closed_form_deviation, f64::max),
+            ..Squares::default()
+        };
+        let value = values.first().map_or(f64::NAN, |v| v.0);
+        Ok((
+            At650Partial {
+                value,
+                mc_mean: mean,
+                mc_std: var.sqrt(),
+                mc_rms: rms,
+                gyro_induced,
+                gyro_induced_simulated: gyro_sim,
+                bias_std: Arrays::bias_std_x(&arrays.design2, AccelErrorModel::PAPER_BIAS_STD),
+                identity_deviation: (value - (kb + gyro_induced)).abs(),
+                true_rate_deg_s: w.x.to_degrees(),
+            },
+            checks,
+        ))
+    }
+
+    /// Fig. 9: the points (Monte Carlo from `sums`, one per inner lever arm, and analytic);
+    /// writes the figure.
+    fn inner_arm(
+        &self,
+        settings: &Settings,
+        sums: &[Squares],
+        staging: &mut Staging,
+    ) -> Result<Vec<ArmPoint>, PaperError> {
+        let mut inner_arm = Vec::new();
+        for ((cm, a), (p, s)) in settings
+            .inner_arms_cm
+            .iter()
+            .zip(&self.arms)
+            .zip(self.arm_pairs.iter().zip(sums))
+        {
+            inner_arm.push(ArmPoint {
+                cm: *cm,
+                mc: s.rms(),
+                analytic: analytic(a, p, self.sigma9)?,
+            });
+        }
+        fig9(settings, &inner_arm, self.sigma9, staging)?;
+        Ok(inner_arm)
+    }
+}
+
+/// Configuration 2's ω̇x error at the last sample of `pair`'s run of `trial`, and what the
+/// run leaves (the checks).
+fn last_config2(
+    arrays: &Arrays,
+    pair: &Pair,
+    diff: &leverarm::tangential::GyroDifferentiator<f64>,
+    trial: Trial,
+) -> (f64, super::common::Streamed) {
+    let mut v = f64::NAN;
+    let s = stream(arrays, pair, diff, trial, |s| v = s.config2.x);
+    (v, s)
 }
 
 /// [`At650`] without the fig. 7(b) numbers.
@@ -390,166 +648,6 @@ struct At650Partial {
     bias_std: f64,
     identity_deviation: f64,
     true_rate_deg_s: f64,
-}
-
-/// Run the ramps: figures 7(a), 7(b), 9 and their numbers.
-///
-/// # Errors
-/// Write or drawing errors.
-pub fn run(
-    settings: &Settings,
-    staging: &mut Staging,
-    progress: &Progress,
-) -> Result<Ramps, PaperError> {
-    let err = internal("ramp runs");
-    let rate = settings.ramp_rate_hz;
-    let sampling = Sampling::new(rate, settings.ramp_duration_s).map_err(&err)?;
-    let sigma_g = settings.gyro_noise_std(rate);
-    let accel = AccelErrorModel::from_paper();
-    let g = gyro(sigma_g)?;
-    let paper_arm = Arrays::new(settings.inner_arm_m)?;
-    let low = paper_arm.sims(&Scenario::LowDynamic, sampling, accel, g)?;
-    let high = paper_arm.sims(&Scenario::HighDynamic, sampling, accel, g)?;
-    let seed = settings.seed;
-    let noise_note = format!(
-        "gyro: 0.2 °/s + {:.3} °/s white noise, {rate} Hz",
-        sigma_g.to_degrees()
-    );
-
-    progress.stage("fig. 7(a): low-dynamic run");
-    let (single_low, sq_low) = single_run(
-        settings,
-        &paper_arm,
-        &low,
-        sigma_g,
-        &format!(
-            "Fig. 7(a) — low dynamic (0.01 °/s² per axis), l = 5 cm, seed {seed} trial 0 ({noise_note})"
-        ),
-        "fig7a_low_dynamic",
-        Legend::MiddleLeft,
-        staging,
-        progress,
-    )?;
-    progress.stage("fig. 7(b): high-dynamic run");
-    let (single_high, sq_high) = single_run(
-        settings,
-        &paper_arm,
-        &high,
-        sigma_g,
-        &format!(
-            "Fig. 7(b) — high dynamic (0.5 °/s² per axis), l = 5 cm, seed {seed} trial 0 ({noise_note})"
-        ),
-        "fig7b_high_dynamic",
-        Legend::LowerLeft,
-        staging,
-        progress,
-    )?;
-
-    progress.stage("config. 2 at 650 s (paper settings)");
-    let (p650, sq650) = at_650(settings, &paper_arm, progress)?;
-
-    progress.stage("4.2.1: low-dynamic Monte Carlo");
-    let low_sq = sweep_one(settings, &paper_arm, &low, progress)?;
-    let low_analytic = analytic(&paper_arm, &low, sigma_g)?;
-
-    progress.stage("fig. 7(b): high-dynamic Monte Carlo");
-    let high_sq = sweep_one(settings, &paper_arm, &high, progress)?;
-
-    progress.stage("fig. 9: inner-lever-arm Monte Carlo");
-    let (inner_arm, sums) = inner_arm(settings, staging, progress)?;
-
-    let mut closed_form_deviation: f64 = 0.0;
-    let mut gyro_mismatch: f64 = 0.0;
-    for s in sums
-        .iter()
-        .chain([&low_sq, &high_sq, &sq_low, &sq_high, &sq650])
-    {
-        closed_form_deviation = closed_form_deviation.max(s.closed_form_deviation);
-        gyro_mismatch = gyro_mismatch.max(s.gyro_mismatch);
-    }
-
-    Ok(Ramps {
-        low: low_sq.rms(),
-        low_analytic,
-        high: high_sq.rms(),
-        high_analytic: analytic(&paper_arm, &high, sigma_g)?,
-        inner_arm,
-        at650: At650 {
-            value: p650.value,
-            with_gyro_noise: single_high.at_end.config2,
-            differentiation_with_gyro_noise: single_high.at_end.differentiation,
-            mc_mean: p650.mc_mean,
-            mc_std: p650.mc_std,
-            mc_rms: p650.mc_rms,
-            gyro_induced: p650.gyro_induced,
-            gyro_induced_simulated: p650.gyro_induced_simulated,
-            bias_std: p650.bias_std,
-            identity_deviation: p650.identity_deviation,
-            true_rate_deg_s: p650.true_rate_deg_s,
-        },
-        single_low,
-        single_high,
-        closed_form_deviation,
-        gyro_mismatch,
-    })
-}
-
-/// The Monte Carlo of one pair of arrays ([`sweep`] of one).
-fn sweep_one(
-    settings: &Settings,
-    arrays: &Arrays,
-    pair: &Pair,
-    progress: &Progress,
-) -> Result<Squares, PaperError> {
-    Ok(sweep(
-        settings,
-        std::slice::from_ref(arrays),
-        std::slice::from_ref(pair),
-        progress,
-    )?
-    .first()
-    .copied()
-    .unwrap_or_default())
-}
-
-/// Fig. 9: the low-dynamic Monte Carlo at every inner lever arm, its points (Monte Carlo and
-/// analytic) and the squares of each run (for the checks); writes the figure.
-fn inner_arm(
-    settings: &Settings,
-    staging: &mut Staging,
-    progress: &Progress,
-) -> Result<(Vec<ArmPoint>, Vec<Squares>), PaperError> {
-    let err = internal("ramp runs");
-    let accel = AccelErrorModel::from_paper();
-    let rate9 = settings.inner_arm_rate_hz;
-    let sampling9 = Sampling::new(rate9, settings.ramp_duration_s).map_err(&err)?;
-    let sigma9 = settings.gyro_noise_std(rate9);
-    let g9 = gyro(sigma9)?;
-    let arms = settings
-        .inner_arms_cm
-        .iter()
-        .map(|cm| Arrays::new(cm / 100.0))
-        .collect::<Result<Vec<_>, _>>()?;
-    let pairs = arms
-        .iter()
-        .map(|a| a.sims(&Scenario::LowDynamic, sampling9, accel, g9))
-        .collect::<Result<Vec<_>, _>>()?;
-    let sums = sweep(settings, &arms, &pairs, progress)?;
-    let mut inner_arm = Vec::new();
-    for ((cm, a), (p, s)) in settings
-        .inner_arms_cm
-        .iter()
-        .zip(&arms)
-        .zip(pairs.iter().zip(&sums))
-    {
-        inner_arm.push(ArmPoint {
-            cm: *cm,
-            mc: s.rms(),
-            analytic: analytic(a, p, sigma9)?,
-        });
-    }
-    fig9(settings, &inner_arm, sigma9, staging)?;
-    Ok((inner_arm, sums))
 }
 
 /// Figure 9: RMS ω̇x error against the inner lever arm (low dynamic).

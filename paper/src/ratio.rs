@@ -13,12 +13,11 @@ use super::Settings;
 use super::Staging;
 use super::common::{Arrays, Progress, gyro, gyro_noise_std, internal};
 use super::plot::{Axis, GREY, INK, Legend, Mark, PALETTE, Panel, Series, render};
+use super::points::Points;
 use super::table::{Cell, Table};
 use crate::PaperError;
 use leverarm::process::Process;
-use leverarm::sim::{
-    AccelErrorModel, MeanSquare, MonteCarlo, Sampling, Scenario, SensorModel, Simulation,
-};
+use leverarm::sim::{AccelErrorModel, MeanSquare, Sampling, Scenario, SensorModel, Simulation};
 use leverarm::tangential::GyroDifferentiator;
 
 /// One (density, rate) point.
@@ -60,115 +59,150 @@ fn analytic(n_deg: f64, fs: f64, c1: f64) -> f64 {
     2f64.sqrt() * gyro_noise_std(n_deg, fs) * fs / c1
 }
 
-/// Run the ratio Monte Carlo and write `fig_ratio_differentiation.csv` and `.svg`.
-///
-/// # Errors
-/// Write or drawing errors.
-pub fn run(
-    settings: &Settings,
-    staging: &mut Staging,
-    progress: &Progress,
-) -> Result<Ratio, PaperError> {
-    let arrays = Arrays::new(settings.inner_arm_m)?;
-    let c1_analytic = Arrays::bias_std_x(&arrays.design1, AccelErrorModel::PAPER_BIAS_STD);
-    let points = monte_carlo(settings, &arrays, c1_analytic, progress)?;
-    let rate_for_ten: Vec<(f64, f64)> = settings
-        .ratio_densities_deg_s_sqrt_hz
-        .iter()
-        .map(|&n| {
-            // N f^{3/2} = 10 c1  ⇒  f = (10 c1 / N)^{2/3}
-            (n, (10.0 * c1_analytic / n.to_radians()).powf(2.0 / 3.0))
-        })
-        .collect();
-    let assumed = points
-        .iter()
-        .find(|p| {
-            p.density == settings.gyro_noise_density_deg_s_sqrt_hz
-                && p.rate_hz == settings.ratio_assumed_rate_hz
-        })
-        .copied();
+/// One (density, rate) point's simulation: density (°/s/√Hz), rate (Hz), the low-dynamic
+/// run through configuration 1, its differentiator.
+type GridPoint = (f64, f64, Simulation, GyroDifferentiator<f64>);
 
-    let svg = figure(settings, &points, assumed.as_ref(), c1_analytic)?;
-    staging.write(
-        "fig_ratio_differentiation.csv",
-        &table(settings, &points).to_csv(),
-    )?;
-    staging.write("fig_ratio_differentiation.svg", &svg)?;
-    Ok(Ratio {
-        points,
-        rate_for_ten,
-        assumed,
-    })
+/// The simulations of the ratio figure, built once for its Monte Carlo point and its figure.
+#[derive(Debug)]
+pub struct Setup {
+    /// The arrays at the paper's inner lever arm.
+    arrays: Arrays,
+    /// Configuration 1's analytic bias std, rad/s².
+    c1_analytic: f64,
+    /// Every (density, rate) point, density-major.
+    grid: Vec<GridPoint>,
 }
 
-/// The Monte Carlo of every (density, rate) point: the RMS ω̇x error of differentiation and
-/// of configuration 1 over the low-dynamic scenario, with the analytic ratio.
-fn monte_carlo(
-    settings: &Settings,
-    arrays: &Arrays,
-    c1_analytic: f64,
-    progress: &Progress,
-) -> Result<Vec<RatioPoint>, PaperError> {
-    let err = internal("ratio runs");
-    let mut grid = Vec::new();
-    for &n in &settings.ratio_densities_deg_s_sqrt_hz {
-        for &fs in &settings.ratio_rates_hz {
-            let sampling = Sampling::new(fs, settings.ratio_duration_s).map_err(&err)?;
-            let sensors = SensorModel::new(
-                &arrays.layout1,
-                AccelErrorModel::from_paper(),
-                gyro(gyro_noise_std(n, fs))?,
-            )
-            .map_err(&err)?;
-            let sim = Simulation::from_scenario(&Scenario::LowDynamic, sampling, sensors)
+impl Setup {
+    /// The simulations `settings` ask for.
+    ///
+    /// # Errors
+    /// Library errors (none for the fixed settings).
+    pub fn new(settings: &Settings) -> Result<Self, PaperError> {
+        let err = internal("ratio runs");
+        let arrays = Arrays::new(settings.inner_arm_m)?;
+        let c1_analytic = Arrays::bias_std_x(&arrays.design1, AccelErrorModel::PAPER_BIAS_STD);
+        let mut grid = Vec::new();
+        for &n in &settings.ratio_densities_deg_s_sqrt_hz {
+            for &fs in &settings.ratio_rates_hz {
+                let sampling = Sampling::new(fs, settings.ratio_duration_s).map_err(&err)?;
+                let sensors = SensorModel::new(
+                    &arrays.layout1,
+                    AccelErrorModel::from_paper(),
+                    gyro(gyro_noise_std(n, fs))?,
+                )
                 .map_err(&err)?;
-            let diff = GyroDifferentiator::<f64>::new(sampling.dt())?;
-            grid.push((n, fs, sim, diff));
-        }
-    }
-    let est = arrays.design1.estimator();
-    let m = grid.len();
-    // per point: the mean squares of differentiation and configuration 1
-    let sums = MonteCarlo::new(settings.seed, settings.trials).map_reduce(
-        |trial| {
-            let mut out = vec![[MeanSquare::default(); 2]; m];
-            for (j, (_, _, sim, diff)) in grid.iter().enumerate() {
-                let mut state = diff.init();
-                let mut sampler = sim.sampler(trial);
-                while let Some(s) = sampler.next_sample() {
-                    let wd = s.truth.angular_acceleration.x;
-                    let d = diff.step(&mut state, s.gyro);
-                    let c = est.angular_acceleration(s.array, &s.gyro).x - wd;
-                    // from sample 1 on: the first has no difference yet
-                    if let Some(d) = d {
-                        out[j][0].add(d.x - wd);
-                        out[j][1].add(c);
-                    }
-                }
-                progress.inc(sim.sampling().samples() as u64);
+                let sim = Simulation::from_scenario(&Scenario::LowDynamic, sampling, sensors)
+                    .map_err(&err)?;
+                let diff = GyroDifferentiator::<f64>::new(sampling.dt())?;
+                grid.push((n, fs, sim, diff));
             }
-            out
-        },
-        || vec![[MeanSquare::default(); 2]; m],
-        |a, b| {
-            a.into_iter()
-                .zip(b)
-                .map(|(x, y)| [MeanSquare::merge(x[0], y[0]), MeanSquare::merge(x[1], y[1])])
-                .collect()
-        },
-    );
-
-    Ok(grid
-        .iter()
-        .zip(&sums)
-        .map(|((n, fs, _, _), s)| RatioPoint {
-            density: *n,
-            rate_hz: *fs,
-            differentiation: s[0].rms(),
-            config1: s[1].rms(),
-            analytic: analytic(*n, *fs, c1_analytic),
+        }
+        Ok(Self {
+            arrays,
+            c1_analytic,
+            grid,
         })
-        .collect())
+    }
+
+    /// The Monte Carlo of every (density, rate) point, the point `ratio`: the mean squares
+    /// of the ω̇x error of differentiation and of configuration 1 over the low-dynamic
+    /// scenario (`None` in a shard).
+    ///
+    /// # Errors
+    /// A merge's malformed parts.
+    pub fn monte_carlo(
+        &self,
+        points: &Points,
+        progress: &Progress,
+    ) -> Result<Option<Vec<[MeanSquare; 2]>>, PaperError> {
+        progress.stage("ratio: sample rate, gyro noise");
+        let est = self.arrays.design1.estimator();
+        let m = self.grid.len();
+        points.map_reduce(
+            "ratio.differentiation",
+            |trial| {
+                let mut out = vec![[MeanSquare::default(); 2]; m];
+                for (j, (_, _, sim, diff)) in self.grid.iter().enumerate() {
+                    let mut state = diff.init();
+                    let mut sampler = sim.sampler(trial);
+                    while let Some(s) = sampler.next_sample() {
+                        let wd = s.truth.angular_acceleration.x;
+                        let d = diff.step(&mut state, s.gyro);
+                        let c = est.angular_acceleration(s.array, &s.gyro).x - wd;
+                        // from sample 1 on: the first has no difference yet
+                        if let Some(d) = d {
+                            out[j][0].add(d.x - wd);
+                            out[j][1].add(c);
+                        }
+                    }
+                    progress.inc(sim.sampling().samples() as u64);
+                }
+                out
+            },
+            || vec![[MeanSquare::default(); 2]; m],
+            |a, b| {
+                a.into_iter()
+                    .zip(b)
+                    .map(|(x, y)| [MeanSquare::merge(x[0], y[0]), MeanSquare::merge(x[1], y[1])])
+                    .collect()
+            },
+        )
+    }
+
+    /// The ratio figure from the Monte Carlo sums `sums` (one per grid point): writes
+    /// `fig_ratio_differentiation.csv` and `.svg`.
+    ///
+    /// # Errors
+    /// Write or drawing errors.
+    pub fn finish(
+        &self,
+        settings: &Settings,
+        sums: &[[MeanSquare; 2]],
+        staging: &mut Staging,
+    ) -> Result<Ratio, PaperError> {
+        let c1_analytic = self.c1_analytic;
+        let points: Vec<RatioPoint> = self
+            .grid
+            .iter()
+            .zip(sums)
+            .map(|((n, fs, _, _), s)| RatioPoint {
+                density: *n,
+                rate_hz: *fs,
+                differentiation: s[0].rms(),
+                config1: s[1].rms(),
+                analytic: analytic(*n, *fs, c1_analytic),
+            })
+            .collect();
+        let rate_for_ten: Vec<(f64, f64)> = settings
+            .ratio_densities_deg_s_sqrt_hz
+            .iter()
+            .map(|&n| {
+                // N f^{3/2} = 10 c1  ⇒  f = (10 c1 / N)^{2/3}
+                (n, (10.0 * c1_analytic / n.to_radians()).powf(2.0 / 3.0))
+            })
+            .collect();
+        let assumed = points
+            .iter()
+            .find(|p| {
+                p.density == settings.gyro_noise_density_deg_s_sqrt_hz
+                    && p.rate_hz == settings.ratio_assumed_rate_hz
+            })
+            .copied();
+
+        let svg = figure(settings, &points, assumed.as_ref(), c1_analytic)?;
+        staging.write(
+            "fig_ratio_differentiation.csv",
+            &table(settings, &points).to_csv(),
+        )?;
+        staging.write("fig_ratio_differentiation.svg", &svg)?;
+        Ok(Ratio {
+            points,
+            rate_for_ten,
+            assumed,
+        })
+    }
 }
 
 /// The CSV of the figure: one row per point.

@@ -12,9 +12,10 @@ use super::Settings;
 use super::Staging;
 use super::common::{Arrays, Methods, Pair, Progress, Squares, gyro, internal, stream};
 use super::plot::{Axis, Legend, Mark, PALETTE, Panel, Series, render};
+use super::points::Points;
 use super::table::Table;
 use crate::PaperError;
-use leverarm::sim::{AccelErrorModel, GyroErrorModel, MonteCarlo, Sampling, Scenario};
+use leverarm::sim::{AccelErrorModel, GyroErrorModel, Sampling, Scenario};
 use leverarm::tangential::GyroDifferentiator;
 use rayon::prelude::*;
 
@@ -40,112 +41,145 @@ pub struct Fig8 {
     pub gyro_mismatch: f64,
 }
 
-/// Run the vibration Monte Carlo and write `fig8_vibration.csv` and `.svg`.
-///
-/// # Errors
-/// Write or drawing errors.
-pub fn run(
-    settings: &Settings,
-    staging: &mut Staging,
-    progress: &Progress,
-) -> Result<Fig8, PaperError> {
-    let err = internal("vibration runs");
-    let rate = settings.vibration_rate_hz;
-    let sampling = Sampling::new(rate, settings.vibration_duration_s).map_err(&err)?;
-    let sigma_g = settings.gyro_noise_std(rate);
-    let arrays = Arrays::new(settings.inner_arm_m)?;
-    let g = gyro(sigma_g)?;
-    let pairs = settings
-        .vibration_freqs_hz
-        .iter()
-        .map(|&f| {
-            arrays.sims(
-                &Scenario::Vibration {
-                    freq_hz: f,
-                    amplitude_deg: settings.vibration_amplitude_deg,
-                },
-                sampling,
-                AccelErrorModel::from_paper(),
-                g,
-            )
-        })
-        .collect::<Result<Vec<Pair>, _>>()?;
-    let diffs = pairs
-        .iter()
-        .map(Pair::differentiator)
-        .collect::<Result<Vec<_>, _>>()?;
-    let sums = monte_carlo(settings, &arrays, &pairs, &diffs, sampling, progress);
-    let sb = AccelErrorModel::PAPER_BIAS_STD;
-    let dw = GyroErrorModel::from_paper().constant_error();
-    let b1 = Arrays::bias_std_x(&arrays.design1, sb);
-    let b2 = Arrays::bias_std_x(&arrays.design2, sb);
-    let gyro_ms: Vec<f64> = pairs
-        .par_iter()
-        .map(|p| arrays.config2_gyro_mean_square(p.rates_after_first(), &dw, sigma_g))
-        .collect();
-    let mut fig = Fig8 {
-        points: Vec::new(),
-        closed_form_deviation: 0.0,
-        gyro_mismatch: 0.0,
-    };
-    for ((&f, s), gms) in settings.vibration_freqs_hz.iter().zip(&sums).zip(&gyro_ms) {
-        let mc = s.rms();
-        fig.points.push(FreqPoint {
-            freq_hz: f,
-            mc: Methods {
-                differentiation: f64::NAN,
-                ..mc
-            },
-            analytic: Methods {
-                differentiation: f64::NAN,
-                config1: b1,
-                config2: (b2 * b2 + gms).sqrt(),
-            },
-        });
-        fig.closed_form_deviation = fig.closed_form_deviation.max(s.closed_form_deviation);
-        fig.gyro_mismatch = fig.gyro_mismatch.max(s.gyro_mismatch);
-    }
-
-    let svg = figure(settings, &fig)?;
-    staging.write("fig8_vibration.csv", &table(settings, &fig).to_csv())?;
-    staging.write("fig8_vibration.svg", &svg)?;
-    Ok(fig)
+/// The simulations of fig. 8, built once for its Monte Carlo point and its figure.
+#[derive(Debug)]
+pub struct Setup {
+    /// Per-sample gyro noise, rad/s.
+    sigma_g: f64,
+    /// The arrays at the paper's inner lever arm.
+    arrays: Arrays,
+    /// One vibration per frequency through both arrays.
+    pairs: Vec<Pair>,
+    /// Their differentiators.
+    diffs: Vec<GyroDifferentiator<f64>>,
 }
 
-/// The Monte Carlo of every frequency: the squared ω̇x errors of both configurations.
-fn monte_carlo(
-    settings: &Settings,
-    arrays: &Arrays,
-    pairs: &[Pair],
-    diffs: &[GyroDifferentiator<f64>],
-    sampling: Sampling,
-    progress: &Progress,
-) -> Vec<Squares> {
-    let n = pairs.len();
-    let samples = sampling.samples() as u64;
-    MonteCarlo::new(settings.seed, settings.trials).map_reduce(
-        |trial| {
-            let mut out = vec![Squares::default(); n];
-            for (j, (p, d)) in pairs.iter().zip(diffs).enumerate() {
-                let sq = &mut out[j];
-                let s = stream(arrays, p, d, trial, |step| {
-                    if step.k >= 1 {
-                        sq.add(step);
-                    }
-                });
-                sq.checks(&s);
-                progress.inc(2 * samples);
-            }
-            out
-        },
-        || vec![Squares::default(); n],
-        |a, b| {
-            a.into_iter()
-                .zip(b)
-                .map(|(x, y)| Squares::merge(x, y))
-                .collect()
-        },
-    )
+impl Setup {
+    /// The simulations `settings` ask for.
+    ///
+    /// # Errors
+    /// Library errors (none for the fixed settings).
+    pub fn new(settings: &Settings) -> Result<Self, PaperError> {
+        let err = internal("vibration runs");
+        let rate = settings.vibration_rate_hz;
+        let sampling = Sampling::new(rate, settings.vibration_duration_s).map_err(&err)?;
+        let sigma_g = settings.gyro_noise_std(rate);
+        let arrays = Arrays::new(settings.inner_arm_m)?;
+        let g = gyro(sigma_g)?;
+        let pairs = settings
+            .vibration_freqs_hz
+            .iter()
+            .map(|&f| {
+                arrays.sims(
+                    &Scenario::Vibration {
+                        freq_hz: f,
+                        amplitude_deg: settings.vibration_amplitude_deg,
+                    },
+                    sampling,
+                    AccelErrorModel::from_paper(),
+                    g,
+                )
+            })
+            .collect::<Result<Vec<Pair>, _>>()?;
+        let diffs = pairs
+            .iter()
+            .map(Pair::differentiator)
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            sigma_g,
+            arrays,
+            pairs,
+            diffs,
+        })
+    }
+
+    /// The Monte Carlo of every frequency, the point `fig8.vibration`: the squared ω̇x errors
+    /// of both configurations (`None` in a shard).
+    ///
+    /// # Errors
+    /// A merge's malformed parts.
+    pub fn monte_carlo(
+        &self,
+        points: &Points,
+        progress: &Progress,
+    ) -> Result<Option<Vec<Squares>>, PaperError> {
+        progress.stage("fig. 8: vibration Monte Carlo");
+        let n = self.pairs.len();
+        points.map_reduce(
+            "fig8.vibration",
+            |trial| {
+                let mut out = vec![Squares::default(); n];
+                for (j, (p, d)) in self.pairs.iter().zip(&self.diffs).enumerate() {
+                    let sq = &mut out[j];
+                    let s = stream(&self.arrays, p, d, trial, |step| {
+                        if step.k >= 1 {
+                            sq.add(step);
+                        }
+                    });
+                    sq.checks(&s);
+                    progress.inc(2 * p.config1.sampling().samples() as u64);
+                }
+                out
+            },
+            || vec![Squares::default(); n],
+            |a, b| {
+                a.into_iter()
+                    .zip(b)
+                    .map(|(x, y)| Squares::merge(x, y))
+                    .collect()
+            },
+        )
+    }
+
+    /// Fig. 8 from the Monte Carlo sums `sums` (one per frequency): writes
+    /// `fig8_vibration.csv` and `.svg`.
+    ///
+    /// # Errors
+    /// Write or drawing errors.
+    pub fn finish(
+        &self,
+        settings: &Settings,
+        sums: &[Squares],
+        staging: &mut Staging,
+    ) -> Result<Fig8, PaperError> {
+        let (arrays, sigma_g) = (&self.arrays, self.sigma_g);
+        let sb = AccelErrorModel::PAPER_BIAS_STD;
+        let dw = GyroErrorModel::from_paper().constant_error();
+        let b1 = Arrays::bias_std_x(&arrays.design1, sb);
+        let b2 = Arrays::bias_std_x(&arrays.design2, sb);
+        let gyro_ms: Vec<f64> = self
+            .pairs
+            .par_iter()
+            .map(|p| arrays.config2_gyro_mean_square(p.rates_after_first(), &dw, sigma_g))
+            .collect();
+        let mut fig = Fig8 {
+            points: Vec::new(),
+            closed_form_deviation: 0.0,
+            gyro_mismatch: 0.0,
+        };
+        for ((&f, s), gms) in settings.vibration_freqs_hz.iter().zip(sums).zip(&gyro_ms) {
+            let mc = s.rms();
+            fig.points.push(FreqPoint {
+                freq_hz: f,
+                mc: Methods {
+                    differentiation: f64::NAN,
+                    ..mc
+                },
+                analytic: Methods {
+                    differentiation: f64::NAN,
+                    config1: b1,
+                    config2: (b2 * b2 + gms).sqrt(),
+                },
+            });
+            fig.closed_form_deviation = fig.closed_form_deviation.max(s.closed_form_deviation);
+            fig.gyro_mismatch = fig.gyro_mismatch.max(s.gyro_mismatch);
+        }
+
+        let svg = figure(settings, &fig)?;
+        staging.write("fig8_vibration.csv", &table(settings, &fig).to_csv())?;
+        staging.write("fig8_vibration.svg", &svg)?;
+        Ok(fig)
+    }
 }
 
 /// The CSV of the figure: one row per frequency.

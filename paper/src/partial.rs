@@ -1,0 +1,145 @@
+//! A shard's partial result (`docs/scale-out.md`, *The paper reproduction*): the envelope of
+//! every shardable command ([`leverarm_tools::shard::Partial`], format [`FORMAT`]) with
+//! command [`COMMAND`], the run's [`Settings`] as its options (the seed, the trials, `quick`
+//! and every parameter that follows from them: all that changes a result) and the shard's
+//! Monte Carlo points ([`PartResult`]). [`read_set`] reads and checks the parts of a merge.
+
+use crate::points::PartResult;
+use crate::{PaperError, Settings};
+use leverarm_tools::shard::{FORMAT, Partial, Shard, check_set};
+use std::path::{Path, PathBuf};
+
+/// The `command` of the reproduction's partial results.
+pub const COMMAND: &str = "paper";
+
+/// The largest partial result read, bytes (a default run's parts are some tens of kB).
+const MAX_PART_BYTES: u64 = 64 << 20;
+
+/// The partial result of shard `shard` of the run of `settings`, as JSON text.
+///
+/// # Errors
+/// [`PaperError::compute`] if it cannot be serialised (a bug).
+pub fn to_text(
+    settings: &Settings,
+    shard: Shard,
+    result: PartResult,
+) -> Result<String, PaperError> {
+    let part = Partial {
+        format: FORMAT.to_owned(),
+        command: COMMAND.to_owned(),
+        options: options_of(settings)?,
+        shard,
+        result,
+    };
+    Ok(format!("{}\n", leverarm_tools::json::pretty(&part)?))
+}
+
+fn options_of(settings: &Settings) -> Result<serde_json::Value, PaperError> {
+    serde_json::to_value(settings).map_err(|e| PaperError::compute(format!("settings: {e}")))
+}
+
+/// Read one partial result.
+fn read(path: &Path) -> Result<Partial<serde_json::Value>, PaperError> {
+    let file = path.display();
+    let read_error = |e: std::io::Error| {
+        PaperError::compute(format!(
+            "merge: cannot read the partial result `{file}`: {e}"
+        ))
+    };
+    let size = std::fs::metadata(path).map_err(read_error)?.len();
+    if size > MAX_PART_BYTES {
+        return Err(PaperError::compute(format!(
+            "merge: `{file}` has {size} bytes, more than a partial result ({MAX_PART_BYTES})"
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(read_error)?;
+    let part: Partial<serde_json::Value> = serde_json::from_str(&text).map_err(|e| {
+        PaperError::compute(format!(
+            "merge: `{file}` is not a whole partial result (an unfinished or killed shard \
+             leaves none): {e}"
+        ))
+    })?;
+    if part.format != FORMAT {
+        return Err(PaperError::compute(format!(
+            "merge: `{file}` has format `{}`, expected `{FORMAT}`",
+            part.format.chars().take(40).collect::<String>()
+        )));
+    }
+    if part.command != COMMAND {
+        return Err(PaperError::compute(format!(
+            "merge: `{file}` is a partial result of `{}`, not of the paper reproduction: \
+             merge it with `leverarm merge`",
+            part.command.chars().take(40).collect::<String>()
+        )));
+    }
+    Ok(part)
+}
+
+/// Read the parts `paths` and check that they are every shard of one run of this version:
+/// the same settings (the first that differs named), every shard once (the missing ones
+/// named), settings that this version would use for their seed, trials and `quick`. Returns
+/// the settings and the parts' results in shard order.
+///
+/// # Errors
+/// [`PaperError::compute`] naming the file at fault and what is wrong.
+pub fn read_set(paths: &[PathBuf]) -> Result<(Settings, Vec<(PathBuf, PartResult)>), PaperError> {
+    let parts = paths
+        .iter()
+        .map(|p| Ok((p.clone(), read(p)?)))
+        .collect::<Result<Vec<_>, PaperError>>()?;
+    let options = parts
+        .first()
+        .map(|p| p.1.options.clone())
+        .unwrap_or_default();
+    let parts = check_set(parts)?;
+    let first = parts
+        .first()
+        .map(|p| p.0.display().to_string())
+        .unwrap_or_default();
+    let field = |key: &str| options.get(key).cloned().unwrap_or_default();
+    let run = (
+        serde_json::from_value::<u64>(field("seed")),
+        serde_json::from_value::<usize>(field("trials")),
+        serde_json::from_value::<bool>(field("quick")),
+    );
+    let (Ok(seed), Ok(trials), Ok(quick)) = run else {
+        return Err(PaperError::compute(format!(
+            "merge: `{first}`: its options lack the seed, trials or quick of a reproduction"
+        )));
+    };
+    let settings = if quick {
+        Settings::quick(seed, trials)
+    } else {
+        Settings::full(seed, trials)
+    };
+    let mine = options_of(&settings)?;
+    if mine != options {
+        let key = match (&mine, &options) {
+            (serde_json::Value::Object(a), serde_json::Value::Object(b)) => a
+                .iter()
+                .find(|(k, v)| b.get(*k) != Some(v))
+                .map(|(k, _)| k.clone())
+                .or_else(|| b.keys().find(|k| !a.contains_key(*k)).cloned()),
+            _ => None,
+        }
+        .unwrap_or_default();
+        return Err(PaperError::compute(format!(
+            "merge: `{first}` was written by another version of leverarm-paper: its setting \
+             `{key}` differs from this version's for seed {seed}, {trials} trials{}",
+            if quick { ", quick" } else { "" }
+        )));
+    }
+    let results = parts
+        .into_iter()
+        .map(|(path, value)| {
+            let r: PartResult = serde_json::from_value(value).map_err(|e| {
+                PaperError::compute(format!(
+                    "merge: `{}`: not a paper reproduction's result: {e}",
+                    path.display()
+                ))
+            })?;
+            Ok((path, r))
+        })
+        .collect::<Result<Vec<_>, PaperError>>()?;
+    Ok((settings, results))
+}
