@@ -343,3 +343,27 @@ fn options_are_checked_before_any_trial() {
     input_error(&o, &["gyro-aided"]);
     assert!(files(d).is_empty(), "{:?}", files(d));
 }
+
+#[test]
+fn merge_sends_the_paper_reproductions_parts_to_leverarm_paper() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // the envelope of a `leverarm-paper --shard 1/1` part (its result is not read here)
+    let part = serde_json::json!({
+        "format": "leverarm-partial/1",
+        "command": "paper",
+        "options": {"seed": 2020, "trials": 200, "quick": false},
+        "shard": {"index": 1, "count": 1},
+        "result": {"trials": {"start": 0, "end": 200}, "points": []}
+    });
+    std::fs::write(d.join("paper-1.json"), part.to_string()).unwrap();
+    let before = files(d);
+    let o = merge(d, &["paper-1.json".to_owned()], "out.json");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("`paper-1.json`") && err.contains("leverarm-paper merge PARTS... --out DIR"),
+        "{err}"
+    );
+    assert_eq!(files(d), before, "nothing is written");
+}

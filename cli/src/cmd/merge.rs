@@ -13,6 +13,10 @@ use crate::output::{Input, Output};
 use leverarm_tools::shard::{FORMAT, Partial, check_set};
 use std::path::{Path, PathBuf};
 
+/// The `command` of the paper reproduction's partial results, which `leverarm-paper merge`
+/// merges (the published command line does not depend on the unpublished paper crate).
+const PAPER_COMMAND: &str = "paper";
+
 /// The largest partial result read, bytes (a montecarlo part is a few tens of kB).
 const MAX_PART_BYTES: u64 = 64 << 20;
 
@@ -102,6 +106,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             out.finish()
         }
         place::COMMAND => place::merge(options, parts, out, svg_out),
+        PAPER_COMMAND => Err(CliError::compute(format!(
+            "merge: `{}` is a partial result of the paper reproduction: merge its parts with \
+             `leverarm-paper merge PARTS... --out DIR` (part of the workspace, not of this \
+             command line)",
+            args.parts[0].display()
+        ))),
         other => Err(CliError::compute(format!(
             "merge: partial results of `{}` cannot be merged by this version",
             crate::text::quote(other)
