@@ -1,8 +1,8 @@
 //! A shard's partial result (`docs/scale-out.md`, *The paper reproduction*): the envelope of
 //! every shardable command ([`leverarm_tools::shard::Partial`], format [`FORMAT`]) with
-//! command [`COMMAND`], the run's [`Settings`] as its options (the seed, the trials, `quick`
-//! and every parameter that follows from them: all that changes a result) and the shard's
-//! Monte Carlo points ([`PartResult`]). [`read_set`] reads and checks the parts of a merge.
+//! command [`COMMAND`], the run's [`Settings`] and the program's version as its options (the
+//! seed, the trials, `quick` and every parameter that follows from them: all that changes a
+//! result) and the shard's Monte Carlo points ([`PartResult`]). [`read_set`] reads and checks the parts of a merge.
 
 use crate::points::PartResult;
 use crate::{PaperError, Settings};
@@ -34,8 +34,14 @@ pub fn to_text(
     Ok(format!("{}\n", leverarm_tools::json::pretty(&part)?))
 }
 
+/// The options of a part: the settings and the program's version.
 fn options_of(settings: &Settings) -> Result<serde_json::Value, PaperError> {
-    serde_json::to_value(settings).map_err(|e| PaperError::compute(format!("settings: {e}")))
+    let mut options = serde_json::to_value(settings)
+        .map_err(|e| PaperError::compute(format!("settings: {e}")))?;
+    if let Some(map) = options.as_object_mut() {
+        map.insert("version".to_owned(), env!("CARGO_PKG_VERSION").into());
+    }
+    Ok(options)
 }
 
 /// Read one partial result.
@@ -124,7 +130,7 @@ pub fn read_set(paths: &[PathBuf]) -> Result<(Settings, Vec<(PathBuf, PartResult
         }
         .unwrap_or_default();
         return Err(PaperError::compute(format!(
-            "merge: `{first}` was written by another version of leverarm-paper: its setting \
+            "merge: `{first}` was written by another version of leverarm-paper: its option \
              `{key}` differs from this version's for seed {seed}, {trials} trials{}",
             if quick { ", quick" } else { "" }
         )));

@@ -162,6 +162,37 @@ fn merge_refuses_parts_that_do_not_belong_and_writes_nothing() {
         &["`cut.json` is not a whole partial result"],
     );
     refused(&["no-such.json"], &["no-such.json"]);
+    // another command's part; another version's parts (every one of them)
+    let mut other: serde_json::Value = serde_json::from_str(&text).unwrap();
+    other["command"] = "montecarlo".into();
+    std::fs::write(d.join("montecarlo.json"), other.to_string()).unwrap();
+    let mut old = Vec::new();
+    for (k, p) in parts.iter().enumerate() {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(p)).unwrap()).unwrap();
+        v["options"]["version"] = "0.0.1".into();
+        let name = format!("old-{}.json", k + 1);
+        std::fs::write(d.join(&name), v.to_string()).unwrap();
+        old.push(name);
+    }
+    let before = listing(d);
+    let refused = |list: &[&str], needles: &[&str]| {
+        let o = merge(d, list, "out");
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{list:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{err} lacks {n}");
+        }
+        assert_eq!(listing(d), before, "{list:?}: nothing is written");
+    };
+    refused(
+        &["montecarlo.json"],
+        &["of `montecarlo`", "merge it with `leverarm merge`"],
+    );
+    refused(
+        &[&old[0], &old[1], &old[2]],
+        &["another version", "option `version` differs"],
+    );
     // a part edited to another version's points
     let edited = text.replace("ramps.inner_arm", "ramps.other");
     std::fs::write(d.join("edited.json"), edited).unwrap();
