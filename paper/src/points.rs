@@ -472,7 +472,7 @@ mod tests {
                 let r =
                     block_range_trials(trials, &shard_blocks(trials, Shard { index: k, count: n }));
                 assert_eq!(r.start, next);
-                assert!(r.start % 16 == 0);
+                assert!(r.start.is_multiple_of(16));
                 next = r.end;
             }
             assert_eq!(next, trials);
