@@ -28,6 +28,14 @@
 //!   `estimate_columns` (gyro-aided): `FixedEstimator::estimate_batch_soa` (beside
 //!   `floor_columns_6`, the column floor writing six slices).
 //!
+//! `paired/{batch}` runs a batch and its floor alternately, pass by pass, and prints the median
+//! floor ÷ batch: the ratio under the same load, which on the shared machines is steadier than
+//! two separate measurements.
+//!
+//! Groups `batch_baseline_…` force the baseline instruction set (`solve::set_batch_simd(
+//! BatchSimd::Baseline)`: SSE2 on the default x86-64 target, what a processor without AVX2
+//! runs) and run the batches' `paired/…` against the same floors.
+//!
 //! Report floor / batch per layout (≥ 0.9 is the target); absolute times on the shared
 //! machines vary by up to 2×.
 
@@ -35,7 +43,7 @@ use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use leverarm::array::{Accelerometer, Layout, config1};
 use leverarm::design::{AccelNoise, Design};
-use leverarm::solve::{DynEstimator, Mode};
+use leverarm::solve::{BatchSimd, DynEstimator, Mode, set_batch_simd};
 use leverarm::solve::{Estimate, FixedEstimator};
 use nalgebra::{RealField, Vector3};
 use rand::{Rng, SeedableRng};
@@ -43,7 +51,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use simba::scalar::SupersetOf;
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 const SAMPLES: usize = 1_000_000;
 const NOISE: AccelNoise = AccelNoise::Uniform(1e-3);
@@ -267,8 +275,55 @@ fn type_name<T: 'static>() -> &'static str {
     }
 }
 
+/// `paired/{what}`: the floor and the batch alternately, pass by pass, each timed on its own;
+/// prints the median of floor ÷ batch over criterion's batches of passes (warm-up included):
+/// the ratio under the same load.
+fn paired(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    group: &str,
+    what: &str,
+    mut floor: impl FnMut(),
+    mut batch: impl FnMut(),
+) {
+    let mut ratios = Vec::new();
+    g.bench_function(format!("paired/{what}"), |b| {
+        b.iter_custom(|iters| {
+            let (mut tf, mut tb) = (Duration::ZERO, Duration::ZERO);
+            for _ in 0..iters {
+                let t0 = Instant::now();
+                floor();
+                let t1 = Instant::now();
+                batch();
+                tf += t1 - t0;
+                tb += t1.elapsed();
+            }
+            ratios.push(tf.as_secs_f64() / tb.as_secs_f64());
+            tf + tb
+        })
+    });
+    ratios.sort_by(f64::total_cmp);
+    if let (Some(lo), Some(hi)) = (ratios.first(), ratios.last()) {
+        println!(
+            "{group}/paired/{what}: floor ÷ batch, median {:.3} (min {lo:.3}, max {hi:.3}, {} \
+             batches of passes)",
+            ratios[ratios.len() / 2],
+            ratios.len()
+        );
+    }
+}
+
+/// What a group measures: every benchmark on the detected instruction set, or the batches
+/// (each paired with its floor) on the baseline a processor without AVX2 runs.
+#[derive(Clone, Copy, PartialEq)]
+enum Set {
+    Detected,
+    Baseline,
+}
+
 fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
     g: &mut BenchmarkGroup<'_, WallTime>,
+    group: &str,
+    set: Set,
     heap: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
@@ -281,60 +336,79 @@ fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
     let rates = aided.then_some(&flat_rates[..]);
     let mut flat = vec![T::zero(); 3 * SAMPLES];
     let mut flat_f = vec![T::zero(); 3 * SAMPLES];
-    g.bench_function("floor", |b| {
-        b.iter(|| {
-            floor::<T, M>(black_box(readings), rates.map(black_box), &mut flat);
-            black_box(&mut flat);
-        })
-    });
-    g.bench_function("floor_4streams", |b| {
-        b.iter(|| {
-            floor_4streams::<T, M>(black_box(readings), rates.map(black_box), &mut flat);
-            black_box(&mut flat);
-        })
-    });
-    if aided {
-        g.bench_function("floor_6", |b| {
-            b.iter(|| {
-                floor_6::<T, M>(
-                    black_box(readings),
-                    black_box(&flat_rates),
-                    &mut flat,
-                    &mut flat_f,
-                );
-                black_box((&mut flat, &mut flat_f));
-            })
-        });
-    }
-    drop((flat, flat_f, flat_rates));
     let mut out = vec![Vector3::<T>::zeros(); SAMPLES];
     let mut out_f = vec![Vector3::<T>::zeros(); SAMPLES];
-    g.bench_function("batch_rows", |b| {
-        b.iter(|| {
-            fixed
-                .angular_acceleration_batch(black_box(readings), black_box(omegas), &mut out)
-                .expect("shapes fit");
-            black_box(&mut out);
-        })
-    });
-    g.bench_function("heap_batch_rows", |b| {
-        b.iter(|| {
-            heap.angular_acceleration_batch(black_box(readings), black_box(omegas), &mut out)
-                .expect("shapes fit");
-            black_box(&mut out);
-        })
-    });
-    if aided {
-        g.bench_function("estimate_rows", |b| {
+    let floor_3 = |flat: &mut [T]| {
+        floor::<T, M>(black_box(readings), rates.map(black_box), flat);
+        black_box(flat);
+    };
+    let floor_6 = |flat: &mut [T], flat_f: &mut [T]| {
+        floor_6::<T, M>(black_box(readings), black_box(&flat_rates), flat, flat_f);
+        black_box((flat, flat_f));
+    };
+    let batch_rows = |out: &mut [Vector3<T>]| {
+        fixed
+            .angular_acceleration_batch(black_box(readings), black_box(omegas), out)
+            .expect("shapes fit");
+        black_box(out);
+    };
+    let heap_batch_rows = |out: &mut [Vector3<T>]| {
+        heap.angular_acceleration_batch(black_box(readings), black_box(omegas), out)
+            .expect("shapes fit");
+        black_box(out);
+    };
+    let estimate_rows = |out: &mut [Vector3<T>], out_f: &mut [Vector3<T>]| {
+        fixed
+            .estimate_batch(black_box(readings), black_box(omegas), out, out_f)
+            .expect("shapes fit");
+        black_box((out, out_f));
+    };
+    if set == Set::Detected {
+        g.bench_function("floor", |b| b.iter(|| floor_3(&mut flat)));
+        g.bench_function("floor_4streams", |b| {
             b.iter(|| {
-                fixed
-                    .estimate_batch(black_box(readings), black_box(omegas), &mut out, &mut out_f)
-                    .expect("shapes fit");
-                black_box((&mut out, &mut out_f));
+                floor_4streams::<T, M>(black_box(readings), rates.map(black_box), &mut flat);
+                black_box(&mut flat);
             })
         });
+        if aided {
+            g.bench_function("floor_6", |b| b.iter(|| floor_6(&mut flat, &mut flat_f)));
+        }
+        g.bench_function("batch_rows", |b| b.iter(|| batch_rows(&mut out)));
+        g.bench_function("heap_batch_rows", |b| b.iter(|| heap_batch_rows(&mut out)));
+        if aided {
+            g.bench_function("estimate_rows", |b| {
+                b.iter(|| estimate_rows(&mut out, &mut out_f))
+            });
+        }
     }
-    drop(out_f);
+    paired(
+        g,
+        group,
+        "batch_rows",
+        || floor_3(&mut flat),
+        || batch_rows(&mut out),
+    );
+    paired(
+        g,
+        group,
+        "heap_batch_rows",
+        || floor_3(&mut flat),
+        || heap_batch_rows(&mut out),
+    );
+    if aided {
+        paired(
+            g,
+            group,
+            "estimate_rows",
+            || floor_6(&mut flat, &mut flat_f),
+            || estimate_rows(&mut out, &mut out_f),
+        );
+    }
+    drop((flat, flat_f, out_f));
+    if set == Set::Baseline {
+        return;
+    }
     g.bench_function("fixed_per_sample", |b| {
         b.iter(|| {
             fixed_per_sample(&fixed, black_box(readings), black_box(omegas), &mut out);
@@ -355,8 +429,15 @@ fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
     });
 }
 
+/// Three slices of `SAMPLES`.
+fn three<T: RealField + Copy>() -> [Vec<T>; 3] {
+    std::array::from_fn(|_| vec![T::zero(); SAMPLES])
+}
+
 fn bench_columns<T: RealField + Copy + 'static, const N: usize>(
     g: &mut BenchmarkGroup<'_, WallTime>,
+    group: &str,
+    set: Set,
     heap: &DynEstimator<T>,
     readings: &[T],
     omegas: &[Vector3<T>],
@@ -368,48 +449,65 @@ fn bench_columns<T: RealField + Copy + 'static, const N: usize>(
         .collect();
     let w: [Vec<T>; 3] = std::array::from_fn(|c| omegas.iter().map(|w| w[c]).collect());
     let w = [&w[0][..], &w[1][..], &w[2][..]];
-    let mut o: [Vec<T>; 3] = std::array::from_fn(|_| vec![T::zero(); SAMPLES]);
-    let mut f: [Vec<T>; 3] = std::array::from_fn(|_| vec![T::zero(); SAMPLES]);
-    g.bench_function("floor_columns", |b| {
-        b.iter(|| {
-            let [x, y, z] = &mut o;
-            floor_columns::<T, N>(black_box(&soa), aided.then_some(w), [x, y, z]);
-            black_box(&mut o);
-        })
-    });
-    g.bench_function("batch_columns", |b| {
-        b.iter(|| {
-            let [x, y, z] = &mut o;
-            fixed
-                .angular_acceleration_batch_soa(black_box(&soa), black_box(w), [x, y, z])
-                .expect("shapes fit");
-            black_box(&mut o);
-        })
-    });
+    // the floors' outputs, and the batches'
+    let (mut fo, mut ff, mut o, mut f) = (three::<T>(), three::<T>(), three::<T>(), three::<T>());
+    let floor_3 = |o: &mut [Vec<T>; 3]| {
+        let [x, y, z] = o;
+        floor_columns::<T, N>(black_box(&soa), aided.then_some(w), [x, y, z]);
+        black_box(o);
+    };
+    let batch_columns = |o: &mut [Vec<T>; 3]| {
+        let [x, y, z] = o;
+        fixed
+            .angular_acceleration_batch_soa(black_box(&soa), black_box(w), [x, y, z])
+            .expect("shapes fit");
+        black_box(o);
+    };
+    let floor_6 = |o: &mut [Vec<T>; 3], f: &mut [Vec<T>; 3]| {
+        let [x, y, z] = o;
+        let [fx, fy, fz] = f;
+        floor_columns_6::<T, N>(black_box(&soa), w, [x, y, z], [fx, fy, fz]);
+        black_box((o, f));
+    };
+    let estimate_columns = |o: &mut [Vec<T>; 3], f: &mut [Vec<T>; 3]| {
+        let [x, y, z] = o;
+        let [fx, fy, fz] = f;
+        fixed
+            .estimate_batch_soa(black_box(&soa), black_box(w), [x, y, z], [fx, fy, fz])
+            .expect("shapes fit");
+        black_box((o, f));
+    };
+    if set == Set::Detected {
+        g.bench_function("floor_columns", |b| b.iter(|| floor_3(&mut fo)));
+        g.bench_function("batch_columns", |b| b.iter(|| batch_columns(&mut o)));
+        if aided {
+            g.bench_function("floor_columns_6", |b| b.iter(|| floor_6(&mut fo, &mut ff)));
+            g.bench_function("estimate_columns", |b| {
+                b.iter(|| estimate_columns(&mut o, &mut f))
+            });
+        }
+    }
+    paired(
+        g,
+        group,
+        "batch_columns",
+        || floor_3(&mut fo),
+        || batch_columns(&mut o),
+    );
     if aided {
-        g.bench_function("floor_columns_6", |b| {
-            b.iter(|| {
-                let [x, y, z] = &mut o;
-                let [fx, fy, fz] = &mut f;
-                floor_columns_6::<T, N>(black_box(&soa), w, [x, y, z], [fx, fy, fz]);
-                black_box((&mut o, &mut f));
-            })
-        });
-        g.bench_function("estimate_columns", |b| {
-            b.iter(|| {
-                let [x, y, z] = &mut o;
-                let [fx, fy, fz] = &mut f;
-                fixed
-                    .estimate_batch_soa(black_box(&soa), black_box(w), [x, y, z], [fx, fy, fz])
-                    .expect("shapes fit");
-                black_box((&mut o, &mut f));
-            })
-        });
+        paired(
+            g,
+            group,
+            "estimate_columns",
+            || floor_6(&mut fo, &mut ff),
+            || estimate_columns(&mut o, &mut f),
+        );
     }
 }
 
 fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize, const M: usize>(
     c: &mut Criterion,
+    set: Set,
     mode: Mode,
     readings64: &[f64],
     omegas64: &[Vector3<f64>],
@@ -418,31 +516,45 @@ fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize, co
     let omegas: Vec<Vector3<T>> = omegas64.iter().map(|w| w.cast()).collect();
     let heap = estimator(N, mode).cast::<T>();
     let name = format!(
-        "batch_{}_N{N}_{}",
+        "batch_{}{}_N{N}_{}",
+        if set == Set::Baseline {
+            "baseline_"
+        } else {
+            ""
+        },
         type_name::<T>(),
         mode.to_string().replace('-', "_")
     );
-    let mut g = c.benchmark_group(name);
+    set_batch_simd(match set {
+        Set::Detected => BatchSimd::Detected,
+        Set::Baseline => BatchSimd::Baseline,
+    });
+    let mut g = c.benchmark_group(&name);
     g.throughput(Throughput::Elements(SAMPLES as u64))
         .sample_size(10)
         .measurement_time(Duration::from_secs(3))
         .warm_up_time(Duration::from_secs(1));
-    bench_rows::<T, N, M>(&mut g, &heap, &readings, &omegas);
-    bench_columns::<T, N>(&mut g, &heap, &readings, &omegas);
+    bench_rows::<T, N, M>(&mut g, &name, set, &heap, &readings, &omegas);
+    bench_columns::<T, N>(&mut g, &name, set, &heap, &readings, &omegas);
     g.finish();
+    set_batch_simd(BatchSimd::Detected);
 }
 
 fn benches(c: &mut Criterion) {
     let (a6, w6) = inputs(6);
-    for mode in [Mode::GyroFree, Mode::GyroAided] {
-        bench_one::<f64, 6, 2>(c, mode, &a6, &w6);
-        bench_one::<f32, 6, 2>(c, mode, &a6, &w6);
+    for set in [Set::Detected, Set::Baseline] {
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            bench_one::<f64, 6, 2>(c, set, mode, &a6, &w6);
+            bench_one::<f32, 6, 2>(c, set, mode, &a6, &w6);
+        }
     }
     drop((a6, w6));
     let (a12, w12) = inputs(12);
-    for mode in [Mode::GyroFree, Mode::GyroAided] {
-        bench_one::<f64, 12, 4>(c, mode, &a12, &w12);
-        bench_one::<f32, 12, 4>(c, mode, &a12, &w12);
+    for set in [Set::Detected, Set::Baseline] {
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            bench_one::<f64, 12, 4>(c, set, mode, &a12, &w12);
+            bench_one::<f32, 12, 4>(c, set, mode, &a12, &w12);
+        }
     }
 }
 
