@@ -24,6 +24,7 @@
 
 use super::Mode;
 use super::kernel;
+use super::simd::Kernel;
 use crate::error::ShapeError;
 use nalgebra::{RealField, SMatrix, Vector3};
 
@@ -558,6 +559,22 @@ impl<T: RealField + Copy> Job<'_, T> {
                 }
             }
         }
+    }
+}
+
+/// A [`Job`] with the gains of `N` sensors: the loop [`super::simd::dispatch`] compiles for
+/// each instruction set.
+pub struct FixedJob<'a, 'g, T: RealField + Copy, const N: usize> {
+    /// The slices.
+    pub job: Job<'a, T>,
+    /// The gains.
+    pub gains: Gains<'g, T, N>,
+}
+
+impl<T: RealField + Copy, const N: usize> Kernel for FixedJob<'_, '_, T, N> {
+    #[inline(always)]
+    fn run(self) {
+        self.job.fixed(&self.gains);
     }
 }
 

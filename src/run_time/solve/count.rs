@@ -44,7 +44,7 @@ impl Count for Dyn {
 pub(crate) mod sealed {
     #[cfg(feature = "std")]
     use super::super::batch::with_fixed_size;
-    use super::super::batch::{GainSlices, Job};
+    use super::super::batch::{FixedJob, GainSlices, Job};
     use super::super::simd::dispatch;
     use core::fmt::Debug;
     use nalgebra::RealField;
@@ -85,7 +85,7 @@ pub(crate) mod sealed {
         #[inline(always)]
         fn run_batch<T: RealField + Copy>(gains: &GainSlices<'_, T>, job: Job<'_, T>) {
             let gains = gains.fixed::<N>().expect("N columns of gains");
-            dispatch(|| job.fixed(&gains));
+            dispatch(FixedJob { job, gains });
         }
     }
 
@@ -110,7 +110,7 @@ pub(crate) mod sealed {
                 gains.wdot.len(),
                 |K| {
                     let gains = gains.fixed::<K>().expect("K columns of gains");
-                    dispatch(|| job.fixed(&gains))
+                    dispatch(FixedJob { job, gains })
                 },
                 { job.general(gains) }
             );

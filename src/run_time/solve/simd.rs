@@ -42,21 +42,43 @@ pub fn batch_simd() -> BatchSimd {
     }
 }
 
-/// Run `f`, compiled for the instruction set [`batch_simd`] names. `f` and everything it
-/// calls in its loops must be `#[inline(always)]` for the loops to be compiled for it.
+/// A batch loop that [`dispatch`] runs.
+pub(super) trait Kernel {
+    /// Run the loop. Every implementation is `#[inline(always)]`, and so is everything its
+    /// loops call: a function that is not inlined into the dispatched copy is compiled for the
+    /// baseline alone (a closure's body is such a function, whence this trait).
+    fn run(self);
+}
+
+/// A [`Kernel`] as pulp runs it: `with_simd` is compiled once per instruction set, with the
+/// kernel inlined into it.
+#[cfg(feature = "std")]
+struct OnSimd<K>(K);
+
+#[cfg(feature = "std")]
+impl<K: Kernel> pulp::WithSimd for OnSimd<K> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.0.run();
+    }
+}
+
+/// Run `kernel`, compiled for the instruction set [`batch_simd`] names.
 #[cfg(feature = "std")]
 #[inline(always)]
-pub(super) fn dispatch<R>(f: impl FnOnce() -> R) -> R {
+pub(super) fn dispatch(kernel: impl Kernel) {
     let arch = match batch_simd() {
         BatchSimd::Detected => pulp::Arch::new(),
         BatchSimd::Baseline => pulp::Arch::Scalar,
     };
-    arch.dispatch(f)
+    arch.dispatch(OnSimd(kernel));
 }
 
-/// Run `f` (without `std`: compiled for the target alone).
+/// Run `kernel` (without `std`: compiled for the target alone).
 #[cfg(not(feature = "std"))]
 #[inline(always)]
-pub(super) fn dispatch<R>(f: impl FnOnce() -> R) -> R {
-    f()
+pub(super) fn dispatch(kernel: impl Kernel) {
+    kernel.run();
 }
