@@ -188,6 +188,33 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         (self.mode == Mode::GyroAided).then_some(self.wdot_centripetal)
     }
 
+    /// ω̇ and f of `L` samples of a gyro-aided estimator: readings `a[i][j]` (sensor `i`,
+    /// sample `j`), rates `w[c][j]` (component `c`). Each sample runs the per-sample kernel,
+    /// so the same bits.
+    #[inline(always)]
+    fn estimate_block<const L: usize>(
+        &self,
+        gains: &BlockGains<T, N, L>,
+        a: &[[T; L]; N],
+        w: &[[T; L]; 3],
+    ) -> ([[T; L]; 3], [[T; L]; 3]) {
+        let (mut wdot, mut force) = ([[T::zero(); L]; 3], [[T::zero(); L]; 3]);
+        for j in 0..L {
+            let (wd, f) = kernel::aided_estimate_with(
+                N,
+                |i| core::array::from_fn(|c| gains.wdot[i][c][j]),
+                |i| core::array::from_fn(|c| gains.force[i][c][j]),
+                self.wdot_centripetal,
+                self.force_centripetal,
+                |i| a[i][j],
+                &Vector3::new(w[0][j], w[1][j], w[2][j]),
+            );
+            (wdot[0][j], wdot[1][j], wdot[2][j]) = (wd.x, wd.y, wd.z);
+            (force[0][j], force[1][j], force[2][j]) = (f.x, f.y, f.z);
+        }
+        (wdot, force)
+    }
+
     /// ω̇ of every sample, rows. Shapes checked by the caller: `readings` `N` per sample,
     /// `omegas` one per sample gyro-aided, `out` one per sample.
     #[inline(always)]
@@ -275,92 +302,71 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         wdot: [&mut [T]; 3],
         force: [&mut [T]; 3],
     ) {
-        let samples = readings.len() / N;
-        let columns: [&[T]; N] =
-            core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
-        let [wx, wy, wz] = omegas;
-        let [dx, dy, dz] = wdot;
-        let [fx, fy, fz] = force;
-        self.estimate_columns_into(
-            &columns,
-            [&wx[..samples], &wy[..samples], &wz[..samples]],
-            &mut dx[..samples],
-            &mut dy[..samples],
-            &mut dz[..samples],
-            &mut fx[..samples],
-            &mut fy[..samples],
-            &mut fz[..samples],
-        );
+        if size_of::<T>() == 4 {
+            self.estimate_columns_in::<8>(readings, omegas, wdot, force);
+        } else {
+            self.estimate_columns_in::<4>(readings, omegas, wdot, force);
+        }
     }
 
-    /// [`Self::estimate_columns`] on slices of one length, the six outputs separate `&mut`
-    /// parameters: the compiler then knows that no output overlaps another or an input (with
-    /// the outputs in arrays it gave up vectorising: 5× slower). The samples go in blocks of
-    /// [`BLOCK`], each column's block a fixed-size array, so no index inside a block is
-    /// checked; the tail goes one by one through the same kernel (the same bits).
-    #[inline(never)]
-    #[allow(clippy::too_many_arguments)]
-    fn estimate_columns_into(
+    /// [`Self::estimate_columns`] in blocks of `L` samples: each block's readings and rates
+    /// are copied into fixed-size arrays, run through [`Self::estimate_block`] and its outputs
+    /// copied out, so that no output can overlap what the block reads; the tail goes sample
+    /// by sample through the same kernel (the same bits).
+    #[inline(always)]
+    fn estimate_columns_in<const L: usize>(
         &self,
-        columns: &[&[T]; N],
-        [wx, wy, wz]: [&[T]; 3],
-        dx: &mut [T],
-        dy: &mut [T],
-        dz: &mut [T],
-        fx: &mut [T],
-        fy: &mut [T],
-        fz: &mut [T],
+        readings: &[T],
+        omegas: [&[T]; 3],
+        wdot: [&mut [T]; 3],
+        force: [&mut [T]; 3],
     ) {
-        let n = dx.len();
-        let full = n - n % BLOCK;
-        let sample = |k: usize| {
-            kernel::aided_estimate_by(
+        let samples = readings.len() / N;
+        let full = samples - samples % L;
+        let blocks: [&[[T; L]]; N] =
+            core::array::from_fn(|i| readings[i * samples..i * samples + full].as_chunks::<L>().0);
+        let rates: [&[[T; L]]; 3] = omegas.map(|w| w[..full].as_chunks::<L>().0);
+        let [dx, dy, dz] = wdot;
+        let [fx, fy, fz] = force;
+        let outputs = dx[..full]
+            .as_chunks_mut::<L>()
+            .0
+            .iter_mut()
+            .zip(dy[..full].as_chunks_mut::<L>().0)
+            .zip(dz[..full].as_chunks_mut::<L>().0)
+            .zip(fx[..full].as_chunks_mut::<L>().0)
+            .zip(fy[..full].as_chunks_mut::<L>().0)
+            .zip(fz[..full].as_chunks_mut::<L>().0);
+        let gains = BlockGains {
+            wdot: self.wdot.map(|k| k.map(|g| [g; L])),
+            force: self.force.map(|k| k.map(|g| [g; L])),
+        };
+        for (b, (((((ox, oy), oz), px), py), pz)) in outputs.enumerate() {
+            let a: [[T; L]; N] = core::array::from_fn(|i| blocks[i][b]);
+            let w: [[T; L]; 3] = core::array::from_fn(|c| rates[c][b]);
+            let ([rx, ry, rz], [qx, qy, qz]) = self.estimate_block(&gains, &a, &w);
+            (*ox, *oy, *oz, *px, *py, *pz) = (rx, ry, rz, qx, qy, qz);
+        }
+        for k in full..samples {
+            let (wd, f) = kernel::aided_estimate_by(
                 self.wdot.as_flattened(),
                 self.force.as_flattened(),
                 self.wdot_centripetal,
                 self.force_centripetal,
-                |i| columns[i][k],
-                &Vector3::new(wx[k], wy[k], wz[k]),
-            )
-        };
-        let blocks: [&[[T; BLOCK]]; N] =
-            core::array::from_fn(|i| columns[i][..full].as_chunks::<BLOCK>().0);
-        let (bx, by, bz) = (
-            wx[..full].as_chunks::<BLOCK>().0,
-            wy[..full].as_chunks::<BLOCK>().0,
-            wz[..full].as_chunks::<BLOCK>().0,
-        );
-        let outputs = dx[..full]
-            .as_chunks_mut::<BLOCK>()
-            .0
-            .iter_mut()
-            .zip(dy[..full].as_chunks_mut::<BLOCK>().0)
-            .zip(dz[..full].as_chunks_mut::<BLOCK>().0)
-            .zip(fx[..full].as_chunks_mut::<BLOCK>().0)
-            .zip(fy[..full].as_chunks_mut::<BLOCK>().0)
-            .zip(fz[..full].as_chunks_mut::<BLOCK>().0);
-        for (b, (((((ox, oy), oz), px), py), pz)) in outputs.enumerate() {
-            let a: [&[T; BLOCK]; N] = core::array::from_fn(|i| &blocks[i][b]);
-            let (wbx, wby, wbz) = (&bx[b], &by[b], &bz[b]);
-            for j in 0..BLOCK {
-                let (wd, f) = kernel::aided_estimate_by(
-                    self.wdot.as_flattened(),
-                    self.force.as_flattened(),
-                    self.wdot_centripetal,
-                    self.force_centripetal,
-                    |i| a[i][j],
-                    &Vector3::new(wbx[j], wby[j], wbz[j]),
-                );
-                (ox[j], oy[j], oz[j]) = (wd.x, wd.y, wd.z);
-                (px[j], py[j], pz[j]) = (f.x, f.y, f.z);
-            }
-        }
-        for k in full..n {
-            let (wd, f) = sample(k);
+                |i| readings[i * samples + k],
+                &Vector3::new(omegas[0][k], omegas[1][k], omegas[2][k]),
+            );
             (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
             (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
         }
     }
+}
+
+/// The gains of a block of `L` samples: each gain once per lane, so that the block multiplies
+/// whole registers of gains rather than broadcasting each one again.
+struct BlockGains<T, const N: usize, const L: usize> {
+    wdot: [[[T; L]; 3]; N],
+    force: [[[T; L]; 3]; N],
 }
 
 /// The gains of an estimator of any sensor count, as the batch loops borrow them.
@@ -597,10 +603,6 @@ macro_rules! with_fixed_size {
 }
 #[cfg(feature = "std")]
 pub(super) use with_fixed_size;
-
-/// Samples per block of the column kernels: one SSE vector of f32, two of f64 (measured best
-/// of 4 and 8 in `benches/batch.rs`).
-const BLOCK: usize = 4;
 
 #[cfg(all(test, feature = "design"))]
 mod tests {

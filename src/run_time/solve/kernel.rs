@@ -107,15 +107,41 @@ pub(super) fn aided_estimate_by<T: RealField + Copy>(
     reading: impl Fn(usize) -> T,
     omega: &Vector3<T>,
 ) -> (Vector3<T>, Vector3<T>) {
+    aided_estimate_with(
+        wdot_gain.len() / 3,
+        |i| [wdot_gain[3 * i], wdot_gain[3 * i + 1], wdot_gain[3 * i + 2]],
+        |i| {
+            [
+                force_gain[3 * i],
+                force_gain[3 * i + 1],
+                force_gain[3 * i + 2],
+            ]
+        },
+        wdot_centripetal,
+        force_centripetal,
+        reading,
+        omega,
+    )
+}
+
+/// [`aided_estimate_by`] over `n` sensors with the gains of sensor `i` given by
+/// `wdot_gain(i)` and `force_gain(i)` (the column blocks, whose gains are held once per lane):
+/// the same operations in the same order, so the same bits.
+#[inline(always)]
+pub(super) fn aided_estimate_with<T: RealField + Copy>(
+    n: usize,
+    wdot_gain: impl Fn(usize) -> [T; 3],
+    force_gain: impl Fn(usize) -> [T; 3],
+    wdot_centripetal: &SMatrix<T, 3, 6>,
+    force_centripetal: &SMatrix<T, 3, 6>,
+    reading: impl Fn(usize) -> T,
+    omega: &Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
     let w = centripetal_vector(omega);
     let mut wd = wdot_centripetal * w;
     let mut f = force_centripetal * w;
-    for (i, (kw, kf)) in wdot_gain
-        .chunks_exact(3)
-        .zip(force_gain.chunks_exact(3))
-        .enumerate()
-    {
-        let a = reading(i);
+    for i in 0..n {
+        let (kw, kf, a) = (wdot_gain(i), force_gain(i), reading(i));
         wd.x += kw[0] * a;
         wd.y += kw[1] * a;
         wd.z += kw[2] * a;
