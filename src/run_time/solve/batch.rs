@@ -15,12 +15,14 @@
 //! the loop over the sensors is unrolled and the compiler vectorises across samples: every
 //! SIMD lane is one sample, doing exactly the operations of the per-sample path in the same
 //! order. A batch is therefore bit-identical to calling the per-sample method on each sample,
-//! for both layouts, both scalar types and both estimators (tested). On the default x86-64
-//! target (SSE2) that is 4 samples per iteration in `f32`, 2 in `f64`; in rows the sensors
-//! of 4 (2) samples are gathered with scalar loads and shuffles, in columns they are one
-//! vector load each. With `std` the loops run inside the run-time dispatch of `simd.rs` (AVX2
-//! where the processor has it), the same bits on every instruction set. See
-//! `docs/performance.md` for the instructions and the ratios to the stream floor.
+//! for both layouts, both scalar types and both estimators (tested). With `std` the loops run
+//! inside the run-time dispatch of `simd.rs`, inlined into its copy for each instruction set:
+//! 8 samples per iteration in `f32` and 4 in `f64` with AVX2, 4 and 2 on the SSE2 baseline.
+//! In rows the AVX2 copy loads its samples whole and transposes them into one register per
+//! sensor with shuffles (and the outputs back), the SSE2 one gathers each sensor's readings
+//! with scalar loads; in columns each sensor is one vector load.
+//! The ω̇ + f columns go in blocks of one AVX2 register of samples through fixed-size arrays
+//! (`estimate_columns_in`). See `docs/performance.md` for the ratios to the stream floor.
 
 use super::Mode;
 use super::kernel;
@@ -293,7 +295,8 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         }
     }
 
-    /// ω̇ and f of every sample of a gyro-aided estimator, columns.
+    /// ω̇ and f of every sample of a gyro-aided estimator, columns: in blocks of one register
+    /// of samples where the registers are `wide` (AVX2), else the baseline's loop.
     #[inline(always)]
     pub(super) fn estimate_columns(
         &self,
@@ -301,8 +304,26 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         omegas: [&[T]; 3],
         wdot: [&mut [T]; 3],
         force: [&mut [T]; 3],
+        wide: bool,
     ) {
-        if size_of::<T>() == 4 {
+        if !wide {
+            let samples = readings.len() / N;
+            let columns: [&[T]; N] =
+                core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
+            let [wx, wy, wz] = omegas;
+            let [dx, dy, dz] = wdot;
+            let [fx, fy, fz] = force;
+            self.estimate_columns_into(
+                &columns,
+                [&wx[..samples], &wy[..samples], &wz[..samples]],
+                &mut dx[..samples],
+                &mut dy[..samples],
+                &mut dz[..samples],
+                &mut fx[..samples],
+                &mut fy[..samples],
+                &mut fz[..samples],
+            );
+        } else if size_of::<T>() == 4 {
             self.estimate_columns_in::<8>(readings, omegas, wdot, force);
         } else {
             self.estimate_columns_in::<4>(readings, omegas, wdot, force);
@@ -356,6 +377,76 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
                 |i| readings[i * samples + k],
                 &Vector3::new(omegas[0][k], omegas[1][k], omegas[2][k]),
             );
+            (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
+            (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
+        }
+    }
+
+    /// [`Self::estimate_columns`] on slices of one length, the six outputs separate `&mut`
+    /// parameters: the compiler then knows that no output overlaps another or an input (with
+    /// the outputs in arrays it gave up vectorising: 5× slower). The samples go in blocks of
+    /// [`BLOCK`], each column's block a fixed-size array, so no index inside a block is
+    /// checked; the tail goes one by one through the same kernel (the same bits). Out of
+    /// line: the baseline's loop (inlined, the compiler vectorises it worse).
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn estimate_columns_into(
+        &self,
+        columns: &[&[T]; N],
+        [wx, wy, wz]: [&[T]; 3],
+        dx: &mut [T],
+        dy: &mut [T],
+        dz: &mut [T],
+        fx: &mut [T],
+        fy: &mut [T],
+        fz: &mut [T],
+    ) {
+        let n = dx.len();
+        let full = n - n % BLOCK;
+        let sample = |k: usize| {
+            kernel::aided_estimate_by(
+                self.wdot.as_flattened(),
+                self.force.as_flattened(),
+                self.wdot_centripetal,
+                self.force_centripetal,
+                |i| columns[i][k],
+                &Vector3::new(wx[k], wy[k], wz[k]),
+            )
+        };
+        let blocks: [&[[T; BLOCK]]; N] =
+            core::array::from_fn(|i| columns[i][..full].as_chunks::<BLOCK>().0);
+        let (bx, by, bz) = (
+            wx[..full].as_chunks::<BLOCK>().0,
+            wy[..full].as_chunks::<BLOCK>().0,
+            wz[..full].as_chunks::<BLOCK>().0,
+        );
+        let outputs = dx[..full]
+            .as_chunks_mut::<BLOCK>()
+            .0
+            .iter_mut()
+            .zip(dy[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(dz[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(fx[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(fy[..full].as_chunks_mut::<BLOCK>().0)
+            .zip(fz[..full].as_chunks_mut::<BLOCK>().0);
+        for (b, (((((ox, oy), oz), px), py), pz)) in outputs.enumerate() {
+            let a: [&[T; BLOCK]; N] = core::array::from_fn(|i| &blocks[i][b]);
+            let (wbx, wby, wbz) = (&bx[b], &by[b], &bz[b]);
+            for j in 0..BLOCK {
+                let (wd, f) = kernel::aided_estimate_by(
+                    self.wdot.as_flattened(),
+                    self.force.as_flattened(),
+                    self.wdot_centripetal,
+                    self.force_centripetal,
+                    |i| a[i][j],
+                    &Vector3::new(wbx[j], wby[j], wbz[j]),
+                );
+                (ox[j], oy[j], oz[j]) = (wd.x, wd.y, wd.z);
+                (px[j], py[j], pz[j]) = (f.x, f.y, f.z);
+            }
+        }
+        for k in full..n {
+            let (wd, f) = sample(k);
             (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
             (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
         }
@@ -447,9 +538,10 @@ pub enum Job<'a, T> {
 }
 
 impl<T: RealField + Copy> Job<'_, T> {
-    /// Run the job with the sensor count the constant `N`.
+    /// Run the job with the sensor count the constant `N`; `wide`: the instruction set it is
+    /// compiled for has 256-bit registers (AVX2).
     #[inline(always)]
-    pub fn fixed<const N: usize>(self, gains: &Gains<'_, T, N>) {
+    pub fn fixed<const N: usize>(self, gains: &Gains<'_, T, N>, wide: bool) {
         match self {
             Job::WdotRows {
                 readings,
@@ -474,7 +566,7 @@ impl<T: RealField + Copy> Job<'_, T> {
                 wdot,
                 force,
                 ..
-            } => gains.estimate_columns(readings, omegas, wdot, force),
+            } => gains.estimate_columns(readings, omegas, wdot, force, wide),
         }
     }
 
@@ -579,8 +671,8 @@ pub struct FixedJob<'a, 'g, T: RealField + Copy, const N: usize> {
 
 impl<T: RealField + Copy, const N: usize> Kernel for FixedJob<'_, '_, T, N> {
     #[inline(always)]
-    fn run(self) {
-        self.job.fixed(&self.gains);
+    fn run(self, wide: bool) {
+        self.job.fixed(&self.gains, wide);
     }
 }
 
@@ -603,6 +695,10 @@ macro_rules! with_fixed_size {
 }
 #[cfg(feature = "std")]
 pub(super) use with_fixed_size;
+
+/// Samples per block of the column kernels: one SSE vector of f32, two of f64 (measured best
+/// of 4 and 8 in `benches/batch.rs`).
+const BLOCK: usize = 4;
 
 #[cfg(all(test, feature = "design"))]
 mod tests {

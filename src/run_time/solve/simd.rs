@@ -46,8 +46,9 @@ pub fn batch_simd() -> BatchSimd {
 pub(super) trait Kernel {
     /// Run the loop. Every implementation is `#[inline(always)]`, and so is everything its
     /// loops call: a function that is not inlined into the dispatched copy is compiled for the
-    /// baseline alone (a closure's body is such a function, whence this trait).
-    fn run(self);
+    /// baseline alone (a closure's body is such a function, whence this trait). `wide`: the
+    /// instruction set has 256-bit registers (AVX2), so a loop may pick its blocks for them.
+    fn run(self, wide: bool);
 }
 
 /// A [`Kernel`] as pulp runs it: `with_simd` is compiled once per instruction set, with the
@@ -61,7 +62,7 @@ impl<K: Kernel> pulp::WithSimd for OnSimd<K> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        self.0.run();
+        self.0.run(size_of::<S::f32s>() >= 32);
     }
 }
 
@@ -80,5 +81,5 @@ pub(super) fn dispatch(kernel: impl Kernel) {
 #[cfg(not(feature = "std"))]
 #[inline(always)]
 pub(super) fn dispatch(kernel: impl Kernel) {
-    kernel.run();
+    kernel.run(false);
 }
