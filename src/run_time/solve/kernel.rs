@@ -107,16 +107,13 @@ pub(super) fn aided_estimate_by<T: RealField + Copy>(
     reading: impl Fn(usize) -> T,
     omega: &Vector3<T>,
 ) -> (Vector3<T>, Vector3<T>) {
+    let (kw, _) = wdot_gain.as_chunks::<3>();
+    let (kf, _) = force_gain.as_chunks::<3>();
+    // `n` no longer than either, so that neither index is checked in the loop
     aided_estimate_with(
-        wdot_gain.len() / 3,
-        |i| [wdot_gain[3 * i], wdot_gain[3 * i + 1], wdot_gain[3 * i + 2]],
-        |i| {
-            [
-                force_gain[3 * i],
-                force_gain[3 * i + 1],
-                force_gain[3 * i + 2],
-            ]
-        },
+        kw.len().min(kf.len()),
+        |i| kw[i],
+        |i| kf[i],
         wdot_centripetal,
         force_centripetal,
         reading,
