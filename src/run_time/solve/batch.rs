@@ -15,15 +15,18 @@
 //! the loop over the sensors is unrolled and the compiler vectorises across samples: every
 //! SIMD lane is one sample, doing exactly the operations of the per-sample path in the same
 //! order. A batch is therefore bit-identical to calling the per-sample method on each sample,
-//! for both layouts, both scalar types and both estimators (tested). On the default x86-64
-//! target (SSE2) that is 4 samples per iteration in `f32`, 2 in `f64`; in rows the sensors
-//! of 4 (2) samples are gathered with scalar loads and shuffles, in columns they are one
-//! vector load each. With `std` the loops run inside the run-time dispatch of `simd.rs` (AVX2
-//! where the processor has it), the same bits on every instruction set. See
-//! `docs/performance.md` for the instructions and the ratios to the stream floor.
+//! for both layouts, both scalar types and both estimators (tested). With `std` the loops run
+//! inside the run-time dispatch of `simd.rs`, inlined into its copy for each instruction set:
+//! 8 samples per iteration in `f32` and 4 in `f64` with AVX2, 4 and 2 on the SSE2 baseline.
+//! In rows the AVX2 copy loads its samples whole and transposes them into one register per
+//! sensor with shuffles (and the outputs back), the SSE2 one gathers each sensor's readings
+//! with scalar loads; in columns each sensor is one vector load.
+//! The ω̇ + f columns go in blocks of one AVX2 register of samples through fixed-size arrays
+//! (`estimate_columns_in`). See `docs/performance.md` for the ratios to the stream floor.
 
 use super::Mode;
 use super::kernel;
+use super::simd::Kernel;
 use crate::error::ShapeError;
 use nalgebra::{RealField, SMatrix, Vector3};
 
@@ -187,6 +190,33 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         (self.mode == Mode::GyroAided).then_some(self.wdot_centripetal)
     }
 
+    /// ω̇ and f of `L` samples of a gyro-aided estimator: readings `a[i][j]` (sensor `i`,
+    /// sample `j`), rates `w[c][j]` (component `c`). Each sample runs the per-sample kernel,
+    /// so the same bits.
+    #[inline(always)]
+    fn estimate_block<const L: usize>(
+        &self,
+        gains: &BlockGains<T, N, L>,
+        a: &[[T; L]; N],
+        w: &[[T; L]; 3],
+    ) -> ([[T; L]; 3], [[T; L]; 3]) {
+        let (mut wdot, mut force) = ([[T::zero(); L]; 3], [[T::zero(); L]; 3]);
+        for j in 0..L {
+            let (wd, f) = kernel::aided_estimate_with(
+                N,
+                |i| core::array::from_fn(|c| gains.wdot[i][c][j]),
+                |i| core::array::from_fn(|c| gains.force[i][c][j]),
+                self.wdot_centripetal,
+                self.force_centripetal,
+                |i| a[i][j],
+                &Vector3::new(w[0][j], w[1][j], w[2][j]),
+            );
+            (wdot[0][j], wdot[1][j], wdot[2][j]) = (wd.x, wd.y, wd.z);
+            (force[0][j], force[1][j], force[2][j]) = (f.x, f.y, f.z);
+        }
+        (wdot, force)
+    }
+
     /// ω̇ of every sample, rows. Shapes checked by the caller: `readings` `N` per sample,
     /// `omegas` one per sample gyro-aided, `out` one per sample.
     #[inline(always)]
@@ -265,7 +295,8 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         }
     }
 
-    /// ω̇ and f of every sample of a gyro-aided estimator, columns.
+    /// ω̇ and f of every sample of a gyro-aided estimator, columns: in blocks of one register
+    /// of samples where the registers are `wide` (AVX2), else the baseline's loop.
     #[inline(always)]
     pub(super) fn estimate_columns(
         &self,
@@ -273,30 +304,90 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         omegas: [&[T]; 3],
         wdot: [&mut [T]; 3],
         force: [&mut [T]; 3],
+        wide: bool,
+    ) {
+        if !wide {
+            let samples = readings.len() / N;
+            let columns: [&[T]; N] =
+                core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
+            let [wx, wy, wz] = omegas;
+            let [dx, dy, dz] = wdot;
+            let [fx, fy, fz] = force;
+            self.estimate_columns_into(
+                &columns,
+                [&wx[..samples], &wy[..samples], &wz[..samples]],
+                &mut dx[..samples],
+                &mut dy[..samples],
+                &mut dz[..samples],
+                &mut fx[..samples],
+                &mut fy[..samples],
+                &mut fz[..samples],
+            );
+        } else if size_of::<T>() == 4 {
+            self.estimate_columns_in::<8>(readings, omegas, wdot, force);
+        } else {
+            self.estimate_columns_in::<4>(readings, omegas, wdot, force);
+        }
+    }
+
+    /// [`Self::estimate_columns`] in blocks of `L` samples: each block's readings and rates
+    /// are copied into fixed-size arrays, run through [`Self::estimate_block`] and its outputs
+    /// copied out, so that no output can overlap what the block reads; the tail goes sample
+    /// by sample through the same kernel (the same bits).
+    #[inline(always)]
+    fn estimate_columns_in<const L: usize>(
+        &self,
+        readings: &[T],
+        omegas: [&[T]; 3],
+        wdot: [&mut [T]; 3],
+        force: [&mut [T]; 3],
     ) {
         let samples = readings.len() / N;
-        let columns: [&[T]; N] =
-            core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
-        let [wx, wy, wz] = omegas;
+        let full = samples - samples % L;
+        let blocks: [&[[T; L]]; N] =
+            core::array::from_fn(|i| readings[i * samples..i * samples + full].as_chunks::<L>().0);
+        let rates: [&[[T; L]]; 3] = omegas.map(|w| w[..full].as_chunks::<L>().0);
         let [dx, dy, dz] = wdot;
         let [fx, fy, fz] = force;
-        self.estimate_columns_into(
-            &columns,
-            [&wx[..samples], &wy[..samples], &wz[..samples]],
-            &mut dx[..samples],
-            &mut dy[..samples],
-            &mut dz[..samples],
-            &mut fx[..samples],
-            &mut fy[..samples],
-            &mut fz[..samples],
-        );
+        let outputs = dx[..full]
+            .as_chunks_mut::<L>()
+            .0
+            .iter_mut()
+            .zip(dy[..full].as_chunks_mut::<L>().0)
+            .zip(dz[..full].as_chunks_mut::<L>().0)
+            .zip(fx[..full].as_chunks_mut::<L>().0)
+            .zip(fy[..full].as_chunks_mut::<L>().0)
+            .zip(fz[..full].as_chunks_mut::<L>().0);
+        let gains = BlockGains {
+            wdot: self.wdot.map(|k| k.map(|g| [g; L])),
+            force: self.force.map(|k| k.map(|g| [g; L])),
+        };
+        for (b, (((((ox, oy), oz), px), py), pz)) in outputs.enumerate() {
+            let a: [[T; L]; N] = core::array::from_fn(|i| blocks[i][b]);
+            let w: [[T; L]; 3] = core::array::from_fn(|c| rates[c][b]);
+            let ([rx, ry, rz], [qx, qy, qz]) = self.estimate_block(&gains, &a, &w);
+            (*ox, *oy, *oz, *px, *py, *pz) = (rx, ry, rz, qx, qy, qz);
+        }
+        for k in full..samples {
+            let (wd, f) = kernel::aided_estimate_by(
+                self.wdot.as_flattened(),
+                self.force.as_flattened(),
+                self.wdot_centripetal,
+                self.force_centripetal,
+                |i| readings[i * samples + k],
+                &Vector3::new(omegas[0][k], omegas[1][k], omegas[2][k]),
+            );
+            (dx[k], dy[k], dz[k]) = (wd.x, wd.y, wd.z);
+            (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
+        }
     }
 
     /// [`Self::estimate_columns`] on slices of one length, the six outputs separate `&mut`
     /// parameters: the compiler then knows that no output overlaps another or an input (with
     /// the outputs in arrays it gave up vectorising: 5× slower). The samples go in blocks of
     /// [`BLOCK`], each column's block a fixed-size array, so no index inside a block is
-    /// checked; the tail goes one by one through the same kernel (the same bits).
+    /// checked; the tail goes one by one through the same kernel (the same bits). Out of
+    /// line: the baseline's loop (inlined, the compiler vectorises it worse).
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     fn estimate_columns_into(
@@ -360,6 +451,13 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
             (fx[k], fy[k], fz[k]) = (f.x, f.y, f.z);
         }
     }
+}
+
+/// The gains of a block of `L` samples: each gain once per lane, so that the block multiplies
+/// whole registers of gains rather than broadcasting each one again.
+struct BlockGains<T, const N: usize, const L: usize> {
+    wdot: [[[T; L]; 3]; N],
+    force: [[[T; L]; 3]; N],
 }
 
 /// The gains of an estimator of any sensor count, as the batch loops borrow them.
@@ -440,9 +538,10 @@ pub enum Job<'a, T> {
 }
 
 impl<T: RealField + Copy> Job<'_, T> {
-    /// Run the job with the sensor count the constant `N`.
+    /// Run the job with the sensor count the constant `N`; `wide`: the instruction set it is
+    /// compiled for has 256-bit registers (AVX2).
     #[inline(always)]
-    pub fn fixed<const N: usize>(self, gains: &Gains<'_, T, N>) {
+    pub fn fixed<const N: usize>(self, gains: &Gains<'_, T, N>, wide: bool) {
         match self {
             Job::WdotRows {
                 readings,
@@ -467,7 +566,7 @@ impl<T: RealField + Copy> Job<'_, T> {
                 wdot,
                 force,
                 ..
-            } => gains.estimate_columns(readings, omegas, wdot, force),
+            } => gains.estimate_columns(readings, omegas, wdot, force, wide),
         }
     }
 
@@ -558,6 +657,22 @@ impl<T: RealField + Copy> Job<'_, T> {
                 }
             }
         }
+    }
+}
+
+/// A [`Job`] with the gains of `N` sensors: the loop [`super::simd::dispatch`] compiles for
+/// each instruction set.
+pub struct FixedJob<'a, 'g, T: RealField + Copy, const N: usize> {
+    /// The slices.
+    pub job: Job<'a, T>,
+    /// The gains.
+    pub gains: Gains<'g, T, N>,
+}
+
+impl<T: RealField + Copy, const N: usize> Kernel for FixedJob<'_, '_, T, N> {
+    #[inline(always)]
+    fn run(self, wide: bool) {
+        self.job.fixed(&self.gains, wide);
     }
 }
 
