@@ -44,7 +44,7 @@ mod layouts;
 mod options;
 mod output;
 mod picture;
-mod text;
+use leverarm_tools::text;
 
 pub use error::CliError;
 

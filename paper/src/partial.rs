@@ -6,14 +6,11 @@
 
 use crate::points::PartResult;
 use crate::{PaperError, Settings};
-use leverarm_tools::shard::{FORMAT, Partial, Shard, check_set};
+use leverarm_tools::shard::{FORMAT, Partial, ReadPartError, Shard, check_set, read_part};
 use std::path::{Path, PathBuf};
 
 /// The `command` of the reproduction's partial results.
 pub const COMMAND: &str = "paper";
-
-/// The largest partial result read, bytes (a default run's parts are some tens of kB).
-const MAX_PART_BYTES: u64 = 64 << 20;
 
 /// The partial result of shard `shard` of the run of `settings`, as JSON text.
 ///
@@ -44,38 +41,20 @@ fn options_of(settings: &Settings) -> Result<serde_json::Value, PaperError> {
     Ok(options)
 }
 
-/// Read one partial result.
+/// Read one partial result ([`read_part`]) of the paper reproduction.
 fn read(path: &Path) -> Result<Partial<serde_json::Value>, PaperError> {
     let file = path.display();
-    let read_error = |e: std::io::Error| {
-        PaperError::compute(format!(
+    let part = read_part(path).map_err(|e| match e {
+        ReadPartError::Io(e) => PaperError::compute(format!(
             "merge: cannot read the partial result `{file}`: {e}"
-        ))
-    };
-    let size = std::fs::metadata(path).map_err(read_error)?.len();
-    if size > MAX_PART_BYTES {
-        return Err(PaperError::compute(format!(
-            "merge: `{file}` has {size} bytes, more than a partial result ({MAX_PART_BYTES})"
-        )));
-    }
-    let text = std::fs::read_to_string(path).map_err(read_error)?;
-    let part: Partial<serde_json::Value> = serde_json::from_str(&text).map_err(|e| {
-        PaperError::compute(format!(
-            "merge: `{file}` is not a whole partial result (an unfinished or killed shard \
-             leaves none): {e}"
-        ))
+        )),
+        e => PaperError::compute(format!("merge: `{file}` {e}")),
     })?;
-    if part.format != FORMAT {
-        return Err(PaperError::compute(format!(
-            "merge: `{file}` has format `{}`, expected `{FORMAT}`",
-            part.format.chars().take(40).collect::<String>()
-        )));
-    }
     if part.command != COMMAND {
         return Err(PaperError::compute(format!(
             "merge: `{file}` is a partial result of `{}`, not of the paper reproduction: \
              merge it with `leverarm merge`",
-            part.command.chars().take(40).collect::<String>()
+            leverarm_tools::text::quote(&part.command)
         )));
     }
     Ok(part)

@@ -3,18 +3,12 @@
 //! independent formulas, a seed gives the same bytes, bad output paths leave nothing, and an
 //! existing output directory is replaced whole or not at all.
 
+mod common;
+
+use common::{interrupt_once_staged, listing, paper, stderr};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
-
-/// Run `leverarm-paper` with `args` in `dir`.
-fn paper(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_leverarm-paper"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
+use std::process::Output;
 
 const FILES: [&str; 16] = [
     "fig2_attitude_error.csv",
@@ -34,10 +28,6 @@ const FILES: [&str; 16] = [
     "summary.json",
     "summary.md",
 ];
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn quick(dir: &Path, out: &str, extra: &[&str]) -> Output {
     let mut args = vec!["--quick", "--out", out];
@@ -65,15 +55,6 @@ fn num(v: &Value, path: &[&str]) -> f64 {
     }
     x.as_f64()
         .unwrap_or_else(|| panic!("{} is not a number: {x}", path.join(".")))
-}
-
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 #[test]
@@ -357,32 +338,7 @@ fn an_output_that_cannot_be_replaced_whole_is_refused_before_writing() {
 fn an_interrupted_run_leaves_no_staging_directory() {
     for signal in ["-INT", "-TERM"] {
         let dir = tempfile::tempdir().unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_leverarm-paper"))
-            .args(["--out", "out", "--trials", "400"])
-            .current_dir(dir.path())
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        let start = std::time::Instant::now();
-        while listing(dir.path()).is_empty() && start.elapsed() < std::time::Duration::from_secs(20)
-        {
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        assert!(
-            !listing(dir.path()).is_empty(),
-            "no staging directory appeared"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(300));
-        let pid = child.id().to_string();
-        assert!(
-            Command::new("kill")
-                .args([signal, &pid])
-                .status()
-                .unwrap()
-                .success()
-        );
-        assert!(!child.wait().unwrap().success());
+        interrupt_once_staged(dir.path(), &["--out", "out", "--trials", "400"], signal);
         assert_eq!(listing(dir.path()), Vec::<String>::new(), "{signal}");
     }
 }

@@ -4,24 +4,14 @@
 //! written; bad `--shard` values and combinations are option errors; an interrupted or
 //! killed shard leaves nothing `merge` accepts.
 
+mod common;
+
+use common::{interrupt_once_staged, listing, paper, stderr};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 /// Trials of the runs here: 8 blocks of 16, the last one short (8 trials).
 const TRIALS: &str = "120";
-
-/// Run `leverarm-paper` with `args` in `dir`.
-fn paper(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_leverarm-paper"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn ok(o: Output) -> Output {
     assert!(
@@ -31,15 +21,6 @@ fn ok(o: Output) -> Output {
         stderr(&o)
     );
     o
-}
-
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// The shards `1/n … n/n` of the quick run with `extra` options, as `{tag}-{k}.json`.
@@ -262,28 +243,11 @@ fn an_interrupted_or_killed_shard_leaves_nothing_merge_accepts() {
     for signal in ["-INT", "-TERM", "-KILL"] {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_leverarm-paper"))
-            .args(["--trials", "400", "--shard", "1/2", "--out", "p.json"])
-            .current_dir(d)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        let start = std::time::Instant::now();
-        while listing(d).is_empty() && start.elapsed() < std::time::Duration::from_secs(20) {
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        assert!(!listing(d).is_empty(), "no staging file appeared");
-        std::thread::sleep(std::time::Duration::from_millis(300));
-        let pid = child.id().to_string();
-        assert!(
-            Command::new("kill")
-                .args([signal, &pid])
-                .status()
-                .unwrap()
-                .success()
+        interrupt_once_staged(
+            d,
+            &["--trials", "400", "--shard", "1/2", "--out", "p.json"],
+            signal,
         );
-        assert!(!child.wait().unwrap().success());
         assert!(!d.join("p.json").exists(), "{signal}: no partial result");
         let left = listing(d);
         if signal != "-KILL" {

@@ -16,6 +16,7 @@ pub mod plot;
 pub mod report;
 pub mod shard;
 pub mod staging;
+pub mod text;
 
 pub use error::Error;
 pub use num::Num;

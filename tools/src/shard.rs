@@ -13,6 +13,10 @@ use std::path::{Path, PathBuf};
 /// The `format` of every partial result: the name and its version.
 pub const FORMAT: &str = "leverarm-partial/1";
 
+/// The largest partial result [`read_part`] reads, bytes (a part of `montecarlo` is a few
+/// tens of kB, of the paper reproduction up to a few MB).
+pub const MAX_PART_BYTES: u64 = 64 << 20;
+
 /// The most shards of one run.
 pub const MAX_SHARDS: usize = 1_000_000;
 
@@ -77,6 +81,50 @@ pub struct Partial<T> {
     pub shard: Shard,
     /// The command's sufficient statistics.
     pub result: T,
+}
+
+/// Why a file is not a partial result ([`read_part`]); the message follows the file's name.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReadPartError {
+    /// The file cannot be read.
+    #[error("cannot be read: {0}")]
+    Io(#[from] std::io::Error),
+    /// Larger than [`MAX_PART_BYTES`].
+    #[error("has {size} bytes, more than a partial result ({MAX_PART_BYTES})")]
+    TooLarge {
+        /// The file's size, bytes.
+        size: u64,
+    },
+    /// Not the JSON of a whole partial result.
+    #[error("is not a whole partial result (an unfinished or killed shard leaves none): {0}")]
+    NotWhole(serde_json::Error),
+    /// Another `format` than [`FORMAT`].
+    #[error("has format `{}`, expected `{FORMAT}`", crate::text::quote(.found))]
+    Format {
+        /// The file's `format`.
+        found: String,
+    },
+}
+
+/// Read the partial result in `path`: at most [`MAX_PART_BYTES`], the whole file one
+/// [`Partial`] of [`FORMAT`]; its result left as JSON for the command's own merge.
+///
+/// # Errors
+/// [`ReadPartError`]: the file unreadable, too large, not a whole partial result, or of
+/// another format.
+pub fn read_part(path: &Path) -> Result<Partial<serde_json::Value>, ReadPartError> {
+    let size = std::fs::metadata(path)?.len();
+    if size > MAX_PART_BYTES {
+        return Err(ReadPartError::TooLarge { size });
+    }
+    let text = std::fs::read_to_string(path)?;
+    let part: Partial<serde_json::Value> =
+        serde_json::from_str(&text).map_err(ReadPartError::NotWhole)?;
+    if part.format != FORMAT {
+        return Err(ReadPartError::Format { found: part.format });
+    }
+    Ok(part)
 }
 
 /// Check that `parts` (each with the file it came from) are the shards of one run: the same
@@ -177,6 +225,39 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value) -> Option<Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn parts_are_read_whole_and_of_the_format() {
+        let root = tempfile::tempdir().unwrap();
+        let part = Partial {
+            format: FORMAT.to_owned(),
+            command: "montecarlo".to_owned(),
+            options: serde_json::json!({"seed": 1}),
+            shard: Shard { index: 2, count: 3 },
+            result: serde_json::json!([1.5, 2]),
+        };
+        let text = serde_json::to_string(&part).unwrap();
+        let write = |name: &str, body: &str| {
+            let p = root.path().join(name);
+            std::fs::write(&p, body).unwrap();
+            p
+        };
+        assert_eq!(read_part(&write("whole.json", &text)).unwrap(), part);
+        let cut = read_part(&write("cut.json", &text[..text.len() / 2])).unwrap_err();
+        assert!(matches!(cut, ReadPartError::NotWhole(_)), "{cut}");
+        assert!(
+            cut.to_string().starts_with("is not a whole partial result"),
+            "{cut}"
+        );
+        let other = text.replace(FORMAT, "other\\nformat");
+        let e = read_part(&write("other.json", &other)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("has format `other\\nformat`, expected `{FORMAT}`")
+        );
+        let missing = read_part(&root.path().join("none.json")).unwrap_err();
+        assert!(matches!(missing, ReadPartError::Io(_)), "{missing}");
+    }
 
     #[test]
     fn shards_parse_and_cover_the_range_once() {

@@ -10,15 +10,12 @@
 use crate::CliError;
 use crate::cmd::{montecarlo, place};
 use crate::output::{Input, Output};
-use leverarm_tools::shard::{FORMAT, Partial, check_set};
+use leverarm_tools::shard::{Partial, ReadPartError, check_set, read_part};
 use std::path::{Path, PathBuf};
 
 /// The `command` of the paper reproduction's partial results, which `leverarm-paper merge`
 /// merges (the published command line does not depend on the unpublished paper crate).
 const PAPER_COMMAND: &str = "paper";
-
-/// The largest partial result read, bytes (a montecarlo part is a few tens of kB).
-const MAX_PART_BYTES: u64 = 64 << 20;
 
 /// Options of `leverarm merge`.
 #[derive(Debug, Clone, clap::Args)]
@@ -35,34 +32,16 @@ pub struct Args {
     pub svg: Option<PathBuf>,
 }
 
-/// Read one partial result.
+/// Read one partial result ([`read_part`]).
 fn read(path: &Path) -> Result<Partial<serde_json::Value>, CliError> {
-    let read_error = |source| CliError::Read {
-        what: "partial result",
-        path: path.to_path_buf(),
-        source,
-    };
-    let size = std::fs::metadata(path).map_err(read_error)?.len();
-    let file = path.display();
-    if size > MAX_PART_BYTES {
-        return Err(CliError::compute(format!(
-            "merge: `{file}` has {size} bytes, more than a partial result ({MAX_PART_BYTES})"
-        )));
-    }
-    let text = std::fs::read_to_string(path).map_err(read_error)?;
-    let part: Partial<serde_json::Value> = serde_json::from_str(&text).map_err(|e| {
-        CliError::compute(format!(
-            "merge: `{file}` is not a whole partial result (an unfinished or killed shard \
-             leaves none): {e}"
-        ))
-    })?;
-    if part.format != FORMAT {
-        return Err(CliError::compute(format!(
-            "merge: `{file}` has format `{}`, expected `{FORMAT}`",
-            crate::text::quote(&part.format)
-        )));
-    }
-    Ok(part)
+    read_part(path).map_err(|e| match e {
+        ReadPartError::Io(source) => CliError::Read {
+            what: "partial result",
+            path: path.to_path_buf(),
+            source,
+        },
+        e => CliError::compute(format!("merge: `{}` {e}", path.display())),
+    })
 }
 
 /// Check the parts, merge them and write the result.
