@@ -2,9 +2,10 @@
 //! `--shard K/N` into what the run in one piece writes, byte for byte (`docs/scale-out.md`).
 //!
 //! Every part must be a partial result ([`leverarm_tools::shard::Partial`], format
-//! [`FORMAT`]) of the same command with the same options and shard count, and every shard
-//! must be there exactly once ([`check_set`]); otherwise nothing is written and the error
-//! names the file and what differs or the shards missing. A file that a killed shard left
+//! [`FORMAT`](leverarm_tools::shard::FORMAT), read by [`read_part`]) of the same command with
+//! the same options and shard count, and every shard must be there exactly once
+//! ([`check_set`]); otherwise nothing is written and the error names the file and what
+//! differs or the shards missing. A file that a killed shard left
 //! (its hidden temporary file, empty or cut short) is not valid JSON and is refused.
 
 use crate::CliError;
