@@ -283,7 +283,8 @@ impl<T: RealField + Copy> Tracker<T> {
         }
     }
 
-    /// [`Self::step`] for any sample: the first, a crossing, a boundary or a timer event.
+    /// [`Self::step`] for any sample: the first, a crossing, an arming, a boundary or a timer
+    /// event.
     #[cold]
     #[inline(never)]
     fn step_any(&mut self, p: &Params<T>, wx: T, wy: T, wz: T) -> Event {
