@@ -3,6 +3,7 @@
 //! error, interrupted runs leave no temporary file, outputs that cannot fit are refused up
 //! front, and a closed stderr does not turn an error into a panic.
 
+use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -423,7 +424,11 @@ fn ended_for_lack_of_space(child: &mut std::process::Child) -> bool {
         let _ = std::io::Read::read_to_string(&mut e, &mut err);
     }
     assert!(err.contains("free"), "the run ended early: {err}");
-    eprintln!("skipped: the long simulation needs about 2 GB free: {err}");
+    // straight to stderr, past the harness's capture, so that `cargo test` shows it
+    let _ = writeln!(
+        std::io::stderr(),
+        "skipped: the long simulation needs about 2 GB free: {err}"
+    );
     true
 }
 

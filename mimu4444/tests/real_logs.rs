@@ -7,6 +7,7 @@
 use leverarm_mimu4444::report::{SIGMA_FACTOR, SPREAD_TARGET, STATIC_TARGET, WDOT_TARGET};
 use leverarm_mimu4444::run::FILES;
 use leverarm_mimu4444::{RunOptions, run};
+use std::io::Write;
 use std::path::PathBuf;
 
 /// Where CI keeps the data set, relative to the repository's parent directory.
@@ -28,7 +29,9 @@ fn data() -> Option<PathBuf> {
 #[test]
 fn the_four_logs_calibrate_and_cross_validate() {
     let Some(dir) = data() else {
-        eprintln!(
+        // straight to stderr, past the harness's capture, so that `cargo test` shows it
+        let _ = writeln!(
+            std::io::stderr(),
             "skipped: no MIMU4444 logs (set MIMU4444_DATA to their directory; CI has \
              the data set beside the repository; the test passes without it)"
         );
