@@ -248,7 +248,7 @@ impl<T: RealField + Copy> Tracker<T> {
         let d = w - self.reference;
         let xa = self.tracked(&d);
         let py = self.y;
-        let y = py + self.alpha * (xa - self.level - py);
+        let y = self.trigger(xa);
         // armed: a crossing needs py ≤ 0 < y and a boundary y > band ≥ 0, so any y above
         // this limit may be either; disarmed: y below −band may arm the trigger. The first
         // sample is due at once (`next_event` starts at 0).
@@ -270,6 +270,14 @@ impl<T: RealField + Copy> Tracker<T> {
         self.since.add(&d, dd);
         self.prev = d;
         Event::Quiet
+    }
+
+    /// The trigger signal after a sample whose tracked component is `xa`: `x − level` smoothed
+    /// with coefficient `alpha`.
+    #[inline(always)]
+    fn trigger(&self, xa: T) -> T {
+        let py = self.y;
+        py + self.alpha * (xa - self.level - py)
     }
 
     /// The tracked component of `d`, a select rather than an index so that `d` stays in
@@ -300,7 +308,7 @@ impl<T: RealField + Copy> Tracker<T> {
         let dd = third_difference(xa, h1, h2, h3);
         self.hist = [xa, h1, h2];
         let py = self.y;
-        let y = py + self.alpha * (xa - self.level - py);
+        let y = self.trigger(xa);
         self.y = y;
         if self.armed && py <= T::zero() && y > T::zero() {
             self.cross(k, &d, py, y);
