@@ -32,9 +32,11 @@
 //! floor ÷ batch: the ratio under the same load, which on the shared machines is steadier than
 //! two separate measurements.
 //!
-//! Groups `batch_baseline_…` force the baseline instruction set (`solve::set_batch_simd(
-//! BatchSimd::Baseline)`: SSE2 on the default x86-64 target, what a processor without AVX2
-//! runs) and run the batches' `paired/…` against the same floors.
+//! Groups `batch_avx2_…` hold the batches to at most AVX2 (`solve::set_batch_simd(
+//! BatchSimd::Avx2)`: what a processor without AVX-512 runs), groups `batch_baseline_…` to
+//! the baseline instruction set (`BatchSimd::Baseline`: SSE2 on the default x86-64 target,
+//! what a processor without AVX2 runs); both run the batches' `paired/…` against the same
+//! floors.
 //!
 //! Report floor / batch per layout (≥ 0.9 is the target); absolute times on the shared
 //! machines vary by up to 2×.
@@ -313,10 +315,12 @@ fn paired(
 }
 
 /// What a group measures: every benchmark on the detected instruction set, or the batches
-/// (each paired with its floor) on the baseline a processor without AVX2 runs.
+/// (each paired with its floor) on at most AVX2, what a processor without AVX-512 runs, or on
+/// the baseline a processor without AVX2 runs.
 #[derive(Clone, Copy, PartialEq)]
 enum Set {
     Detected,
+    Avx2,
     Baseline,
 }
 
@@ -406,7 +410,7 @@ fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
         );
     }
     drop((flat, flat_f, out_f));
-    if set == Set::Baseline {
+    if set != Set::Detected {
         return;
     }
     g.bench_function("fixed_per_sample", |b| {
@@ -517,16 +521,17 @@ fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize, co
     let heap = estimator(N, mode).cast::<T>();
     let name = format!(
         "batch_{}{}_N{N}_{}",
-        if set == Set::Baseline {
-            "baseline_"
-        } else {
-            ""
+        match set {
+            Set::Detected => "",
+            Set::Avx2 => "avx2_",
+            Set::Baseline => "baseline_",
         },
         type_name::<T>(),
         mode.to_string().replace('-', "_")
     );
     set_batch_simd(match set {
         Set::Detected => BatchSimd::Detected,
+        Set::Avx2 => BatchSimd::Avx2,
         Set::Baseline => BatchSimd::Baseline,
     });
     let mut g = c.benchmark_group(&name);
@@ -542,7 +547,7 @@ fn bench_one<T: RealField + Copy + SupersetOf<f64> + 'static, const N: usize, co
 
 fn benches(c: &mut Criterion) {
     let (a6, w6) = inputs(6);
-    for set in [Set::Detected, Set::Baseline] {
+    for set in [Set::Detected, Set::Avx2, Set::Baseline] {
         for mode in [Mode::GyroFree, Mode::GyroAided] {
             bench_one::<f64, 6, 2>(c, set, mode, &a6, &w6);
             bench_one::<f32, 6, 2>(c, set, mode, &a6, &w6);
@@ -550,7 +555,7 @@ fn benches(c: &mut Criterion) {
     }
     drop((a6, w6));
     let (a12, w12) = inputs(12);
-    for set in [Set::Detected, Set::Baseline] {
+    for set in [Set::Detected, Set::Avx2, Set::Baseline] {
         for mode in [Mode::GyroFree, Mode::GyroAided] {
             bench_one::<f64, 12, 4>(c, set, mode, &a12, &w12);
             bench_one::<f32, 12, 4>(c, set, mode, &a12, &w12);

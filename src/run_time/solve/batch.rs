@@ -17,8 +17,9 @@
 //! order. A batch is therefore bit-identical to calling the per-sample method on each sample,
 //! for both layouts, both scalar types and both estimators (tested). With `std` the loops run
 //! inside the run-time dispatch of `simd.rs`, inlined into its copy for each instruction set:
-//! 8 samples per iteration in `f32` and 4 in `f64` with AVX2, 4 and 2 on the SSE2 baseline.
-//! In rows the AVX2 copy loads its samples whole and transposes them into one register per
+//! the rows on AVX-512 where the processor has it (16 samples per iteration in `f32`, 8 in
+//! `f64`), else AVX2 (8 and 4), else the SSE2 baseline (4 and 2); the columns on AVX2 at most.
+//! In rows the wide copies load their samples whole and transpose them into one register per
 //! sensor with shuffles (and the outputs back), the SSE2 one gathers each sensor's readings
 //! with scalar loads; in columns each sensor is one vector load.
 //! The ω̇ + f columns go in blocks of one AVX2 register of samples through fixed-size arrays
@@ -26,7 +27,7 @@
 
 use super::Mode;
 use super::kernel;
-use super::simd::Kernel;
+use super::simd::{Kernel, Width};
 use crate::error::ShapeError;
 use nalgebra::{RealField, SMatrix, Vector3};
 
@@ -296,7 +297,7 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
     }
 
     /// ω̇ and f of every sample of a gyro-aided estimator, columns: in blocks of one register
-    /// of samples where the registers are `wide` (AVX2), else the baseline's loop.
+    /// of samples on AVX2 and AVX-512, the baseline's loop on the baseline.
     #[inline(always)]
     pub(super) fn estimate_columns(
         &self,
@@ -304,9 +305,14 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
         omegas: [&[T]; 3],
         wdot: [&mut [T]; 3],
         force: [&mut [T]; 3],
-        wide: bool,
+        width: Width,
     ) {
-        if !wide {
+        let lanes = match width {
+            Width::Baseline => 0,
+            Width::Avx2 => 32 / size_of::<T>(),
+            Width::Avx512 => 64 / size_of::<T>(),
+        };
+        if lanes == 0 {
             let samples = readings.len() / N;
             let columns: [&[T]; N] =
                 core::array::from_fn(|i| &readings[i * samples..(i + 1) * samples]);
@@ -323,7 +329,9 @@ impl<T: RealField + Copy, const N: usize> Gains<'_, T, N> {
                 &mut fy[..samples],
                 &mut fz[..samples],
             );
-        } else if size_of::<T>() == 4 {
+        } else if lanes >= 16 {
+            self.estimate_columns_in::<16>(readings, omegas, wdot, force);
+        } else if lanes == 8 {
             self.estimate_columns_in::<8>(readings, omegas, wdot, force);
         } else {
             self.estimate_columns_in::<4>(readings, omegas, wdot, force);
@@ -538,10 +546,9 @@ pub enum Job<'a, T> {
 }
 
 impl<T: RealField + Copy> Job<'_, T> {
-    /// Run the job with the sensor count the constant `N`; `wide`: the instruction set it is
-    /// compiled for has 256-bit registers (AVX2).
+    /// Run the job with the sensor count the constant `N`, compiled for registers of `width`.
     #[inline(always)]
-    pub fn fixed<const N: usize>(self, gains: &Gains<'_, T, N>, wide: bool) {
+    pub(super) fn fixed<const N: usize>(self, gains: &Gains<'_, T, N>, width: Width) {
         match self {
             Job::WdotRows {
                 readings,
@@ -566,7 +573,7 @@ impl<T: RealField + Copy> Job<'_, T> {
                 wdot,
                 force,
                 ..
-            } => gains.estimate_columns(readings, omegas, wdot, force, wide),
+            } => gains.estimate_columns(readings, omegas, wdot, force, width),
         }
     }
 
@@ -670,9 +677,16 @@ pub struct FixedJob<'a, 'g, T: RealField + Copy, const N: usize> {
 }
 
 impl<T: RealField + Copy, const N: usize> Kernel for FixedJob<'_, '_, T, N> {
+    /// The rows: AVX-512 runs their transposes in fewer shuffles and their arithmetic in half
+    /// the instructions. The columns need no transpose and measured slower on it.
     #[inline(always)]
-    fn run(self, wide: bool) {
-        self.job.fixed(&self.gains, wide);
+    fn avx512(&self) -> bool {
+        matches!(self.job, Job::WdotRows { .. } | Job::EstimateRows { .. })
+    }
+
+    #[inline(always)]
+    fn run(self, width: Width) {
+        self.job.fixed(&self.gains, width);
     }
 }
 
@@ -904,15 +918,85 @@ mod tests {
 
     #[test]
     fn batches_are_the_per_sample_estimates_bit_for_bit() {
-        // the instruction set the processor has, then the baseline a processor without AVX2
-        // runs (the setting is process-wide; both give the same bits, so other tests running
-        // meanwhile are unaffected)
-        for simd in [BatchSimd::Detected, BatchSimd::Baseline] {
+        // the instruction sets the processor has, then at most AVX2 (what a processor without
+        // AVX-512 runs), then the baseline a processor without AVX2 runs (the setting is
+        // process-wide; all give the same bits, so other tests running meanwhile are
+        // unaffected)
+        for simd in [BatchSimd::Detected, BatchSimd::Avx2, BatchSimd::Baseline] {
             set_batch_simd(simd);
             assert_eq!(batch_simd(), simd);
             every_batch_against_the_per_sample_calls();
+            row_batches_from_every_start();
         }
         set_batch_simd(BatchSimd::Detected);
+    }
+
+    /// Row batches from every sample of a buffer (every offset of the vector loops' loads from
+    /// a cache line), some shorter than one register of samples.
+    fn row_batches_from_every_start() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0x5a17);
+        for mode in [Mode::GyroFree, Mode::GyroAided] {
+            let twelve = design(&tetrahedron(0.1).unwrap(), mode).unwrap();
+            starts::<f64, 12>(&twelve, &mut rng);
+            starts::<f32, 12>(&twelve.cast(), &mut rng);
+            if let Some(six) = design(&config2(0.05).unwrap(), mode) {
+                starts::<f64, 6>(&six, &mut rng);
+                starts::<f32, 6>(&six.cast(), &mut rng);
+            }
+        }
+    }
+
+    /// The row batches of `heap` and its fixed form on `[start, start + len)` of one buffer,
+    /// for every start of the first 16 samples (every offset of a sample from a 64-byte
+    /// boundary), against the per-sample calls.
+    fn starts<T: RealField + Copy, const N: usize>(heap: &DynEstimator<T>, rng: &mut ChaCha8Rng) {
+        const BUFFER: usize = 64;
+        let fixed: FixedEstimator<T, N> = heap.to_fixed().unwrap();
+        let aided = heap.mode() == Mode::GyroAided;
+        let readings: Vec<T> = (0..N * BUFFER)
+            .map(|_| nalgebra::convert(rng.random_range(-50.0..50.0)))
+            .collect();
+        let omegas: Vec<Vector3<T>> = (0..BUFFER)
+            .map(|_| Vector3::from_fn(|_, _| nalgebra::convert(rng.random_range(-10.0..10.0))))
+            .collect();
+        let samples: Vec<&[T]> = readings.chunks_exact(N).collect();
+        let want: Vec<Vector3<T>> = samples
+            .iter()
+            .zip(&omegas)
+            .map(|(a, w)| heap.angular_acceleration(a, w))
+            .collect();
+        for start in 0..16 {
+            for len in [0, 1, 2, 5, 17, BUFFER - 16] {
+                let what = format!("{N} sensors, {}, from {start}, {len}", heap.mode());
+                let (a, w) = (
+                    &readings[start * N..(start + len) * N],
+                    &omegas[start..][..len],
+                );
+                let want = &want[start..][..len];
+                let rates = if aided { w } else { &[] };
+                let mut out = vec![Vector3::zeros(); len];
+                fixed
+                    .angular_acceleration_batch(a, rates, &mut out)
+                    .unwrap();
+                assert_bits(&format!("{what}: fixed rows"), &out, want);
+                heap.angular_acceleration_batch(a, rates, &mut out).unwrap();
+                assert_bits(&format!("{what}: heap rows"), &out, want);
+                if aided {
+                    let want_force: Vec<Vector3<T>> = samples[start..][..len]
+                        .iter()
+                        .zip(w)
+                        .map(|(a, w)| heap.estimate(a, w).force.unwrap())
+                        .collect();
+                    let mut force = vec![Vector3::zeros(); len];
+                    fixed.estimate_batch(a, w, &mut out, &mut force).unwrap();
+                    assert_bits(&format!("{what}: fixed estimate rows"), &out, want);
+                    assert_bits(&format!("{what}: fixed force rows"), &force, &want_force);
+                    heap.estimate_batch(a, w, &mut out, &mut force).unwrap();
+                    assert_bits(&format!("{what}: heap estimate rows"), &out, want);
+                    assert_bits(&format!("{what}: heap force rows"), &force, &want_force);
+                }
+            }
+        }
     }
 
     fn every_batch_against_the_per_sample_calls() {
