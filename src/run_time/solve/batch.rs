@@ -754,32 +754,57 @@ mod tests {
             .collect()
     }
 
-    /// Every batch method of `heap` (and of its fixed form when `N` fits) against the
-    /// per-sample methods, bit for bit, in rows and in columns.
-    fn check<T: RealField + Copy, const N: usize>(heap: &DynEstimator<T>, rng: &mut ChaCha8Rng) {
-        let n = heap.sensors();
-        let aided = heap.mode() == Mode::GyroAided;
-        let readings: Vec<T> = (0..n * SAMPLES)
+    /// `count` random samples for `heap` (readings ±50 m/s², rates ±10 rad/s) and what its
+    /// per-sample methods give for each: ω̇, and f gyro-aided (empty gyro-free).
+    struct Truth<T: RealField> {
+        readings: Vec<T>,
+        omegas: Vec<Vector3<T>>,
+        wdot: Vec<Vector3<T>>,
+        force: Vec<Vector3<T>>,
+    }
+
+    fn truth<T: RealField + Copy>(
+        heap: &DynEstimator<T>,
+        count: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Truth<T> {
+        let readings: Vec<T> = (0..heap.sensors() * count)
             .map(|_| nalgebra::convert(rng.random_range(-50.0..50.0)))
             .collect();
-        let omegas: Vec<Vector3<T>> = (0..SAMPLES)
+        let omegas: Vec<Vector3<T>> = (0..count)
             .map(|_| Vector3::from_fn(|_, _| nalgebra::convert(rng.random_range(-10.0..10.0))))
             .collect();
-        let samples: Vec<&[T]> = readings.chunks_exact(n).collect();
-        let want: Vec<Vector3<T>> = samples
-            .iter()
-            .zip(&omegas)
+        let samples = || readings.chunks_exact(heap.sensors()).zip(&omegas);
+        let wdot = samples()
             .map(|(a, w)| heap.angular_acceleration(a, w))
             .collect();
-        let want_force: Vec<Vector3<T>> = if aided {
-            samples
-                .iter()
-                .zip(&omegas)
+        let force = if heap.mode() == Mode::GyroAided {
+            samples()
                 .map(|(a, w)| heap.estimate(a, w).force.unwrap())
                 .collect()
         } else {
             Vec::new()
         };
+        Truth {
+            readings,
+            omegas,
+            wdot,
+            force,
+        }
+    }
+
+    /// Every batch method of `heap` (and of its fixed form when `N` fits) against the
+    /// per-sample methods, bit for bit, in rows and in columns.
+    fn check<T: RealField + Copy, const N: usize>(heap: &DynEstimator<T>, rng: &mut ChaCha8Rng) {
+        let n = heap.sensors();
+        let aided = heap.mode() == Mode::GyroAided;
+        let Truth {
+            readings,
+            omegas,
+            wdot: want,
+            force: want_force,
+        } = truth(heap, SAMPLES, rng);
+        let samples: Vec<&[T]> = readings.chunks_exact(n).collect();
         // sensor-major copy of the readings, and the rates as columns
         let soa: Vec<T> = (0..n)
             .flat_map(|i| samples.iter().map(move |a| a[i]))
@@ -953,18 +978,12 @@ mod tests {
         const BUFFER: usize = 64;
         let fixed: FixedEstimator<T, N> = heap.to_fixed().unwrap();
         let aided = heap.mode() == Mode::GyroAided;
-        let readings: Vec<T> = (0..N * BUFFER)
-            .map(|_| nalgebra::convert(rng.random_range(-50.0..50.0)))
-            .collect();
-        let omegas: Vec<Vector3<T>> = (0..BUFFER)
-            .map(|_| Vector3::from_fn(|_, _| nalgebra::convert(rng.random_range(-10.0..10.0))))
-            .collect();
-        let samples: Vec<&[T]> = readings.chunks_exact(N).collect();
-        let want: Vec<Vector3<T>> = samples
-            .iter()
-            .zip(&omegas)
-            .map(|(a, w)| heap.angular_acceleration(a, w))
-            .collect();
+        let Truth {
+            readings,
+            omegas,
+            wdot: want,
+            force: want_force,
+        } = truth(heap, BUFFER, rng);
         for start in 0..16 {
             for len in [0, 1, 2, 5, 17, BUFFER - 16] {
                 let what = format!("{N} sensors, {}, from {start}, {len}", heap.mode());
@@ -982,18 +1001,14 @@ mod tests {
                 heap.angular_acceleration_batch(a, rates, &mut out).unwrap();
                 assert_bits(&format!("{what}: heap rows"), &out, want);
                 if aided {
-                    let want_force: Vec<Vector3<T>> = samples[start..][..len]
-                        .iter()
-                        .zip(w)
-                        .map(|(a, w)| heap.estimate(a, w).force.unwrap())
-                        .collect();
+                    let want_force = &want_force[start..][..len];
                     let mut force = vec![Vector3::zeros(); len];
                     fixed.estimate_batch(a, w, &mut out, &mut force).unwrap();
                     assert_bits(&format!("{what}: fixed estimate rows"), &out, want);
-                    assert_bits(&format!("{what}: fixed force rows"), &force, &want_force);
+                    assert_bits(&format!("{what}: fixed force rows"), &force, want_force);
                     heap.estimate_batch(a, w, &mut out, &mut force).unwrap();
                     assert_bits(&format!("{what}: heap estimate rows"), &out, want);
-                    assert_bits(&format!("{what}: heap force rows"), &force, &want_force);
+                    assert_bits(&format!("{what}: heap force rows"), &force, want_force);
                 }
             }
         }
