@@ -30,7 +30,10 @@
 //!
 //! `paired/{batch}` runs a batch and its floor alternately, pass by pass, and prints the median
 //! floor ÷ batch: the ratio under the same load, which on the shared machines is steadier than
-//! two separate measurements.
+//! two separate measurements. `paired/batch_rows_cached` and `paired/estimate_rows_cached`
+//! run the row batch over the first 8000 samples 125 times, the same number of samples from
+//! the caches, against the same floor from memory: the most the batch could reach if its
+//! memory traffic cost nothing (below 0.9, its arithmetic alone misses the target).
 //!
 //! Groups `batch_avx2_…` hold the batches to at most AVX2 (`solve::set_batch_simd(
 //! BatchSimd::Avx2)`: what a processor without AVX-512 runs), groups `batch_baseline_…` to
@@ -56,6 +59,9 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 const SAMPLES: usize = 1_000_000;
+/// Samples of the `…_cached` batches' window: 0.3–1.4 MB with its rates and outputs, within
+/// this machine's 2 MB of L2 per core; a divisor of [`SAMPLES`].
+const CACHED: usize = 8000;
 const NOISE: AccelNoise = AccelNoise::Uniform(1e-3);
 
 fn unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
@@ -350,22 +356,44 @@ fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
         floor_6::<T, M>(black_box(readings), black_box(&flat_rates), flat, flat_f);
         black_box((flat, flat_f));
     };
-    let batch_rows = |out: &mut [Vector3<T>]| {
+    // the batches over `a` and `w`: the whole buffer, or the first CACHED samples
+    let batch_rows_of = |a: &[T], w: &[Vector3<T>], out: &mut [Vector3<T>]| {
         fixed
-            .angular_acceleration_batch(black_box(readings), black_box(omegas), out)
+            .angular_acceleration_batch(black_box(a), black_box(w), out)
             .expect("shapes fit");
         black_box(out);
     };
+    let estimate_rows_of = |a: &[T], w: &[Vector3<T>], out: &mut [Vector3<T>], f: &mut [_]| {
+        fixed
+            .estimate_batch(black_box(a), black_box(w), out, f)
+            .expect("shapes fit");
+        black_box((out, f));
+    };
+    let batch_rows = |out: &mut [Vector3<T>]| batch_rows_of(readings, omegas, out);
     let heap_batch_rows = |out: &mut [Vector3<T>]| {
         heap.angular_acceleration_batch(black_box(readings), black_box(omegas), out)
             .expect("shapes fit");
         black_box(out);
     };
     let estimate_rows = |out: &mut [Vector3<T>], out_f: &mut [Vector3<T>]| {
-        fixed
-            .estimate_batch(black_box(readings), black_box(omegas), out, out_f)
-            .expect("shapes fit");
-        black_box((out, out_f));
+        estimate_rows_of(readings, omegas, out, out_f)
+    };
+    // SAMPLES / CACHED passes over the first CACHED samples: the loop with its data in cache
+    let (window, window_rates) = (&readings[..N * CACHED], &omegas[..CACHED]);
+    let batch_rows_cached = |out: &mut [Vector3<T>]| {
+        for _ in 0..SAMPLES / CACHED {
+            batch_rows_of(window, window_rates, &mut out[..CACHED]);
+        }
+    };
+    let estimate_rows_cached = |out: &mut [Vector3<T>], out_f: &mut [Vector3<T>]| {
+        for _ in 0..SAMPLES / CACHED {
+            estimate_rows_of(
+                window,
+                window_rates,
+                &mut out[..CACHED],
+                &mut out_f[..CACHED],
+            );
+        }
     };
     if set == Set::Detected {
         g.bench_function("floor", |b| b.iter(|| floor_3(&mut flat)));
@@ -408,6 +436,24 @@ fn bench_rows<T: RealField + Copy + 'static, const N: usize, const M: usize>(
             || floor_6(&mut flat, &mut flat_f),
             || estimate_rows(&mut out, &mut out_f),
         );
+    }
+    if set == Set::Detected {
+        paired(
+            g,
+            group,
+            "batch_rows_cached",
+            || floor_3(&mut flat),
+            || batch_rows_cached(&mut out),
+        );
+        if aided {
+            paired(
+                g,
+                group,
+                "estimate_rows_cached",
+                || floor_6(&mut flat, &mut flat_f),
+                || estimate_rows_cached(&mut out, &mut out_f),
+            );
+        }
     }
     drop((flat, flat_f, out_f));
     if set != Set::Detected {
